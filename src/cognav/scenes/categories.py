@@ -1,0 +1,106 @@
+"""Object categories: the six ObjectNav goals, context categories, aliases and colours.
+
+Names are lower-case with underscores. Other datasets' names (Gibson/SemExp ``couch``,
+``potted plant``, ``tv``; HM3D ``tv_monitor``) resolve through :func:`canonical_category`.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import zlib
+
+from cognav.core.errors import UnknownCategoryError
+
+#: The six HM3D ObjectNav goal categories.
+GOAL_CATEGORIES: tuple[str, ...] = ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa")
+
+#: Context categories (not goals) that scenes may contain.
+CONTEXT_CATEGORIES: tuple[str, ...] = (
+    "sink",
+    "bathtub",
+    "shower",
+    "nightstand",
+    "wardrobe",
+    "oven",
+    "refrigerator",
+    "counter",
+    "dining_table",
+    "table",
+    "desk",
+    "bookshelf",
+    "cabinet",
+    "fireplace",
+    "picture",
+    "lamp",
+    "stool",
+    "tv_stand",
+    "dresser",
+    "vase",
+    "book",
+    "clock",
+    "cup",
+    "bottle",
+    "towel",
+    "mirror",
+    "washing_machine",
+    "microwave",
+    "laptop",
+    "shelf",
+)
+
+ALL_CATEGORIES: tuple[str, ...] = GOAL_CATEGORIES + CONTEXT_CATEGORIES
+
+_ALIASES: dict[str, str] = {
+    "couch": "sofa",
+    "potted plant": "plant",
+    "potted_plant": "plant",
+    "houseplant": "plant",
+    "tv": "tv_monitor",
+    "tv monitor": "tv_monitor",
+    "television": "tv_monitor",
+    "monitor": "tv_monitor",
+    "dining table": "dining_table",
+    "dining-table": "dining_table",
+    "fridge": "refrigerator",
+    "tv stand": "tv_stand",
+    "washing machine": "washing_machine",
+}
+
+#: Room types the generator and importers use.
+ROOM_TYPES: tuple[str, ...] = (
+    "bedroom",
+    "bathroom",
+    "kitchen",
+    "living_room",
+    "dining_room",
+    "office",
+    "hallway",
+)
+
+
+def canonical_category(name: str) -> str:
+    """The canonical cognav name of a category (``"couch"`` -> ``"sofa"``).
+
+    Raises:
+        UnknownCategoryError: if the name is not a known category or alias.
+    """
+    key = name.strip().lower()
+    key = _ALIASES.get(key, key)
+    key = key.replace(" ", "_").replace("-", "_")
+    key = _ALIASES.get(key, key)
+    if key not in ALL_CATEGORIES:
+        raise UnknownCategoryError(
+            f"unknown object category {name!r}; goal categories are {', '.join(GOAL_CATEGORIES)}"
+        )
+    return key
+
+
+def category_colour(category: str) -> tuple[int, int, int]:
+    """A stable RGB colour (0-255) for a category: distinct hues, mid saturation."""
+    try:
+        idx = ALL_CATEGORIES.index(category)
+    except ValueError:
+        idx = zlib.crc32(category.encode()) % 97
+    hue = (idx * 0.61803398875) % 1.0
+    r, g, b = colorsys.hsv_to_rgb(hue, 0.55, 0.85)
+    return (int(r * 255), int(g * 255), int(b * 255))
