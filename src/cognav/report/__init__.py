@@ -1,0 +1,1 @@
+"""Pictures and reports: top-down maps, first-person frames."""

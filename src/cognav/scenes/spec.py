@@ -1,0 +1,39 @@
+"""Scene SPEC strings: ``procedural:SEED:COUNT``, ``semexp:FILE.pbz2``, ``procthor:DIR``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cognav.core.errors import SpecError
+from cognav.scenes.scene import Scene
+
+SCENE_SPEC_HELP = "procedural:SEED:COUNT, semexp:FILE.pbz2 or procthor:DIR"
+
+
+def load_scenes(spec: str) -> list[Scene]:
+    """Load every scene a SPEC names.
+
+    Raises:
+        SpecError: for a SPEC that is not one of the three forms.
+        InputFileError: for a file that is missing or corrupt.
+    """
+    kind, _, rest = spec.partition(":")
+    if kind == "procedural":
+        from cognav.scenes.procedural import generate_house
+
+        parts = rest.split(":")
+        if len(parts) != 2 or not all(p.strip().lstrip("-").isdigit() for p in parts):
+            raise SpecError(f"scene spec {spec!r}: expected procedural:SEED:COUNT (integers)")
+        seed, count = int(parts[0]), int(parts[1])
+        if count < 1:
+            raise SpecError(f"scene spec {spec!r}: COUNT must be at least 1")
+        return [generate_house(seed + i) for i in range(count)]
+    if kind == "semexp" and rest:
+        from cognav.scenes.semexp import load_semexp
+
+        return load_semexp(Path(rest))
+    if kind == "procthor" and rest:
+        from cognav.scenes.procthor import load_procthor_dir
+
+        return load_procthor_dir(Path(rest))
+    raise SpecError(f"unknown scene spec {spec!r}; expected {SCENE_SPEC_HELP}")

@@ -1,0 +1,163 @@
+"""The embedded ObjectNav simulator: Habitat ObjectNav kinematics, rendering and measures.
+
+``Simulator(scene).reset(episode)`` returns the first :class:`~cognav.core.types.Observation`;
+``step(action)`` applies one of the six actions and returns the next one. The episode ends
+when the agent calls ``stop`` or after ``max_steps`` actions; :meth:`Simulator.result` then
+gives the Habitat measures (Success, SPL, SoftSPL, DistanceToGoal).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from cognav.core.errors import CognavError
+from cognav.core.types import Action, Camera, Observation, Pose
+from cognav.scenes.scene import Scene
+from cognav.sim.episodes import Episode, validate_start
+from cognav.sim.geodesic import GoalDistance
+from cognav.sim.kinematics import step_forward
+from cognav.sim.measures import EpisodeMeasures, EpisodeResult
+from cognav.sim.render import Frame, RenderScene, prepare_scene, render
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Habitat ObjectNav (HM3D) task settings; lengths in metres, angles in degrees."""
+
+    forward_step: float = 0.25
+    turn_angle: float = 30.0
+    tilt_angle: float = 30.0
+    #: Camera tilt is clamped to +-this many degrees.
+    max_tilt: float = 90.0
+    max_steps: int = 500
+    success_distance: float = 0.1
+    view_point_radius: float = 1.0
+    camera: Camera = field(default_factory=Camera)
+
+
+class Simulator:
+    """One scene, many episodes. Not thread-safe; one per worker process."""
+
+    def __init__(self, scene: Scene, config: SimConfig | None = None) -> None:
+        self.scene = scene
+        self.config = config or SimConfig()
+        self._render_scene: RenderScene = prepare_scene(scene)
+        self._goal_fields: dict[str, GoalDistance] = {}
+        self._episode: Episode | None = None
+        self._measures: EpisodeMeasures | None = None
+        self.pose = Pose(0.0, 0.0, 0.0)
+        self.tilt = 0.0
+        self.steps = 0
+        self.called_stop = False
+        self.collisions = 0
+        self.path: list[Pose] = []
+
+    # ------------------------------------------------------------------ goals
+    def goal_distance(self, category: str) -> GoalDistance:
+        """The geodesic field to the view points of every instance of ``category`` (cached)."""
+        if category not in self._goal_fields:
+            self._goal_fields[category] = GoalDistance.build(
+                self.scene, category, radius=self.config.view_point_radius
+            )
+        return self._goal_fields[category]
+
+    def distance_to_goal(self) -> float:
+        """Habitat DistanceToGoal for the current pose (metres; inf if unreachable)."""
+        episode = self._require_episode()
+        return self.goal_distance(episode.object_category).distance(self.pose.x, self.pose.y)
+
+    # ---------------------------------------------------------------- episode
+    @property
+    def episode(self) -> Episode:
+        return self._require_episode()
+
+    def _require_episode(self) -> Episode:
+        if self._episode is None:
+            raise CognavError("simulator: call reset(episode) first")
+        return self._episode
+
+    def reset(self, episode: Episode) -> Observation:
+        """Start ``episode``; raises CognavError if its start is off the navigable area or its
+        category is absent from the scene."""
+        validate_start(self.scene, episode)
+        if not self.scene.instances_of(episode.object_category):
+            raise CognavError(
+                f"episode {episode.episode_id}: scene {self.scene.name} has no "
+                f"{episode.object_category}"
+            )
+        self._episode = episode
+        self.pose = episode.start
+        self.tilt = 0.0
+        self.steps = 0
+        self.called_stop = False
+        self.collisions = 0
+        self.path = [self.pose]
+        goal = self.goal_distance(episode.object_category)
+        dtg = goal.distance(self.pose.x, self.pose.y)
+        self._measures = EpisodeMeasures()
+        self._measures.reset((self.pose.x, self.pose.y), dtg)
+        return self._observe(collided=False)
+
+    @property
+    def done(self) -> bool:
+        """Whether the episode has ended (stop called or step budget spent)."""
+        return self.called_stop or self.steps >= self.config.max_steps
+
+    def step(self, action: Action | str) -> Observation:
+        """Apply one action and return the new observation."""
+        episode = self._require_episode()
+        if self.done:
+            raise CognavError(f"episode {episode.episode_id} is over; call reset()")
+        act = Action(action)
+        collided = False
+        cfg = self.config
+        if act is Action.STOP:
+            self.called_stop = True
+        elif act is Action.MOVE_FORWARD:
+            self.pose, collided = step_forward(
+                self.scene.navigable, self.scene.frame, self.pose, cfg.forward_step
+            )
+        elif act is Action.TURN_LEFT:
+            self.pose = self.pose.rotated(math.radians(cfg.turn_angle))
+        elif act is Action.TURN_RIGHT:
+            self.pose = self.pose.rotated(-math.radians(cfg.turn_angle))
+        elif act is Action.LOOK_UP:
+            self.tilt = min(self.tilt + math.radians(cfg.tilt_angle), math.radians(cfg.max_tilt))
+        elif act is Action.LOOK_DOWN:
+            self.tilt = max(self.tilt - math.radians(cfg.tilt_angle), -math.radians(cfg.max_tilt))
+        self.steps += 1
+        self.collisions += int(collided)
+        self.path.append(self.pose)
+        assert self._measures is not None
+        self._measures.update((self.pose.x, self.pose.y))
+        return self._observe(collided)
+
+    def result(self) -> EpisodeResult:
+        """The Habitat measures of the episode so far (final once :attr:`done`)."""
+        self._require_episode()
+        assert self._measures is not None
+        return self._measures.finish(self.called_stop, self.distance_to_goal())
+
+    # -------------------------------------------------------------- rendering
+    def render_frame(self, pose: Pose | None = None, tilt: float | None = None) -> Frame:
+        """Render RGB, depth and instance ids from a pose (default: the agent's)."""
+        return render(
+            self._render_scene,
+            pose or self.pose,
+            self.tilt if tilt is None else tilt,
+            self.config.camera,
+        )
+
+    def _observe(self, collided: bool) -> Observation:
+        frame = self.render_frame()
+        return Observation(
+            rgb=frame.rgb,
+            depth=frame.depth,
+            pose=self.pose,
+            tilt=self.tilt,
+            collided=collided,
+            step=self.steps,
+            camera=self.config.camera,
+            instance_ids=frame.instance_ids,
+        )
