@@ -8,12 +8,13 @@ from cognav.core.frames import (
     world_to_habitat,
     yaw_to_quaternion,
 )
-from cognav.core.types import Action, Camera, EpisodeInfo, Observation, Pose, wrap_angle
+from cognav.core.types import Action, Camera, Detection, EpisodeInfo, Observation, Pose, wrap_angle
 
 __all__ = [
     "Action",
     "Camera",
     "CognavError",
+    "Detection",
     "EpisodeInfo",
     "GridFrame",
     "InputFileError",

@@ -123,6 +123,16 @@ class Observation:
 
 
 @dataclass(frozen=True)
+class Detection:
+    """One detected object in a frame: ``mask`` bool (H, W), ``label`` a canonical category
+    name, ``score`` in [0, 1]. Produced by a :class:`~cognav.perception.Detector`."""
+
+    mask: BoolArray
+    label: str
+    score: float
+
+
+@dataclass(frozen=True)
 class EpisodeInfo:
     """What an agent is told at the start of an episode: the target category only."""
 
