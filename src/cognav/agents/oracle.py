@@ -9,26 +9,27 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from cognav.core.frames import GridFrame
-from cognav.core.types import Action, BoolArray, EpisodeInfo, Observation, wrap_angle
+from cognav.core.types import Action, EpisodeInfo, Observation, Pose
 from cognav.sim.env import Simulator
+from cognav.sim.geodesic import GoalDistance
+from cognav.sim.kinematics import step_forward
 
-_NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+#: A move must shorten the geodesic distance by at least this much (metres) to count.
+_MIN_PROGRESS = 0.01
 
 
 class OracleAgent:
-    """Shortest-path follower on the simulator's geodesic field.
+    """Greedy descent of the simulator's geodesic field with the real kinematics.
 
-    Each step it traces the steepest descent of the distance field from its cell for up to
-    ``lookahead`` metres, aims at the farthest point of that trace that it can see in a
-    straight navigable line, turns if the heading error exceeds half a turn, else moves.
+    Each step it tries a forward step along every reachable heading (multiples of the turn
+    angle from the current one) with the simulator's own no-sliding motion, and picks the
+    heading whose step ends nearest the goal (geodesically); ties go to fewer turns. If no
+    single step makes progress (a doorway corner), it looks two steps ahead. It turns toward
+    the chosen heading, or moves when already facing it, and stops inside the success radius.
     """
 
-    def __init__(self, sim: Simulator, lookahead: float = 1.0) -> None:
+    def __init__(self, sim: Simulator) -> None:
         self.sim = sim
-        self.lookahead = lookahead
         self._category = ""
 
     def reset(self, episode_info: EpisodeInfo) -> None:
@@ -37,58 +38,46 @@ class OracleAgent:
     def act(self, observation: Observation) -> Action:
         goal = self.sim.goal_distance(self._category)
         pose = observation.pose
+        here = goal.distance(pose.x, pose.y)
+        if here < self.sim.config.success_distance:
+            return Action.STOP
+        turns = self._best_turns(pose, goal, here)
+        if turns is None:
+            return Action.STOP  # nowhere to go that gets closer: give up where we are
+        if turns == 0:
+            return Action.MOVE_FORWARD
+        return Action.TURN_LEFT if turns > 0 else Action.TURN_RIGHT
+
+    def _best_turns(self, pose: Pose, goal: GoalDistance, here: float) -> int | None:
+        """Signed number of turns (+ left) to the best heading, or None if none helps."""
         cfg = self.sim.config
-        if goal.distance(pose.x, pose.y) < cfg.success_distance:
-            return Action.STOP
-        target = self._waypoint(pose.x, pose.y)
-        if target is None:
-            return Action.STOP
-        desired = math.atan2(target[1] - pose.y, target[0] - pose.x)
-        err = wrap_angle(desired - pose.yaw)
-        half_turn = math.radians(cfg.turn_angle) / 2.0
-        if err > half_turn:
-            return Action.TURN_LEFT
-        if err < -half_turn:
-            return Action.TURN_RIGHT
-        return Action.MOVE_FORWARD
+        step = math.radians(cfg.turn_angle)
+        n = max(1, round(2 * math.pi / step))
+        half = n // 2
+        candidates = list(range(-half + 1, half + 1))
+        best: tuple[float, int, int] | None = None
+        for k in candidates:
+            d = self._after_step(pose.rotated(k * step), goal)
+            key = (d, abs(k), k)
+            if d < here - _MIN_PROGRESS and (best is None or key < best):
+                best = key
+        if best is not None:
+            return best[2]
+        for k in candidates:  # two-step lookahead
+            first = self._moved(pose.rotated(k * step))
+            for j in candidates:
+                d = self._after_step(first.rotated(j * step), goal)
+                key = (d, abs(k) + abs(j), k)
+                if d < here - _MIN_PROGRESS and (best is None or key < best):
+                    best = key
+        return None if best is None else best[2]
 
-    def _waypoint(self, x: float, y: float) -> tuple[float, float] | None:
-        """The farthest visible point on the steepest-descent trace, in world metres."""
+    def _moved(self, pose: Pose) -> Pose:
         scene = self.sim.scene
-        frame = scene.frame
-        field = self.sim.goal_distance(self._category).field
-        row, col = frame.to_cell(x, y)
-        if not frame.inside(row, col) or not np.isfinite(field[row, col]):
-            return None
-        trace: list[tuple[int, int]] = []
-        r, c = row, col
-        for _ in range(int(self.lookahead / frame.resolution)):
-            best = (float(field[r, c]), r, c)
-            for dr, dc in _NEIGHBOURS:
-                rr, cc = r + dr, c + dc
-                if frame.inside(rr, cc) and field[rr, cc] < best[0]:
-                    best = (float(field[rr, cc]), rr, cc)
-            if (best[1], best[2]) == (r, c):
-                break
-            r, c = best[1], best[2]
-            trace.append((r, c))
-        if not trace:
-            return frame.to_world(row, col)
-        for r, c in reversed(trace):
-            tx, ty = frame.to_world(r, c)
-            if _line_navigable(scene.navigable, frame, x, y, tx, ty):
-                return tx, ty
-        return frame.to_world(*trace[0])
+        moved, _ = step_forward(scene.navigable, scene.frame, pose, self.sim.config.forward_step)
+        return moved
 
+    def _after_step(self, pose: Pose, goal: GoalDistance) -> float:
+        moved = self._moved(pose)
+        return goal.distance(moved.x, moved.y)
 
-def _line_navigable(
-    navigable: BoolArray, frame: GridFrame, x0: float, y0: float, x1: float, y1: float
-) -> bool:
-    """Whether the straight segment between two world points stays on navigable cells."""
-    n = max(2, int(math.hypot(x1 - x0, y1 - y0) / (frame.resolution / 2.0)))
-    for i in range(n + 1):
-        t = i / n
-        r, c = frame.to_cell(x0 + t * (x1 - x0), y0 + t * (y1 - y0))
-        if not frame.inside(r, c) or not navigable[r, c]:
-            return False
-    return True
