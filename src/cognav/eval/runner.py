@@ -22,7 +22,7 @@ from cognav.core.errors import CognavError
 from cognav.core.types import EpisodeInfo, Pose
 from cognav.scenes.scene import Scene
 from cognav.sim.env import SimConfig, Simulator
-from cognav.sim.episodes import Episode
+from cognav.sim.episodes import Episode, validate_start
 
 log = logging.getLogger(__name__)
 
@@ -133,6 +133,12 @@ def match_episodes(
             f"episodes name scenes that the scene spec does not load: {', '.join(sorted(missing))}"
             f" (loaded: {', '.join(sorted(by_name)) or 'none'})"
         )
+    for scene, ep in pairs:  # fail before running anything, not halfway through
+        validate_start(scene, ep)
+        if not scene.instances_of(ep.object_category):
+            raise CognavError(
+                f"episode {ep.episode_id}: scene {scene.name} has no {ep.object_category}"
+            )
     return pairs
 
 

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy import ndimage
 
 from cognav.core.errors import CognavError, InputFileError, UnknownCategoryError
 from cognav.core.frames import (
@@ -39,10 +40,16 @@ from cognav.core.frames import (
 from cognav.core.types import EpisodeInfo, Pose, wrap_angle
 from cognav.scenes.categories import GOAL_CATEGORIES, canonical_category
 from cognav.scenes.scene import ObjectInstance, Scene
-from cognav.sim.geodesic import VIEW_POINT_RADIUS, GoalDistance, instance_view_points
+from cognav.sim.geodesic import (
+    VIEW_POINT_RADIUS,
+    GoalDistance,
+    geodesic_field,
+    instance_view_points,
+)
 
 #: Start headings are multiples of this angle (radians).
 YAW_STEP = math.radians(30.0)
+_OPENING = np.ones((3, 3), dtype=bool)
 #: At most this many view points per goal instance are written to an episode file.
 MAX_VIEW_POINTS = 50
 #: Extensions stripped from a file's scene id to get the scene name.
@@ -110,6 +117,9 @@ def sample_episodes(
 ) -> list[Episode]:
     """``n`` seeded episodes in ``scene``, deterministic for ``(scene, n, seed)``.
 
+    Starts must reach the goal through passages at least three cells wide (a morphological
+    opening of ``navigable``), so no episode hinges on a one-cell strand of the map.
+
     The categories are the goal categories (:data:`GOAL_CATEGORIES`, or ``categories``,
     in that order) that the scene holds and that have a start to go with them; episode
     ``i`` targets category ``i % k`` (round robin). A start is the centre of a navigable
@@ -140,6 +150,11 @@ def sample_episodes(
         goal = GoalDistance.build(scene, cat, radius)
         fld = goal.field
         ok = scene.navigable & np.isfinite(fld) & (fld >= min_geodesic) & (fld <= max_geodesic)
+        # Only starts that reach the goal through passages at least 3 cells wide: a
+        # one-cell-wide strand of navigable cells is a map artefact that an agent moving in
+        # 0.25 m steps on 30 degree headings cannot line up with.
+        wide = ndimage.binary_opening(scene.navigable, structure=_OPENING)
+        ok &= np.isfinite(geodesic_field(wide, goal.view_points & wide, scene.frame.resolution))
         cells = np.flatnonzero(ok)
         if len(cells):
             pools.append((goal, cells))
