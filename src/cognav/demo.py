@@ -15,6 +15,7 @@ from cognav.report.maps import save_frame, save_scene_map
 from cognav.scenes.procedural import generate_house
 from cognav.sim.env import Simulator
 from cognav.sim.episodes import sample_episodes, write_episodes
+from cognav.sim.render import Frame
 
 DEMO_HOUSE_SEED = 7
 
@@ -34,9 +35,9 @@ def run_demo(out: Path, agent: str = "oracle", episodes: int = 3, seed: int = 0)
     results = out / RESULTS_FILE
     results.unlink(missing_ok=True)
     for i, ep in enumerate(eps):
-        first: list[object] = []
+        first: list[Frame] = []
 
-        def grab(s: Simulator, first: list[object] = first) -> None:
+        def grab(s: Simulator, first: list[Frame] = first) -> None:
             if not first:
                 first.append(s.render_frame())
 
@@ -56,7 +57,7 @@ def run_demo(out: Path, agent: str = "oracle", episodes: int = 3, seed: int = 0)
         )
         start = first[0]
         end = sim.render_frame()
-        outputs[f"{tag}_start_frame"] = save_frame(start.rgb, start.depth, out / f"{tag}_start.png")  # type: ignore[attr-defined]
+        outputs[f"{tag}_start_frame"] = save_frame(start.rgb, start.depth, out / f"{tag}_start.png")
         outputs[f"{tag}_end_frame"] = save_frame(end.rgb, end.depth, out / f"{tag}_end.png")
     summary = summarize(records, agent)
     (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
