@@ -51,10 +51,14 @@ def main() -> None:
     scene = generate_house(3, n_rooms=10)
     cat = sorted(scene.categories() & {"chair", "bed", "sofa", "toilet", "plant", "tv_monitor"})[0]
     build = _median_ms(lambda: GoalDistance.build(scene, cat), 5)
-    print(f"geodesic field, 20 m x 20 m at 5 cm ({nav.shape[0]}x{nav.shape[1]} cells): "
-          f"{fmm:.1f} ms  (scipy EDT of the same grid: {edt:.1f} ms, ratio {fmm / edt:.1f}x)")
-    print(f"GoalDistance.build ({cat}, generated 10-room house, {scene.frame.shape[0]}x"
-          f"{scene.frame.shape[1]} cells, view points + field): {build:.1f} ms")
+    print(
+        f"geodesic field, 20 m x 20 m at 5 cm ({nav.shape[0]}x{nav.shape[1]} cells): "
+        f"{fmm:.1f} ms  (scipy EDT of the same grid: {edt:.1f} ms, ratio {fmm / edt:.1f}x)"
+    )
+    print(
+        f"GoalDistance.build ({cat}, generated 10-room house, {scene.frame.shape[0]}x"
+        f"{scene.frame.shape[1]} cells, view points + field): {build:.1f} ms"
+    )
 
 
 if __name__ == "__main__":

@@ -21,7 +21,9 @@ from cognav.sim.env import SimConfig, Simulator
 from cognav.sim.episodes import sample_episodes
 
 SMALL = SimConfig(camera=Camera(width=80, height=60))
-GIBSON = Path(__file__).resolve().parents[2] / "shared" / "data" / "gibson_semexp" / "train_info.pbz2"
+GIBSON = (
+    Path(__file__).resolve().parents[2] / "shared" / "data" / "gibson_semexp" / "train_info.pbz2"
+)
 
 
 def _oracle_scores(scenes: list[Scene], per_scene: int) -> tuple[list[bool], list[float]]:
@@ -57,7 +59,9 @@ def _write_semexp_house(path: Path) -> None:
     sem[2, 15:30, 20:50] = 1  # couch
     sem[1, 60:70, 130:140] = 1  # chair
     sem[4, 12:45, 110:145] = 1  # bed
-    data = {"TinyHouse": {0: {"floor_height": 0.0, "origin": np.array([-400, -200]), "sem_map": sem}}}
+    data = {
+        "TinyHouse": {0: {"floor_height": 0.0, "origin": np.array([-400, -200]), "sem_map": sem}}
+    }
     with bz2.open(path, "wb") as f:
         pickle.dump(data, f)
 

@@ -57,13 +57,17 @@ def _cmd_scene_show(args: argparse.Namespace) -> int:
         scene = chosen[0]
     else:
         if not 0 <= args.index < len(scenes):
-            raise CognavError(f"{args.spec}: --index {args.index} out of range 0..{len(scenes) - 1}")
+            raise CognavError(
+                f"{args.spec}: --index {args.index} out of range 0..{len(scenes) - 1}"
+            )
         scene = scenes[args.index]
     out = save_scene_map(scene, args.out)
     cats = sorted(scene.categories())
-    print(f"{scene.name}: {len(scene.instances)} objects ({', '.join(cats)}), "
-          f"{len(scene.rooms)} rooms, {scene.navigable.sum() * scene.frame.resolution ** 2:.1f} "
-          f"m² navigable -> {out}")
+    print(
+        f"{scene.name}: {len(scene.instances)} objects ({', '.join(cats)}), "
+        f"{len(scene.rooms)} rooms, {scene.navigable.sum() * scene.frame.resolution**2:.1f} "
+        f"m² navigable -> {out}"
+    )
     return 0
 
 
@@ -79,8 +83,9 @@ def _cmd_episodes_sample(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run(agent: str, scenes_spec: str, episodes_spec: str, out: Path, max_episodes: int | None,
-         seed: int) -> dict[str, object]:
+def _run(
+    agent: str, scenes_spec: str, episodes_spec: str, out: Path, max_episodes: int | None, seed: int
+) -> dict[str, object]:
     from cognav.agents.registry import AGENTS, agent_names, make_agent
     from cognav.eval.runner import match_episodes, run_agent
 
@@ -93,19 +98,25 @@ def _run(agent: str, scenes_spec: str, episodes_spec: str, out: Path, max_episod
 
     def progress(rec: EpisodeRecord) -> None:
         mark = "[green]✓[/]" if rec.success else "[red]✗[/]"
-        console.print(f"{mark} {rec.scene} {rec.episode_id} {rec.object_category}: "
-                      f"spl={rec.spl:.2f} steps={rec.steps} ({rec.wall_time_s:.1f}s)")
+        console.print(
+            f"{mark} {rec.scene} {rec.episode_id} {rec.object_category}: "
+            f"spl={rec.spl:.2f} steps={rec.steps} ({rec.wall_time_s:.1f}s)"
+        )
 
-    return run_agent(agent, pairs, out, lambda sim, s: make_agent(agent, sim, s), seed=seed,
-                     progress=progress)
+    return run_agent(
+        agent, pairs, out, lambda sim, s: make_agent(agent, sim, s), seed=seed, progress=progress
+    )
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    summary = _run(args.agent, args.scenes, args.episodes, Path(args.out), args.max_episodes,
-                   args.seed)
-    print(f"{summary['agent']}: {summary['episodes']} episodes, success {summary['success']:.3f}, "
-          f"SPL {summary['spl']:.3f} -> {Path(args.out) / 'results.jsonl'}, "
-          f"{Path(args.out) / 'summary.json'}")
+    summary = _run(
+        args.agent, args.scenes, args.episodes, Path(args.out), args.max_episodes, args.seed
+    )
+    print(
+        f"{summary['agent']}: {summary['episodes']} episodes, success {summary['success']:.3f}, "
+        f"SPL {summary['spl']:.3f} -> {Path(args.out) / 'results.jsonl'}, "
+        f"{Path(args.out) / 'summary.json'}"
+    )
     return 0
 
 
@@ -162,8 +173,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
     try:
         return int(args.func(args))
     except CognavError as e:

@@ -16,6 +16,8 @@ from cognav.sim.kinematics import step_forward
 
 #: A move must shorten the geodesic distance by at least this much (metres) to count.
 _MIN_PROGRESS = 0.01
+#: Moves looked ahead when no single step gets closer (narrow doorways).
+_MAX_DEPTH = 3
 
 
 class OracleAgent:
@@ -24,7 +26,7 @@ class OracleAgent:
     Each step it tries a forward step along every reachable heading (multiples of the turn
     angle from the current one) with the simulator's own no-sliding motion, and picks the
     heading whose step ends nearest the goal (geodesically); ties go to fewer turns. If no
-    single step makes progress (a doorway corner), it looks two steps ahead. It turns toward
+    single step makes progress (a doorway corner), it looks up to three steps ahead. It turns toward
     the chosen heading, or moves when already facing it, and stops inside the success radius.
     """
 
@@ -49,35 +51,38 @@ class OracleAgent:
         return Action.TURN_LEFT if turns > 0 else Action.TURN_RIGHT
 
     def _best_turns(self, pose: Pose, goal: GoalDistance, here: float) -> int | None:
-        """Signed number of turns (+ left) to the best heading, or None if none helps."""
-        cfg = self.sim.config
-        step = math.radians(cfg.turn_angle)
-        n = max(1, round(2 * math.pi / step))
-        half = n // 2
-        candidates = list(range(-half + 1, half + 1))
-        best: tuple[float, int, int] | None = None
-        for k in candidates:
-            d = self._after_step(pose.rotated(k * step), goal)
-            key = (d, abs(k), k)
-            if d < here - _MIN_PROGRESS and (best is None or key < best):
-                best = key
-        if best is not None:
-            return best[2]
-        for k in candidates:  # two-step lookahead
-            first = self._moved(pose.rotated(k * step))
-            for j in candidates:
-                d = self._after_step(first.rotated(j * step), goal)
-                key = (d, abs(k) + abs(j), k)
-                if d < here - _MIN_PROGRESS and (best is None or key < best):
-                    best = key
-        return None if best is None else best[2]
+        """Signed number of turns (+ left) toward the best heading, or None if none helps.
+
+        Searches sequences of (turn, forward) moves, one step deep first and up to
+        ``_MAX_DEPTH`` when no shorter sequence gets closer; the first turn of the best
+        sequence is returned.
+        """
+        step = math.radians(self.sim.config.turn_angle)
+        half = max(1, round(2 * math.pi / step)) // 2
+        turns = range(-half + 1, half + 1)
+        # Each node: (pose after its moves, first turn, total turns).
+        nodes: list[tuple[Pose, int, int]] = [(pose, 0, 0)]
+        for depth in range(_MAX_DEPTH):
+            grown: list[tuple[Pose, int, int]] = []
+            seen: set[tuple[int, int, int]] = set()
+            for p, first, total in nodes:
+                for k in turns:
+                    q = self._moved(p.rotated(k * step))
+                    key = (round(q.x * 100), round(q.y * 100), round(q.yaw * 100))
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    grown.append((q, k if depth == 0 else first, total + abs(k)))
+            best = min(
+                ((goal.distance(q.x, q.y), total, first) for q, first, total in grown),
+                default=None,
+            )
+            if best is not None and best[0] < here - _MIN_PROGRESS:
+                return best[2]
+            nodes = grown
+        return None
 
     def _moved(self, pose: Pose) -> Pose:
         scene = self.sim.scene
         moved, _ = step_forward(scene.navigable, scene.frame, pose, self.sim.config.forward_step)
         return moved
-
-    def _after_step(self, pose: Pose, goal: GoalDistance) -> float:
-        moved = self._moved(pose)
-        return goal.distance(moved.x, moved.y)
-

@@ -1,4 +1,4 @@
-"""Shared value types and frame conventions (see :mod:`cognav.core.types`, :mod:`cognav.core.frames`)."""
+"""Shared value types and frame conventions (:mod:`.types`, :mod:`.frames`)."""
 
 from cognav.core.errors import CognavError, InputFileError, SpecError, UnknownCategoryError
 from cognav.core.frames import (

@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.patches import Circle
 
 from cognav.core.types import ByteArray, FloatArray, Pose
 from cognav.scenes.categories import GOAL_CATEGORIES, category_colour
@@ -54,18 +55,40 @@ def save_scene_map(
         poly = np.vstack([room.polygon, room.polygon[:1]])
         ax.plot(poly[:, 0], poly[:, 1], color="#5577aa", lw=0.6, alpha=0.6)
         cx, cy = room.polygon.mean(axis=0)
-        ax.text(cx, cy, room.type.replace("_", " "), color="#334466", fontsize=8,
-                ha="center", va="center", alpha=0.7, style="italic")
+        ax.text(
+            cx,
+            cy,
+            room.type.replace("_", " "),
+            color="#334466",
+            fontsize=8,
+            ha="center",
+            va="center",
+            alpha=0.7,
+            style="italic",
+        )
     for inst in scene.instances:
         is_goal = inst.category in GOAL_CATEGORIES
         if label_goals_only and not is_goal:
             continue
-        ax.text(inst.center[0], inst.center[1], inst.category.replace("_", " "), fontsize=5.5,
-                ha="center", va="center", fontweight="bold" if is_goal else "normal")
+        ax.text(
+            inst.center[0],
+            inst.center[1],
+            inst.category.replace("_", " "),
+            fontsize=5.5,
+            ha="center",
+            va="center",
+            fontweight="bold" if is_goal else "normal",
+        )
         if goal_category is not None and inst.category == goal_category:
-            ax.add_patch(plt.Circle((inst.center[0], inst.center[1]),
-                                    0.5 * max(inst.size[0], inst.size[1]) + 0.15,
-                                    fill=False, color="red", lw=1.2))
+            ax.add_patch(
+                Circle(
+                    (inst.center[0], inst.center[1]),
+                    0.5 * max(inst.size[0], inst.size[1]) + 0.15,
+                    fill=False,
+                    color="red",
+                    lw=1.2,
+                )
+            )
     if path:
         xs = [p.x for p in path]
         ys = [p.y for p in path]
@@ -82,9 +105,7 @@ def save_scene_map(
     return out
 
 
-def save_frame(
-    rgb: ByteArray, depth: FloatArray, out: str | Path, max_depth: float = 5.0
-) -> Path:
+def save_frame(rgb: ByteArray, depth: FloatArray, out: str | Path, max_depth: float = 5.0) -> Path:
     """Write a PNG with the RGB frame and its depth (metres, colour-mapped) side by side."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -92,8 +113,9 @@ def save_frame(
     fig, axes = plt.subplots(1, 2, figsize=(2 * w / 100.0, h / 100.0 + 0.4))
     axes[0].imshow(rgb)
     axes[0].set_title("RGB", fontsize=9)
-    im = axes[1].imshow(np.where(depth > 0, depth, np.nan), cmap="viridis", vmin=0.0,
-                        vmax=max_depth)
+    im = axes[1].imshow(
+        np.where(depth > 0, depth, np.nan), cmap="viridis", vmin=0.0, vmax=max_depth
+    )
     axes[1].set_title("depth (m; blank = out of range)", fontsize=9)
     for ax in axes:
         ax.axis("off")

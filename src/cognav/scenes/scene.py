@@ -199,7 +199,7 @@ def polygon_mask(frame: GridFrame, polygon: npt.NDArray[np.float64]) -> BoolArra
 
     rows = (polygon[:, 1] - frame.y0) / frame.resolution - 0.5
     cols = (polygon[:, 0] - frame.x0) / frame.resolution - 0.5
-    rr, cc = draw_polygon(rows, cols, shape=frame.shape)
+    rr, cc = draw_polygon(rows, cols, shape=frame.shape)  # type: ignore[no-untyped-call]
     mask = np.zeros(frame.shape, dtype=np.bool_)
     mask[rr, cc] = True
     return mask
