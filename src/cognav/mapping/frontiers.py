@@ -1,0 +1,159 @@
+"""Frontiers: explored free cells that border unknown space, and their clusters.
+
+Plain functions over the occupancy layers (no state): :func:`frontier_cells` gives the
+frontier mask, :func:`cluster_frontiers` groups it into 8-connected clusters, drops the
+small ones and optionally splits long ones into pieces of bounded size.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+
+from cognav.core.frames import GridFrame
+from cognav.core.types import BoolArray
+
+__all__ = ["Frontier", "cluster_frontiers", "frontier_cells"]
+
+Bounds = tuple[int, int, int, int]
+
+
+@dataclass(frozen=True, eq=False)
+class Frontier:
+    """One frontier cluster.
+
+    ``id``: index in the list returned by :func:`cluster_frontiers` (0 = largest), valid
+    for that call only; ``cells`` (N, 2) int64 ``(row, col)`` map cells; ``centroid``
+    world ``(x, y)`` metres of the cells' mean; ``anchor_cell`` the cluster's cell nearest to
+    the centroid (on the frontier, unlike the centroid of a curved cluster) and ``anchor``
+    its world ``(x, y)``; ``size`` the number of cells.
+    """
+
+    id: int
+    cells: npt.NDArray[np.int64]
+    centroid: tuple[float, float]
+    anchor_cell: tuple[int, int]
+    anchor: tuple[float, float]
+    size: int
+
+    def length_m(self, resolution: float) -> float:
+        """Approximate frontier length in metres (cells times cell size)."""
+        return self.size * resolution
+
+
+def frontier_cells(
+    explored: BoolArray, obstacle: BoolArray, bounds: Bounds | None = None
+) -> BoolArray:
+    """(H, W) bool: explored, non-obstacle cells with at least one 4-neighbour unexplored.
+
+    Cells outside the grid do not count as unknown. ``bounds``
+    ``(row_start, row_stop, col_start, col_stop)`` restricts the work to a window (cells
+    outside it are False); pass a box that contains every explored cell, e.g.
+    ``OccupancyMap.crop_box(1)``, to get the full answer at a fraction of the cost.
+
+    Raises:
+        ValueError: if the two layers differ in shape.
+    """
+    if explored.shape != obstacle.shape or explored.ndim != 2:
+        raise ValueError(
+            f"explored {explored.shape} and obstacle {obstacle.shape} must be the same (H, W)"
+        )
+    h, w = explored.shape
+    r0, r1, c0, c1 = bounds if bounds is not None else (0, h, 0, w)
+    r0, r1, c0, c1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
+    out = np.zeros((h, w), dtype=np.bool_)
+    if r0 >= r1 or c0 >= c1:
+        return out
+    # One ring of context around the window, padded as "known" beyond the grid.
+    pr0, pr1, pc0, pc1 = max(r0 - 1, 0), min(r1 + 1, h), max(c0 - 1, 0), min(c1 + 1, w)
+    known = np.pad(
+        explored[pr0:pr1, pc0:pc1],
+        (
+            (1 if pr0 == r0 else 0, 1 if pr1 == r1 else 0),
+            (1 if pc0 == c0 else 0, 1 if pc1 == c1 else 0),
+        ),
+        constant_values=True,
+    )
+    unknown = ~known
+    near_unknown = unknown[:-2, 1:-1] | unknown[2:, 1:-1] | unknown[1:-1, :-2] | unknown[1:-1, 2:]
+    free = explored[r0:r1, c0:c1] & ~obstacle[r0:r1, c0:c1]
+    out[r0:r1, c0:c1] = free & near_unknown
+    return out
+
+
+def cluster_frontiers(
+    mask: BoolArray,
+    frame: GridFrame,
+    min_size_cells: int = 10,
+    max_size_cells: int | None = None,
+) -> list[Frontier]:
+    """Group a frontier mask into clusters, largest first.
+
+    ``mask`` (H, W) bool frontier cells in ``frame``. Clusters are 8-connected components;
+    those with fewer than ``min_size_cells`` cells (default 10: 0.5 m at 5 cm) are dropped.
+    With ``max_size_cells``, a cluster larger than that is split into
+    ``ceil(size / max_size_cells)`` compact pieces (k-means on the cell coordinates, seeded,
+    so the split is deterministic); pieces may then fall below ``min_size_cells`` only if the
+    cluster was barely above ``max_size_cells``, and they are kept.
+
+    Raises:
+        ValueError: for a mask that does not match the frame or a non-positive
+            ``max_size_cells``.
+    """
+    if mask.shape != frame.shape:
+        raise ValueError(f"frontier mask {mask.shape} does not match the frame {frame.shape}")
+    if max_size_cells is not None and max_size_cells < 1:
+        raise ValueError(f"max_size_cells must be >= 1, got {max_size_cells}")
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        return []
+    cols = np.flatnonzero(mask.any(axis=0))
+    r0, c0 = int(rows[0]), int(cols[0])
+    sub = mask[r0 : int(rows[-1]) + 1, c0 : int(cols[-1]) + 1]
+    labels, _ = ndimage.label(sub, structure=np.ones((3, 3), dtype=bool))
+    rr, cc = np.nonzero(labels)
+    lab = labels[rr, cc]
+    rr, cc = rr + r0, cc + c0
+    order = np.argsort(lab, kind="stable")
+    rr, cc, lab = rr[order], cc[order], lab[order]
+    splits = np.flatnonzero(np.diff(lab)) + 1
+    groups: list[npt.NDArray[np.int64]] = []
+    for r_seg, c_seg in zip(np.split(rr, splits), np.split(cc, splits), strict=True):
+        if r_seg.shape[0] < min_size_cells:
+            continue
+        cells = np.stack([r_seg, c_seg], axis=1).astype(np.int64)
+        if max_size_cells is not None and cells.shape[0] > max_size_cells:
+            groups.extend(_split(cells, math.ceil(cells.shape[0] / max_size_cells)))
+        else:
+            groups.append(cells)
+    groups.sort(key=lambda g: (-g.shape[0], int(g[:, 0].min()), int(g[:, 1].min())))
+    out: list[Frontier] = []
+    for k, cells in enumerate(groups):
+        mean = cells.mean(axis=0)
+        cx, cy = frame.to_world(float(mean[0]), float(mean[1]))
+        i = int(np.argmin(((cells - mean) ** 2).sum(axis=1)))
+        ar, ac = int(cells[i, 0]), int(cells[i, 1])
+        out.append(
+            Frontier(
+                id=k,
+                cells=cells,
+                centroid=(cx, cy),
+                anchor_cell=(ar, ac),
+                anchor=frame.to_world(ar, ac),
+                size=int(cells.shape[0]),
+            )
+        )
+    return out
+
+
+def _split(cells: npt.NDArray[np.int64], k: int) -> list[npt.NDArray[np.int64]]:
+    """Split (N, 2) cells into ``k`` compact groups by seeded k-means."""
+    from sklearn.cluster import KMeans
+
+    km = KMeans(n_clusters=k, n_init=1, random_state=0).fit(cells.astype(np.float64))
+    labels = np.asarray(km.labels_)
+    return [cells[labels == j] for j in range(k) if np.any(labels == j)]

@@ -1,0 +1,656 @@
+"""The agent's top-down occupancy map, built online from depth and pose.
+
+Layout: four M x M layers at ``resolution`` metres per cell (default 960 x 960 at 5 cm, 48 m
+square), in the agent map frame of the issue-3 contract: a :class:`GridFrame` centred on the
+episode's first pose (``x0 = start.x - M * res / 2``, same for y), rows along world y and
+columns along world x. The layers are separate arrays (each C-contiguous, so that crops and
+morphology stay cheap):
+
+* ``obstacle`` (M, M) bool: a depth point with height in the obstacle band
+  ``[obstacle_min_height, obstacle_max_height]`` fell in the cell;
+* ``explored`` (M, M) bool: the camera saw the cell (see below);
+* ``visited`` (M, M) bool: the agent's trajectory (cells its centre passed through);
+* ``instance_ids`` (M, M) int32: projected instances, 0 = none, ``k > 0`` = the cognitive
+  map's instance id ``k``; written only through :meth:`OccupancyMap.mark_instance`,
+  :meth:`OccupancyMap.clear_instance` and :meth:`OccupancyMap.set_instance_layer`.
+
+:meth:`OccupancyMap.layers` stacks them into the issue's M x M x 4 float32 array (channel 3
+holds the instance ids as floats, exact below 2**24).
+
+Height band. The agent is 0.88 m tall and steps over things lower than 5 cm (the embedded
+simulator's ``MAX_CLIMB``). Points between 0.10 m and 1.00 m are obstacles by default: 5 cm
+of margin above the climbable height, and 12 cm above the agent so that pictures, shelves
+above head height, door lintels and the upper parts of walls do not block (walls are tall, so
+their lower part is in the band anyway). Points below the band are floor.
+
+Explored area (what the camera actually saw), per frame:
+
+1. every back-projected point below the band's top marks its own cell explored;
+2. free rays: the horizontal footprint of a pixel's ray counts as seen free where the ray is
+   at most ``free_ray_height`` (default 0.5 m) above the floor and before it hits anything:
+   something standing there taller than that would have been hit. A camera 0.88 m up and
+   level cannot see the floor closer than about 1.4 m, and its lowest rays come down to
+   0.5 m only about 0.6 m ahead; a camera tilted down sees (and frees) the floor right in
+   front of the agent. Pixels are grouped into azimuth bins (one per sampled image column);
+   per bin, the union of its pixels' free segments is taken from the nearest start to the
+   farthest end, cut at the nearest obstacle point of the bin, then consecutive bins are
+   filled as a fan of sub-rays no farther apart than half a cell;
+3. the agent's own footprint (a disk of ``footprint_radius``) is explored, and obstacle
+   cells there are cleared (the agent stands on it).
+
+Missing depth (0.0: nothing in ``[min_depth, max_depth]``). A descending ray whose floor
+intersection lies within ``[min_depth, max_depth]`` cannot have seen nothing, so a 0 there
+means something closer than ``min_depth`` covers it: its bin gets no free space from
+missing readings. A ray whose floor intersection lies beyond ``max_depth`` read 0 because
+nothing was in range: if its bin is not blocked as above, the ray counts as free (below
+``free_ray_height``) out to its ``max_depth`` point. No free space extends beyond
+``max_free_range`` metres from the camera.
+
+Cost per :meth:`OccupancyMap.update`: a numba kernel over the ``stride``-sampled pixels and
+a fan fill over the bins; it touches only cells near the agent, never the whole map.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import functools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TypeVar, cast
+
+import cv2
+import numba
+import numpy as np
+import numpy.typing as npt
+
+from cognav.core.errors import CognavError
+from cognav.core.frames import GridFrame
+from cognav.core.types import BoolArray, ByteArray, Camera, FloatArray, IntArray, Observation, Pose
+
+__all__ = ["OccupancyConfig", "OccupancyMap", "dilate_cells"]
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+#: Colours of :meth:`OccupancyMap.visualize` (RGB).
+UNKNOWN_RGB: tuple[int, int, int] = (232, 232, 232)
+FREE_RGB: tuple[int, int, int] = (255, 255, 255)
+OBSTACLE_RGB: tuple[int, int, int] = (70, 70, 70)
+TRAJECTORY_RGB: tuple[int, int, int] = (220, 40, 40)
+
+
+def _jit(fn: _F) -> _F:
+    """``numba.njit(cache=True)`` keeping the function's type for mypy."""
+    return cast(_F, numba.njit(cache=True)(fn))
+
+
+@dataclass(frozen=True)
+class OccupancyConfig:
+    """Occupancy map settings; lengths in metres.
+
+    ``size``: cells per side (M); ``resolution``: cell size; ``obstacle_min_height`` /
+    ``obstacle_max_height``: the obstacle height band; ``free_ray_height``: a ray lower than
+    this frees the cells below it; ``max_free_range``: free space ends this far from the
+    camera; ``stride``: use every ``stride``-th pixel in both directions;
+    ``footprint_radius``: the agent's own disk, marked explored and obstacle-free;
+    ``obstacle_dilation``: radius by which :meth:`OccupancyMap.traversable` grows obstacles
+    (the agent radius).
+    """
+
+    size: int = 960
+    resolution: float = 0.05
+    obstacle_min_height: float = 0.10
+    obstacle_max_height: float = 1.00
+    free_ray_height: float = 0.50
+    max_free_range: float = 5.0
+    stride: int = 1
+    footprint_radius: float = 0.15
+    obstacle_dilation: float = 0.18
+
+    def __post_init__(self) -> None:
+        if self.size < 8:
+            raise CognavError(f"occupancy.size: must be >= 8 cells, got {self.size}")
+        if not self.resolution > 0:
+            raise CognavError(f"occupancy.resolution: must be > 0, got {self.resolution}")
+        if not 0 <= self.obstacle_min_height < self.obstacle_max_height:
+            raise CognavError(
+                "occupancy.obstacle_min_height/obstacle_max_height: need 0 <= min < max, got "
+                f"{self.obstacle_min_height}, {self.obstacle_max_height}"
+            )
+        if not self.free_ray_height >= 0:
+            raise CognavError(
+                f"occupancy.free_ray_height: must be >= 0, got {self.free_ray_height}"
+            )
+        if not self.max_free_range > 0:
+            raise CognavError(f"occupancy.max_free_range: must be > 0, got {self.max_free_range}")
+        if self.stride < 1:
+            raise CognavError(f"occupancy.stride: must be >= 1, got {self.stride}")
+        if not self.footprint_radius >= 0:
+            raise CognavError(
+                f"occupancy.footprint_radius: must be >= 0, got {self.footprint_radius}"
+            )
+        if not self.obstacle_dilation >= 0:
+            raise CognavError(
+                f"occupancy.obstacle_dilation: must be >= 0, got {self.obstacle_dilation}"
+            )
+
+
+def dilate_cells(mask: BoolArray, radius_cells: float) -> BoolArray:
+    """Grow a boolean grid by a disk of ``radius_cells`` (cells whose centre lies within that
+    distance of a set cell become set). Returns a new (H, W) bool array."""
+    r = int(math.floor(radius_cells))
+    if r <= 0 or not mask.any():
+        return mask.copy()
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    kernel = ((yy * yy + xx * xx) <= radius_cells * radius_cells + 1e-9).astype(np.uint8)
+    out = cv2.dilate(mask.astype(np.uint8), kernel)
+    return np.asarray(out > 0, dtype=np.bool_)
+
+
+@dataclass(frozen=True, eq=False)
+class _PixelTable:
+    """Sampled pixels of one camera, tilt and stride, with their ray geometry.
+
+    Per sampled pixel: ``index`` flat index ``v * W + u`` into the depth image; per unit of
+    z-depth, ``fwd`` / ``right`` the horizontal components along the heading and its right,
+    ``up`` the vertical component, ``horiz`` the horizontal length; ``bin`` its azimuth bin.
+    Per bin: ``bin_phi`` the azimuth relative to the heading (radians, CCW).
+    """
+
+    index: npt.NDArray[np.int64]
+    fwd: npt.NDArray[np.float64]
+    right: npt.NDArray[np.float64]
+    up: npt.NDArray[np.float64]
+    horiz: npt.NDArray[np.float64]
+    bin: npt.NDArray[np.int64]
+    bin_phi: npt.NDArray[np.float64]
+
+
+@functools.lru_cache(maxsize=32)
+def _pixel_table(camera: Camera, tilt: float, stride: int) -> _PixelTable:
+    us = np.arange(0, camera.width, stride, dtype=np.int64)
+    vs = np.arange(0, camera.height, stride, dtype=np.int64)
+    uu, vv = np.meshgrid(us, vs)
+    r = (uu.ravel() - camera.cx) / camera.fx
+    d = (vv.ravel() - camera.cy) / camera.fy
+    ct, st = math.cos(tilt), math.sin(tilt)
+    w = ct + d * st
+    up = st - d * ct
+    keep = w > 1e-6  # rays that point at or behind the vertical have no azimuth
+    index = (vv.ravel() * camera.width + uu.ravel())[keep]
+    r, w, up = r[keep], w[keep], up[keep]
+    alpha = r / w
+    n_bins = max(1, len(us))
+    if index.size:
+        amin, amax = float(alpha.min()), float(alpha.max())
+    else:
+        amin = amax = 0.0
+    span = amax - amin
+    if n_bins == 1 or span <= 1e-12:
+        bins = np.zeros(index.shape[0], dtype=np.int64)
+        bin_alpha = np.full(n_bins, amin)
+    else:
+        bins = np.rint((alpha - amin) / span * (n_bins - 1)).astype(np.int64)
+        bin_alpha = amin + np.arange(n_bins) * (span / (n_bins - 1))
+    table = _PixelTable(
+        index=np.ascontiguousarray(index),
+        fwd=np.ascontiguousarray(w),
+        right=np.ascontiguousarray(r),
+        up=np.ascontiguousarray(up),
+        horiz=np.ascontiguousarray(np.hypot(w, r)),
+        bin=np.ascontiguousarray(bins),
+        bin_phi=np.ascontiguousarray(-np.arctan(bin_alpha)),
+    )
+    for arr in (table.index, table.fwd, table.right, table.up, table.horiz, table.bin):
+        arr.flags.writeable = False
+    table.bin_phi.flags.writeable = False
+    return table
+
+
+@_jit
+def _mark(explored: npt.NDArray[np.bool_], r: int, c: int, bounds: npt.NDArray[np.int64]) -> None:
+    explored[r, c] = True
+    if r < bounds[0]:
+        bounds[0] = r
+    if r > bounds[1]:
+        bounds[1] = r
+    if c < bounds[2]:
+        bounds[2] = c
+    if c > bounds[3]:
+        bounds[3] = c
+
+
+@_jit
+def _march(
+    explored: npt.NDArray[np.bool_],
+    bounds: npt.NDArray[np.int64],
+    ox: float,
+    oy: float,
+    ang: float,
+    near: float,
+    far: float,
+    x0: float,
+    y0: float,
+    res: float,
+) -> None:
+    """Mark the cells along a horizontal ray from ``near`` to ``far`` metres explored."""
+    m_rows, m_cols = explored.shape
+    dx = math.cos(ang)
+    dy = math.sin(ang)
+    step = 0.5 * res
+    rho = near
+    while rho < far:
+        c = int(math.floor((ox + rho * dx - x0) / res))
+        r = int(math.floor((oy + rho * dy - y0) / res))
+        if 0 <= r < m_rows and 0 <= c < m_cols:
+            _mark(explored, r, c, bounds)
+        rho += step
+
+
+@_jit
+def _integrate(
+    depth: npt.NDArray[np.float32],
+    index: npt.NDArray[np.int64],
+    fwd: npt.NDArray[np.float64],
+    right: npt.NDArray[np.float64],
+    up: npt.NDArray[np.float64],
+    horiz: npt.NDArray[np.float64],
+    pix_bin: npt.NDArray[np.int64],
+    bin_phi: npt.NDArray[np.float64],
+    ox: float,
+    oy: float,
+    oz: float,
+    yaw: float,
+    x0: float,
+    y0: float,
+    res: float,
+    obs_lo: float,
+    obs_hi: float,
+    free_h: float,
+    min_depth: float,
+    max_depth: float,
+    max_free: float,
+    obstacle: npt.NDArray[np.bool_],
+    explored: npt.NDArray[np.bool_],
+    bounds: npt.NDArray[np.int64],
+) -> int:
+    """Integrate one depth frame; returns the number of new obstacle points in the map."""
+    m_rows, m_cols = obstacle.shape
+    n_bins = bin_phi.shape[0]
+    big = 1.0e30
+    near = np.full(n_bins, big)
+    far = np.zeros(n_bins)
+    obst = np.full(n_bins, big)
+    mr_near = np.full(n_bins, big)
+    mr_far = np.zeros(n_bins)
+    blocked = np.zeros(n_bins, dtype=np.bool_)
+    cy = math.cos(yaw)
+    sy = math.sin(yaw)
+    n_obstacle = 0
+    for k in range(index.shape[0]):
+        t = depth[index[k]]
+        b = pix_bin[k]
+        hl = horiz[k]
+        g = up[k] / hl  # height change per metre of horizontal travel
+        # Where (horizontal metres) the ray first is at most free_h above the floor.
+        if g < 0.0:
+            rho_a = (free_h - oz) / g if oz > free_h else 0.0
+        else:
+            rho_a = big if oz > free_h else 0.0
+        if t > 0.0 and t == t:
+            w = fwd[k]
+            rr = right[k]
+            px = ox + t * (w * cy + rr * sy)
+            py = oy + t * (w * sy - rr * cy)
+            pz = oz + t * up[k]
+            rho = t * hl
+            c = int(math.floor((px - x0) / res))
+            r = int(math.floor((py - y0) / res))
+            inside = 0 <= r < m_rows and 0 <= c < m_cols
+            if pz < obs_lo:
+                if inside:
+                    _mark(explored, r, c, bounds)
+            elif pz <= obs_hi:
+                if inside:
+                    _mark(explored, r, c, bounds)
+                    if not obstacle[r, c]:
+                        obstacle[r, c] = True
+                        n_obstacle += 1
+                if rho < obst[b]:
+                    obst[b] = rho
+            if rho_a < rho:
+                if rho_a < near[b]:
+                    near[b] = rho_a
+                if rho > far[b]:
+                    far[b] = rho
+        elif g < 0.0:
+            t_floor = (-oz / g) / hl
+            if min_depth <= t_floor <= max_depth:
+                blocked[b] = True  # something nearer than min_depth hides the floor
+            elif t_floor > max_depth:
+                rho_max = max_depth * hl
+                if rho_a < rho_max:
+                    if rho_a < mr_near[b]:
+                        mr_near[b] = rho_a
+                    if rho_max > mr_far[b]:
+                        mr_far[b] = rho_max
+    valid = np.zeros(n_bins, dtype=np.bool_)
+    for b in range(n_bins):
+        if not blocked[b]:
+            if mr_near[b] < near[b]:
+                near[b] = mr_near[b]
+            if mr_far[b] > far[b]:
+                far[b] = mr_far[b]
+        if obst[b] < far[b]:
+            far[b] = obst[b]
+        if max_free < far[b]:
+            far[b] = max_free
+        valid[b] = near[b] < far[b]
+    half = 0.5 * res
+    for b in range(n_bins):
+        if not valid[b]:
+            continue
+        if b + 1 < n_bins and valid[b + 1]:
+            dphi = bin_phi[b + 1] - bin_phi[b]
+            reach = max(far[b], far[b + 1])
+            n_sub = int(math.ceil(reach * abs(dphi) / half)) + 1
+            for j in range(n_sub):
+                f = j / n_sub
+                _march(
+                    explored,
+                    bounds,
+                    ox,
+                    oy,
+                    yaw + bin_phi[b] + f * dphi,
+                    near[b] + f * (near[b + 1] - near[b]),
+                    far[b] + f * (far[b + 1] - far[b]),
+                    x0,
+                    y0,
+                    res,
+                )
+        else:
+            _march(explored, bounds, ox, oy, yaw + bin_phi[b], near[b], far[b], x0, y0, res)
+    return n_obstacle
+
+
+def _instance_palette(max_id: int) -> ByteArray:
+    """(max_id + 1, 3) uint8 colours, one per instance id (id 0 unused)."""
+    pal = np.zeros((max_id + 1, 3), dtype=np.uint8)
+    for k in range(1, max_id + 1):
+        h = (k * 0.6180339887498949) % 1.0
+        rgb = colorsys.hsv_to_rgb(h, 0.65, 0.9)
+        pal[k] = [int(255 * ch) for ch in rgb]
+    return pal
+
+
+class OccupancyMap:
+    """Top-down occupancy, explored area, trajectory and instance layers (module docstring).
+
+    Usage: ``reset(start_pose)`` once per episode, then ``update(observation)`` every step.
+    The layers are public arrays; treat them as read-only outside this class.
+    """
+
+    def __init__(self, config: OccupancyConfig | None = None) -> None:
+        self.config = config or OccupancyConfig()
+        m = self.config.size
+        self.obstacle: BoolArray = np.zeros((m, m), dtype=np.bool_)
+        self.explored: BoolArray = np.zeros((m, m), dtype=np.bool_)
+        self.visited: BoolArray = np.zeros((m, m), dtype=np.bool_)
+        self.instance_ids: IntArray = np.zeros((m, m), dtype=np.int32)
+        self._frame: GridFrame | None = None
+        self._pose: Pose | None = None
+        self._bounds = np.array([m, -1, m, -1], dtype=np.int64)  # rmin, rmax, cmin, cmax
+        self.steps = 0
+
+    # ------------------------------------------------------------------ frame
+    @property
+    def frame(self) -> GridFrame:
+        """The map's grid frame (set by :meth:`reset`)."""
+        if self._frame is None:
+            raise RuntimeError("OccupancyMap: call reset(start_pose) first")
+        return self._frame
+
+    @property
+    def pose(self) -> Pose:
+        """The latest agent pose (world frame)."""
+        if self._pose is None:
+            raise RuntimeError("OccupancyMap: call reset(start_pose) first")
+        return self._pose
+
+    @property
+    def agent_cell(self) -> tuple[int, int]:
+        """``(row, col)`` of the agent's latest position."""
+        return self.frame.to_cell(self.pose.x, self.pose.y)
+
+    @property
+    def bounds(self) -> tuple[int, int, int, int] | None:
+        """``(row_min, row_max, col_min, col_max)`` inclusive of every cell ever written
+        (explored, obstacle, visited or instance); ``None`` before anything was written."""
+        r0, r1, c0, c1 = (int(v) for v in self._bounds)
+        if r1 < r0:
+            return None
+        return r0, r1, c0, c1
+
+    def crop_box(self, margin: int = 0) -> tuple[int, int, int, int]:
+        """``(row_start, row_stop, col_start, col_stop)`` slice bounds of :attr:`bounds`
+        grown by ``margin`` cells and clipped to the map (the whole map before any write)."""
+        m = self.config.size
+        b = self.bounds
+        if b is None:
+            return 0, m, 0, m
+        r0, r1, c0, c1 = b
+        return (
+            max(r0 - margin, 0),
+            min(r1 + margin + 1, m),
+            max(c0 - margin, 0),
+            min(c1 + margin + 1, m),
+        )
+
+    def _touch(self, r0: int, r1: int, c0: int, c1: int) -> None:
+        b = self._bounds
+        b[0] = min(int(b[0]), r0)
+        b[1] = max(int(b[1]), r1)
+        b[2] = min(int(b[2]), c0)
+        b[3] = max(int(b[3]), c1)
+
+    # --------------------------------------------------------------- episode
+    def reset(self, start_pose: Pose) -> None:
+        """Clear every layer and centre the map frame on ``start_pose``."""
+        cfg = self.config
+        m = cfg.size
+        half = m * cfg.resolution / 2.0
+        self._frame = GridFrame(
+            x0=start_pose.x - half, y0=start_pose.y - half, resolution=cfg.resolution, shape=(m, m)
+        )
+        self.obstacle.fill(False)
+        self.explored.fill(False)
+        self.visited.fill(False)
+        self.instance_ids.fill(0)
+        self._bounds[:] = (m, -1, m, -1)
+        self._pose = None
+        self.steps = 0
+
+    def update(self, observation: Observation) -> None:
+        """Integrate one observation (depth, pose, tilt, camera) into the layers.
+
+        Raises:
+            RuntimeError: before :meth:`reset`.
+            ValueError: if the depth image does not match the observation's camera.
+        """
+        frame = self.frame
+        cfg = self.config
+        cam = observation.camera
+        depth = observation.depth
+        if depth.shape != (cam.height, cam.width):
+            raise ValueError(
+                f"depth shape {depth.shape} does not match the camera ({cam.height}, {cam.width})"
+            )
+        pose = observation.pose
+        table = _pixel_table(cam, float(observation.tilt), cfg.stride)
+        flat = np.ascontiguousarray(depth, dtype=np.float32).ravel()
+        _integrate(
+            flat,
+            table.index,
+            table.fwd,
+            table.right,
+            table.up,
+            table.horiz,
+            table.bin,
+            table.bin_phi,
+            float(pose.x),
+            float(pose.y),
+            float(cam.height_m),
+            float(pose.yaw),
+            float(frame.x0),
+            float(frame.y0),
+            float(frame.resolution),
+            float(cfg.obstacle_min_height),
+            float(cfg.obstacle_max_height),
+            float(cfg.free_ray_height),
+            float(cam.min_depth),
+            float(cam.max_depth),
+            float(cfg.max_free_range),
+            self.obstacle,
+            self.explored,
+            self._bounds,
+        )
+        self._mark_agent(pose)
+        self.steps += 1
+
+    def _mark_agent(self, pose: Pose) -> None:
+        """Footprint disk explored and obstacle-free; trajectory segment since the last pose."""
+        frame = self.frame
+        m = self.config.size
+        res = frame.resolution
+        row, col = frame.to_cell(pose.x, pose.y)
+        rad = self.config.footprint_radius / res
+        ri = int(math.ceil(rad))
+        r0, r1 = max(row - ri, 0), min(row + ri + 1, m)
+        c0, c1 = max(col - ri, 0), min(col + ri + 1, m)
+        if r0 < r1 and c0 < c1:
+            rr, cc = np.mgrid[r0:r1, c0:c1]
+            xs, ys = frame.cells_to_world(rr, cc)
+            disk = (xs - pose.x) ** 2 + (ys - pose.y) ** 2 <= self.config.footprint_radius**2
+            if frame.inside(row, col):
+                disk[row - r0, col - c0] = True
+            self.explored[r0:r1, c0:c1] |= disk
+            self.obstacle[r0:r1, c0:c1] &= ~disk
+            self._touch(r0, r1 - 1, c0, c1 - 1)
+        prev = self._pose if self._pose is not None else pose
+        pr, pc = frame.to_cell(prev.x, prev.y)
+        n = max(abs(row - pr), abs(col - pc)) + 1
+        lr = np.rint(np.linspace(pr, row, n)).astype(np.int64)
+        lc = np.rint(np.linspace(pc, col, n)).astype(np.int64)
+        ok = (lr >= 0) & (lr < m) & (lc >= 0) & (lc < m)
+        if ok.any():
+            lr, lc = lr[ok], lc[ok]
+            self.visited[lr, lc] = True
+            self._touch(int(lr.min()), int(lr.max()), int(lc.min()), int(lc.max()))
+        self._pose = pose
+
+    # ------------------------------------------------------------- instances
+    def mark_instance(self, cells: npt.ArrayLike, instance_id: int) -> None:
+        """Write ``instance_id`` (> 0) into the instance layer at ``cells`` ((N, 2) int rows
+        and cols; cells outside the map are ignored). Later writes overwrite earlier ones.
+
+        Raises:
+            ValueError: for an id below 1 or cells that are not (N, 2).
+        """
+        if instance_id < 1:
+            raise ValueError(f"instance ids start at 1, got {instance_id}")
+        rc = np.asarray(cells, dtype=np.int64)
+        if rc.size == 0:
+            return
+        if rc.ndim != 2 or rc.shape[1] != 2:
+            raise ValueError(f"cells must be (N, 2) rows and cols, got shape {rc.shape}")
+        m = self.config.size
+        ok = (rc[:, 0] >= 0) & (rc[:, 0] < m) & (rc[:, 1] >= 0) & (rc[:, 1] < m)
+        rc = rc[ok]
+        if rc.shape[0] == 0:
+            return
+        self.instance_ids[rc[:, 0], rc[:, 1]] = instance_id
+        self._touch(
+            int(rc[:, 0].min()), int(rc[:, 0].max()), int(rc[:, 1].min()), int(rc[:, 1].max())
+        )
+
+    def clear_instance(self, instance_id: int) -> None:
+        """Remove ``instance_id`` from the instance layer (e.g. after a merge)."""
+        r0, r1, c0, c1 = self.crop_box()
+        sub = self.instance_ids[r0:r1, c0:c1]
+        sub[sub == instance_id] = 0
+
+    def set_instance_layer(self, ids: npt.ArrayLike) -> None:
+        """Replace the whole instance layer with ``ids`` (M, M) int (0 = none).
+
+        Raises:
+            ValueError: for another shape or negative ids.
+        """
+        arr = np.asarray(ids)
+        m = self.config.size
+        if arr.shape != (m, m):
+            raise ValueError(f"instance layer must be ({m}, {m}), got {arr.shape}")
+        if arr.size and int(arr.min()) < 0:
+            raise ValueError("instance ids must be >= 0")
+        self.instance_ids[...] = arr.astype(np.int32, copy=False)
+        rows = np.flatnonzero(self.instance_ids.any(axis=1))
+        cols = np.flatnonzero(self.instance_ids.any(axis=0))
+        if rows.size:
+            self._touch(int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1]))
+
+    # --------------------------------------------------------------- queries
+    def free(self) -> BoolArray:
+        """(M, M) bool: explored cells that are not obstacles."""
+        return np.asarray(self.explored & ~self.obstacle, dtype=np.bool_)
+
+    def traversable(self, dilation: float | None = None) -> BoolArray:
+        """(M, M) bool: explored cells farther than ``dilation`` metres (default
+        ``config.obstacle_dilation``, the agent radius) from every obstacle cell.
+
+        Computed on the written bounding box only (everything outside it is unexplored).
+        """
+        rad = (self.config.obstacle_dilation if dilation is None else dilation) / (
+            self.config.resolution
+        )
+        out = np.zeros_like(self.explored)
+        ri = int(math.ceil(rad)) + 1
+        r0, r1, c0, c1 = self.crop_box(ri)
+        grown = dilate_cells(self.obstacle[r0:r1, c0:c1], rad)
+        out[r0:r1, c0:c1] = self.explored[r0:r1, c0:c1] & ~grown
+        return out
+
+    def layers(self) -> FloatArray:
+        """The issue's (M, M, 4) float32 stack: obstacle, explored, visited (0/1) and the
+        instance ids (0 = none) as floats."""
+        m = self.config.size
+        out = np.empty((m, m, 4), dtype=np.float32)
+        out[..., 0] = self.obstacle
+        out[..., 1] = self.explored
+        out[..., 2] = self.visited
+        out[..., 3] = self.instance_ids
+        return out
+
+    def visualize(self, box: tuple[int, int, int, int] | None = None) -> ByteArray:
+        """A top-down RGB image (rows, cols, 3) uint8 of the map or of ``box``
+        (``(row_start, row_stop, col_start, col_stop)``, e.g. :meth:`crop_box`).
+
+        Image rows are map rows (world y grows downwards in the array); show it with
+        ``origin="lower"`` or flip it vertically for a y-up picture. Unknown cells light
+        grey, explored free cells white, obstacles dark grey, instances one colour per id,
+        the trajectory red.
+        """
+        m = self.config.size
+        r0, r1, c0, c1 = box if box is not None else (0, m, 0, m)
+        explored = self.explored[r0:r1, c0:c1]
+        obstacle = self.obstacle[r0:r1, c0:c1]
+        visited = self.visited[r0:r1, c0:c1]
+        ids = self.instance_ids[r0:r1, c0:c1]
+        img = np.empty(explored.shape + (3,), dtype=np.uint8)
+        img[...] = UNKNOWN_RGB
+        img[explored] = FREE_RGB
+        img[obstacle] = OBSTACLE_RGB
+        has = ids > 0
+        if has.any():
+            pal = _instance_palette(int(ids.max()))
+            img[has] = pal[ids[has]]
+        img[visited] = TRAJECTORY_RGB
+        return img

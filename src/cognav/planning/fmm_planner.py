@@ -1,0 +1,613 @@
+"""Fast Marching planner: geodesic distance field to a goal, turned into discrete actions.
+
+Each :meth:`FMMPlanner.plan` call takes the agent's current map layers (plain arrays), its
+pose and a goal (a world point or a boolean goal region) and returns one of the discrete
+actions (``move_forward``, ``turn_left``, ``turn_right`` or ``stop``):
+
+1. **Traversability.** Obstacles (the map's, plus the planner's own collision marks) are
+   grown by the agent radius plus a safety margin (0.18 + 0.05 m, between 4 and 5 cells at
+   5 cm). Unknown cells are traversable
+   (optimistic planning, as in SemExp): the map fills in as the agent moves and the field is
+   recomputed every call, so a path through unknown space is revised once a wall shows up
+   there. ``unknown_traversable=False`` restricts paths to explored cells. The 3 x 3 cells
+   around the agent are always traversable (it stands there).
+2. **Stop region.** The goal cells grown by ``goal_radius`` (point goals: the disk of that
+   radius), minus blocked cells. When nothing of that is traversable (a goal inside a large
+   obstacle), the traversable cells nearest to the goal, within ``goal_radius`` of the
+   nearest one, are the stop region, provided that nearest one is within
+   ``max_goal_offset`` (1.5 m) of the goal; otherwise the goal is unreachable.
+3. **Field.** scikit-fmm's distance from the stop region over the traversable cells, on a
+   window covering the agent, the goal and ``crop_margin`` metres around them, marched first
+   only within a narrow band (twice the straight-line agent-goal distance plus 1 m). If the
+   agent cannot reach the region in the window, the window grows to everything mapped
+   (``unknown`` beyond it is open space anyway); if it still cannot, the obstacles are grown
+   by only half the radius ("squeeze" through a gap narrowed by map noise); then collision
+   marks within ``forget_radius`` of the agent are forgotten (they may wall it in) and both
+   are tried again. If that fails too, the goal is flagged unreachable.
+4. **Action.** ``stop`` once the agent's cell is in the stop region or next to it, or
+   within one step of it where no straight step in any heading gets closer (a stop region
+   squeezed against an obstacle cannot always be entered in 0.25 m steps). Otherwise the field is
+   descended from the agent's cell for ``lookahead`` metres to a sub-goal. The agent moves
+   forward when the straight 0.25 m step is traversable and the sub-goal lies within half a
+   turn (15 degrees) of its heading, or within 1.5 turns if the step still brings it at least
+   half a step closer along the field; otherwise it turns (30 degrees per action) towards
+   the sub-goal. When the sub-goal lies ahead but the step is blocked, it turns to the side
+   whose step makes more progress (after four alternating turns it tries the step anyway).
+5. **Collisions and getting stuck.** After a ``move_forward`` that collided, the cells just
+   ahead of the agent are marked blocked in a planner-local collision map (a patch that
+   widens with consecutive collisions), so the next field routes around. After 3
+   consecutive collisions, or no progress over ``stuck_window`` calls of which at least half
+   moved forward, the planner runs a recovery manoeuvre: turn ``recovery_turns`` times (90
+   degrees by default) towards the freer side, then two steps forward; each further recovery
+   in the episode turns more and alternates the side.
+
+The planner holds only that per-episode recovery state; call :meth:`FMMPlanner.reset` at the
+start of each episode.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+import skfmm
+from scipy import ndimage
+
+from cognav.core.errors import CognavError
+from cognav.core.frames import GridFrame
+from cognav.core.types import Action, BoolArray, Pose, wrap_angle
+
+__all__ = ["FMMPlanner", "PlanResult", "PlannerConfig"]
+
+Goal = tuple[float, float] | BoolArray
+Window = tuple[int, int, int, int]
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Planner settings; lengths in metres, angles in degrees.
+
+    ``agent_radius``: obstacle growth; ``forward_step`` / ``turn_angle``: the simulator's
+    action sizes; ``goal_radius``: stop within this distance of the goal; ``crop_margin``:
+    margin of the planning window around agent and goal; ``lookahead``: distance of the
+    sub-goal along the descent path; ``unknown_traversable``: plan through unknown cells;
+    ``stuck_window`` / ``stuck_distance``: no progress (moved less than that over that many
+    calls) triggers recovery; ``max_consecutive_collisions``: so do that many collisions in a
+    row; ``collision_depth``: length (along the heading) of a collision patch, which starts
+    at ``agent_radius`` ahead of the agent with half-width ``collision_half_width`` (plus
+    that much per further consecutive collision, up to 3 times); ``recovery_turns``: turns of
+    the first recovery manoeuvre; ``max_goal_offset``: how far from a blocked goal the
+    nearest traversable cells may lie to serve as its stop region; ``safety_margin``: extra
+    obstacle growth beyond the agent radius (keeps paths off walls); ``forget_radius``: when
+    no path exists, collision marks this close to the agent are dropped and planning retried.
+    """
+
+    agent_radius: float = 0.18
+    forward_step: float = 0.25
+    turn_angle: float = 30.0
+    goal_radius: float = 0.25
+    crop_margin: float = 3.0
+    lookahead: float = 0.5
+    unknown_traversable: bool = True
+    stuck_window: int = 8
+    stuck_distance: float = 0.1
+    max_consecutive_collisions: int = 3
+    collision_depth: float = 0.1
+    collision_half_width: float = 0.1
+    recovery_turns: int = 3
+    max_goal_offset: float = 1.5
+    safety_margin: float = 0.05
+    forget_radius: float = 1.0
+
+    def __post_init__(self) -> None:
+        positive = {
+            "forward_step": self.forward_step,
+            "turn_angle": self.turn_angle,
+            "goal_radius": self.goal_radius,
+            "lookahead": self.lookahead,
+            "stuck_distance": self.stuck_distance,
+            "collision_depth": self.collision_depth,
+            "collision_half_width": self.collision_half_width,
+            "max_goal_offset": self.max_goal_offset,
+        }
+        for name, value in positive.items():
+            if not value > 0:
+                raise CognavError(f"planner.{name}: must be > 0, got {value}")
+        non_negative = {
+            "agent_radius": self.agent_radius,
+            "crop_margin": self.crop_margin,
+            "safety_margin": self.safety_margin,
+            "forget_radius": self.forget_radius,
+        }
+        for name, value in non_negative.items():
+            if not value >= 0:
+                raise CognavError(f"planner.{name}: must be >= 0, got {value}")
+        if self.turn_angle >= 180:
+            raise CognavError(f"planner.turn_angle: must be < 180, got {self.turn_angle}")
+        for name, n in (
+            ("stuck_window", self.stuck_window),
+            ("max_consecutive_collisions", self.max_consecutive_collisions),
+            ("recovery_turns", self.recovery_turns),
+        ):
+            if n < 1:
+                raise CognavError(f"planner.{name}: must be >= 1, got {n}")
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """One planning step.
+
+    ``action``: what to do now; ``reached``: the agent has arrived (``action`` is ``stop``):
+    it is in the stop region or within one cell of it, or within one forward step of it with
+    no straight step in any heading bringing it closer; ``distance_m``: geodesic distance
+    (metres) from the agent to the stop region (0 inside it), ``inf`` when unreachable;
+    ``unreachable``: no path exists even when squeezing (``action`` is then ``turn_left``, to
+    look around; choose another goal); ``subgoal``: world ``(x, y)`` the agent is steering
+    to, if any; ``recovering``: the action comes from a collision/stuck recovery manoeuvre.
+    """
+
+    action: Action
+    reached: bool
+    distance_m: float
+    unreachable: bool
+    subgoal: tuple[float, float] | None = None
+    recovering: bool = False
+
+
+def _disk(radius_cells: float) -> npt.NDArray[np.uint8]:
+    r = int(math.floor(radius_cells))
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    disk = (yy * yy + xx * xx) <= radius_cells * radius_cells + 1e-9
+    return np.asarray(disk, dtype=np.uint8)
+
+
+def _dilate(mask: BoolArray, radius_cells: float) -> BoolArray:
+    if radius_cells < 1.0 or not mask.any():
+        return mask.copy()
+    out = cv2.dilate(mask.astype(np.uint8), _disk(radius_cells))
+    return np.asarray(out > 0, dtype=np.bool_)
+
+
+@dataclass(frozen=True, eq=False)
+class _Field:
+    """A distance field on a window: ``dist`` (h, w) float64 cells (inf where unreachable),
+    ``blocked`` (h, w) bool, ``stop`` (h, w) bool stop region, ``window`` its placement."""
+
+    dist: npt.NDArray[np.float64]
+    blocked: BoolArray
+    stop: BoolArray
+    window: Window
+
+
+_NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+
+
+class FMMPlanner:
+    """Fast Marching planner to discrete actions (see the module docstring)."""
+
+    def __init__(self, config: PlannerConfig | None = None) -> None:
+        self.config = config or PlannerConfig()
+        self._collision: BoolArray | None = None
+        self._frame: GridFrame | None = None
+        self._last_action: Action | None = None
+        self._consecutive = 0
+        self._recovery: deque[Action] = deque()
+        self._recoveries = 0
+        self._history: deque[tuple[float, float, bool]] = deque()
+        self._actions: deque[Action] = deque(maxlen=4)
+
+    def reset(self) -> None:
+        """Forget the collision map and the recovery state (call at each episode start)."""
+        self._collision = None
+        self._frame = None
+        self._last_action = None
+        self._consecutive = 0
+        self._recovery.clear()
+        self._recoveries = 0
+        self._history.clear()
+        self._actions.clear()
+
+    @property
+    def collision_map(self) -> BoolArray | None:
+        """(M, M) bool cells the planner marked blocked after collisions (None before the
+        first :meth:`plan`)."""
+        return self._collision
+
+    # ------------------------------------------------------------------ plan
+    def plan(
+        self,
+        obstacle: BoolArray,
+        explored: BoolArray,
+        pose: Pose,
+        goal: Goal,
+        frame: GridFrame,
+        collided: bool = False,
+    ) -> PlanResult:
+        """The next action towards ``goal``.
+
+        Args:
+            obstacle: (M, M) bool obstacle cells of the agent's map.
+            explored: (M, M) bool explored cells (used only with
+                ``unknown_traversable=False``).
+            pose: the agent's world pose.
+            goal: a world ``(x, y)`` point in metres, or an (M, M) bool goal region.
+            frame: the map's grid frame.
+            collided: the last observation's collision flag.
+
+        Raises:
+            ValueError: for layers or a goal mask that do not match ``frame``, an empty goal
+                mask, or a goal point or agent outside the map.
+        """
+        shape = frame.shape
+        if obstacle.shape != shape or explored.shape != shape:
+            raise ValueError(
+                f"obstacle {obstacle.shape} / explored {explored.shape} must match the frame "
+                f"{shape}"
+            )
+        agent = frame.to_cell(pose.x, pose.y)
+        if not frame.inside(*agent):
+            raise ValueError(f"agent at ({pose.x:.2f}, {pose.y:.2f}) is outside the map")
+        if self._collision is None or self._frame != frame:
+            self._collision = np.zeros(shape, dtype=np.bool_)
+            self._frame = frame
+        goal_mask, goal_box = self._goal_region(goal, frame)
+        self._observe(pose, collided, frame)
+
+        fld = self._field(obstacle, explored, agent, goal_mask, goal_box, frame)
+        res = frame.resolution
+        if fld is None:
+            return self._emit(
+                PlanResult(Action.TURN_LEFT, reached=False, distance_m=math.inf, unreachable=True)
+            )
+        ar, ac = agent[0] - fld.window[0], agent[1] - fld.window[2]
+        d_agent = float(fld.dist[ar, ac])
+        if self._arrived(fld, (ar, ac), pose, frame):
+            self._recovery.clear()
+            return self._emit(
+                PlanResult(Action.STOP, reached=True, distance_m=d_agent * res, unreachable=False)
+            )
+        sub = self._subgoal(fld, (ar, ac))
+        sx, sy = frame.to_world(sub[0] + fld.window[0], sub[1] + fld.window[2])
+        err = (
+            wrap_angle(math.atan2(sy - pose.y, sx - pose.x) - pose.yaw) if sub != (ar, ac) else 0.0
+        )
+        if self._recovery:
+            action = self._recovery.popleft()
+            return self._emit(
+                PlanResult(
+                    action,
+                    reached=False,
+                    distance_m=d_agent * res,
+                    unreachable=False,
+                    subgoal=(sx, sy),
+                    recovering=True,
+                )
+            )
+        if self._needs_recovery():
+            self._start_recovery(err, fld, (ar, ac), pose, frame)
+            action = self._recovery.popleft()
+            return self._emit(
+                PlanResult(
+                    action,
+                    reached=False,
+                    distance_m=d_agent * res,
+                    unreachable=False,
+                    subgoal=(sx, sy),
+                    recovering=True,
+                )
+            )
+        turn = math.radians(self.config.turn_angle)
+        half_turn = turn / 2.0 + 1e-6
+        ahead = self._step_cost(fld, pose, pose.yaw, frame)
+        progress = ahead <= d_agent - 0.5 * self.config.forward_step / res
+        if ahead < math.inf and (abs(err) <= half_turn or (abs(err) <= 1.5 * turn and progress)):
+            action = Action.MOVE_FORWARD
+        elif abs(err) <= half_turn:
+            # The path leads ahead but the straight step is blocked: turn to the heading
+            # whose step makes more progress (or, when turning back and forth, just try).
+            left = self._step_cost(fld, pose, pose.yaw + turn, frame)
+            right = self._step_cost(fld, pose, pose.yaw - turn, frame)
+            if self._oscillating():
+                action = Action.MOVE_FORWARD
+            elif left != right:
+                action = Action.TURN_LEFT if left < right else Action.TURN_RIGHT
+            else:
+                action = Action.TURN_LEFT if err >= 0 else Action.TURN_RIGHT
+        else:
+            action = Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT
+        return self._emit(
+            PlanResult(
+                action, reached=False, distance_m=d_agent * res, unreachable=False, subgoal=(sx, sy)
+            )
+        )
+
+    def _emit(self, result: PlanResult) -> PlanResult:
+        self._last_action = result.action
+        self._actions.append(result.action)
+        return result
+
+    # ------------------------------------------------------------ goal region
+    def _goal_region(self, goal: Goal, frame: GridFrame) -> tuple[BoolArray, Window]:
+        """The goal as an (M, M) mask and its bounding window (row/col slice bounds)."""
+        if isinstance(goal, np.ndarray):
+            if goal.shape != frame.shape:
+                raise ValueError(f"goal mask {goal.shape} does not match the frame {frame.shape}")
+            mask = np.asarray(goal, dtype=np.bool_)
+            rows = np.flatnonzero(mask.any(axis=1))
+            if rows.size == 0:
+                raise ValueError("goal mask is empty")
+            cols = np.flatnonzero(mask.any(axis=0))
+            return mask, (int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1)
+        gx, gy = float(goal[0]), float(goal[1])
+        r, c = frame.to_cell(gx, gy)
+        if not frame.inside(r, c):
+            raise ValueError(f"goal ({gx:.2f}, {gy:.2f}) is outside the map")
+        mask = np.zeros(frame.shape, dtype=np.bool_)
+        mask[r, c] = True
+        return mask, (r, r + 1, c, c + 1)
+
+    # ------------------------------------------------------------------ field
+    def _field(
+        self,
+        obstacle: BoolArray,
+        explored: BoolArray,
+        agent: tuple[int, int],
+        goal: BoolArray,
+        goal_box: Window,
+        frame: GridFrame,
+    ) -> _Field | None:
+        cfg = self.config
+        res = frame.resolution
+        h, w = frame.shape
+        rad = (cfg.agent_radius + cfg.safety_margin) / res
+        margin = int(math.ceil(cfg.crop_margin / res)) + int(math.ceil(cfg.goal_radius / res))
+        ar, ac = agent
+        r0 = min(ar, goal_box[0]) - margin
+        r1 = max(ar + 1, goal_box[1]) + margin
+        c0 = min(ac, goal_box[2]) - margin
+        c1 = max(ac + 1, goal_box[3]) + margin
+        crop = (max(r0, 0), min(r1, h), max(c0, 0), min(c1, w))
+        fld = self._solve(obstacle, explored, agent, goal, crop, rad, frame)
+        if fld is not None and np.isfinite(fld.dist[ar - crop[0], ac - crop[2]]):
+            return fld
+        # Grow the window to everything mapped (beyond it lies unknown, open space).
+        known = obstacle | explored | self._collision_map()
+        rows = np.flatnonzero(known.any(axis=1))
+        cols = np.flatnonzero(known.any(axis=0))
+        if rows.size:
+            r0, r1 = min(r0, int(rows[0]) - margin), max(r1, int(rows[-1]) + 1 + margin)
+            c0, c1 = min(c0, int(cols[0]) - margin), max(c1, int(cols[-1]) + 1 + margin)
+        wide = (max(r0, 0), min(r1, h), max(c0, 0), min(c1, w))
+        squeeze = cfg.agent_radius / 2.0 / res
+        attempts = [(wide, rad), (wide, squeeze)]
+        if wide == crop:
+            attempts = attempts[1:]
+        for window, radius in attempts:
+            fld = self._solve(obstacle, explored, agent, goal, window, radius, frame)
+            if fld is not None and np.isfinite(fld.dist[ar - window[0], ac - window[2]]):
+                return fld
+        # Collision marks can wall the agent in: forget those near it and try once more.
+        if self._forget_collisions(agent, frame):
+            for window, radius in ((wide, rad), (wide, squeeze)):
+                fld = self._solve(obstacle, explored, agent, goal, window, radius, frame)
+                if fld is not None and np.isfinite(fld.dist[ar - window[0], ac - window[2]]):
+                    return fld
+        return None
+
+    def _forget_collisions(self, agent: tuple[int, int], frame: GridFrame) -> bool:
+        """Clear collision marks within ``forget_radius`` of the agent; whether any were."""
+        cmap = self._collision_map()
+        k = int(math.ceil(self.config.forget_radius / frame.resolution))
+        ar, ac = agent
+        r0, r1 = max(ar - k, 0), min(ar + k + 1, cmap.shape[0])
+        c0, c1 = max(ac - k, 0), min(ac + k + 1, cmap.shape[1])
+        sub = cmap[r0:r1, c0:c1]
+        if not sub.any():
+            return False
+        sub[...] = False
+        return True
+
+    def _collision_map(self) -> BoolArray:
+        assert self._collision is not None
+        return self._collision
+
+    def _solve(
+        self,
+        obstacle: BoolArray,
+        explored: BoolArray,
+        agent: tuple[int, int],
+        goal: BoolArray,
+        window: Window,
+        radius_cells: float,
+        frame: GridFrame,
+    ) -> _Field | None:
+        cfg = self.config
+        r0, r1, c0, c1 = window
+        blocked = _dilate(
+            obstacle[r0:r1, c0:c1] | self._collision_map()[r0:r1, c0:c1], radius_cells
+        )
+        if not cfg.unknown_traversable:
+            blocked |= ~explored[r0:r1, c0:c1]
+        ar, ac = agent[0] - r0, agent[1] - c0
+        blocked[max(ar - 1, 0) : ar + 2, max(ac - 1, 0) : ac + 2] = False
+        g = goal[r0:r1, c0:c1]
+        grown = _dilate(g, cfg.goal_radius / frame.resolution)
+        stop = grown & ~blocked
+        if not stop.any():
+            free = ~blocked
+            if not free.any():
+                return None
+            if g.any():
+                edt = ndimage.distance_transform_edt(~g)
+            else:
+                return None
+            dmin = float(edt[free].min())
+            if dmin * frame.resolution > cfg.max_goal_offset:
+                return None
+            stop = free & (edt <= dmin + cfg.goal_radius / frame.resolution)
+        phi = np.ma.MaskedArray(np.ones(blocked.shape, dtype=np.float64), mask=blocked)
+        phi[stop] = 0.0
+        # March only as far as the agent is likely to be (twice the straight-line distance
+        # plus 1 m); march everything if the agent lies beyond that band.
+        sr, sc = np.nonzero(stop)
+        straight = float(np.sqrt(((sr - ar) ** 2 + (sc - ac) ** 2).min()))
+        band = 2.0 * straight + 1.0 / frame.resolution
+        filled = self._march(phi, band)
+        if not np.isfinite(filled[ar, ac]):
+            filled = self._march(phi, None)
+        filled[stop] = 0.0
+        return _Field(dist=filled, blocked=blocked, stop=stop, window=window)
+
+    @staticmethod
+    def _march(phi: np.ma.MaskedArray[Any, Any], band: float | None) -> npt.NDArray[np.float64]:
+        """scikit-fmm distance (cells) from the zero cells of ``phi``; ``inf`` where
+        unreached (masked, disconnected or beyond the narrow ``band``)."""
+        if band is None or band >= max(phi.shape) * 1.5:
+            dist = skfmm.distance(phi, dx=1.0)
+        else:
+            dist = skfmm.distance(phi, dx=1.0, narrow=band)
+        return np.asarray(np.ma.filled(np.ma.asarray(dist, dtype=np.float64), np.inf))
+
+    # ---------------------------------------------------------------- steering
+    def _subgoal(self, fld: _Field, start: tuple[int, int]) -> tuple[int, int]:
+        """Descend the field from ``start`` for ``lookahead`` metres (window cells)."""
+        frame = self._frame
+        assert frame is not None
+        d = fld.dist
+        h, w = d.shape
+        r, c = start
+        travelled = 0.0
+        limit = self.config.lookahead / frame.resolution
+        while travelled < limit and not fld.stop[r, c]:
+            best = d[r, c]
+            nxt: tuple[int, int] | None = None
+            for dr, dc in _NEIGHBOURS:
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < h and 0 <= cc < w and d[rr, cc] < best:
+                    best = d[rr, cc]
+                    nxt = (rr, cc)
+            if nxt is None:
+                break
+            travelled += math.hypot(nxt[0] - r, nxt[1] - c)
+            r, c = nxt
+        return r, c
+
+    def _step_cost(self, fld: _Field, pose: Pose, yaw: float, frame: GridFrame) -> float:
+        """Field value (cells) where a forward step along ``yaw`` ends; ``inf`` if the
+        straight step leaves the window or crosses a blocked cell."""
+        res = frame.resolution
+        n = max(1, int(math.ceil(self.config.forward_step / (0.5 * res))))
+        ca, sa = math.cos(yaw), math.sin(yaw)
+        r0, _, c0, _ = fld.window
+        h, w = fld.blocked.shape
+        r = c = 0
+        for i in range(1, n + 1):
+            dd = self.config.forward_step * i / n
+            r, c = frame.to_cell(pose.x + dd * ca, pose.y + dd * sa)
+            r, c = r - r0, c - c0
+            if not (0 <= r < h and 0 <= c < w) or fld.blocked[r, c]:
+                return math.inf
+        return float(fld.dist[r, c])
+
+    def _arrived(self, fld: _Field, agent: tuple[int, int], pose: Pose, frame: GridFrame) -> bool:
+        """In the stop region, next to it (within one cell), or within one step of it with
+        no single straight step in any heading that gets closer."""
+        d = float(fld.dist[agent])
+        if fld.stop[agent] or d <= 1.0:
+            return True
+        if d * frame.resolution > self.config.forward_step:
+            return False
+        n = max(1, int(round(360.0 / self.config.turn_angle)))
+        turn = math.radians(self.config.turn_angle)
+        return all(self._step_cost(fld, pose, pose.yaw + k * turn, frame) >= d for k in range(n))
+
+    def _oscillating(self) -> bool:
+        """Whether the last four actions alternated left and right turns."""
+        last = list(self._actions)
+        if len(last) < 4:
+            return False
+        turns = (Action.TURN_LEFT, Action.TURN_RIGHT)
+        return all(a in turns for a in last) and all(
+            last[i] is not last[i + 1] for i in range(len(last) - 1)
+        )
+
+    # ------------------------------------------------------ collisions, stuck
+    def _observe(self, pose: Pose, collided: bool, frame: GridFrame) -> None:
+        """Book-keeping of the previous action's outcome."""
+        forward = self._last_action is Action.MOVE_FORWARD
+        if forward and collided:
+            self._consecutive += 1
+            self._mark_collision(pose, frame)
+            if self._recovery:  # a recovery step ran into something: start over
+                self._recovery.clear()
+        elif forward:
+            self._consecutive = 0
+        if self._last_action is not None:
+            self._history.append((pose.x, pose.y, forward))
+        while len(self._history) > self.config.stuck_window:
+            self._history.popleft()
+
+    def _mark_collision(self, pose: Pose, frame: GridFrame) -> None:
+        cfg = self.config
+        assert self._collision is not None
+        grow = min(self._consecutive, 4)
+        half_w = cfg.collision_half_width * grow
+        ca, sa = math.cos(pose.yaw), math.sin(pose.yaw)
+        res = frame.resolution
+        n_a = max(2, int(math.ceil(cfg.collision_depth / (0.5 * res))) + 1)
+        n_b = max(2, int(math.ceil(2 * half_w / (0.5 * res))) + 1)
+        for a in np.linspace(cfg.agent_radius, cfg.agent_radius + cfg.collision_depth, n_a):
+            for b in np.linspace(-half_w, half_w, n_b):
+                x = pose.x + a * ca - b * sa
+                y = pose.y + a * sa + b * ca
+                r, c = frame.to_cell(x, y)
+                if frame.inside(r, c):
+                    self._collision[r, c] = True
+
+    def _needs_recovery(self) -> bool:
+        cfg = self.config
+        if self._consecutive >= cfg.max_consecutive_collisions:
+            return True
+        if len(self._history) < cfg.stuck_window:
+            return False
+        xs = np.array([p[0] for p in self._history])
+        ys = np.array([p[1] for p in self._history])
+        n_forward = sum(1 for p in self._history if p[2])
+        spread = float(np.hypot(xs - xs[0], ys - ys[0]).max())
+        return spread < cfg.stuck_distance and 2 * n_forward >= len(self._history)
+
+    def _start_recovery(
+        self, err: float, fld: _Field, agent: tuple[int, int], pose: Pose, frame: GridFrame
+    ) -> None:
+        cfg = self.config
+        self._recoveries += 1
+        side = 1 if err > 1e-3 else -1 if err < -1e-3 else self._freer_side(fld, pose, frame)
+        if self._recoveries % 2 == 0:
+            side = -side
+        n_turns = min(cfg.recovery_turns * self._recoveries, int(round(360.0 / cfg.turn_angle)))
+        turn = Action.TURN_LEFT if side > 0 else Action.TURN_RIGHT
+        self._recovery.extend([turn] * n_turns + [Action.MOVE_FORWARD] * 2)
+        self._consecutive = 0
+        self._history.clear()
+
+    def _freer_side(self, fld: _Field, pose: Pose, frame: GridFrame) -> int:
+        """+1 (left) or -1 (right): the side with more unblocked cells within 1 m."""
+        r0, _, c0, _ = fld.window
+        h, w = fld.blocked.shape
+        counts = {1: 0, -1: 0}
+        ca, sa = math.cos(pose.yaw), math.sin(pose.yaw)
+        for side in (1, -1):
+            for a in np.linspace(-0.5, 0.5, 11):
+                for b in np.linspace(0.2, 1.0, 9):
+                    x = pose.x + a * ca - side * b * sa
+                    y = pose.y + a * sa + side * b * ca
+                    r, c = frame.to_cell(x, y)
+                    r, c = r - r0, c - c0
+                    if 0 <= r < h and 0 <= c < w and not fld.blocked[r, c]:
+                        counts[side] += 1
+        return 1 if counts[1] >= counts[-1] else -1

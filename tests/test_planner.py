@@ -1,0 +1,200 @@
+"""FMM planner driven in closed loop with the simulator's kinematics on hand-made grids."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cognav.core.errors import CognavError
+from cognav.core.frames import GridFrame
+from cognav.core.types import Action, BoolArray, Pose
+from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
+from cognav.scenes.scene import navigable_from_floor
+from cognav.sim.kinematics import step_forward
+
+M = 200
+START = Pose(0.0, 0.0, 0.0)
+FRAME = GridFrame(x0=-M * 0.05 / 2, y0=-M * 0.05 / 2, resolution=0.05, shape=(M, M))
+
+
+def rect(mask: BoolArray, x0: float, x1: float, y0: float, y1: float, value: bool = True) -> None:
+    r0, c0 = FRAME.to_cell(x0, y0)
+    r1, c1 = FRAME.to_cell(x1, y1)
+    mask[r0:r1, c0:c1] = value
+
+
+def empty() -> BoolArray:
+    return np.zeros((M, M), dtype=np.bool_)
+
+
+def drive(
+    planner: FMMPlanner,
+    navigable: BoolArray,
+    obstacle: BoolArray,
+    goal: tuple[float, float] | BoolArray,
+    pose: Pose = START,
+    max_steps: int = 300,
+) -> tuple[Pose, list[PlanResult]]:
+    """Apply the planner's actions with Habitat-like kinematics until it stops."""
+    explored = ~obstacle
+    collided = False
+    results: list[PlanResult] = []
+    for _ in range(max_steps):
+        res = planner.plan(obstacle, explored, pose, goal, FRAME, collided)
+        results.append(res)
+        collided = False
+        if res.action is Action.STOP or res.unreachable:
+            break
+        if res.action is Action.MOVE_FORWARD:
+            pose, collided = step_forward(navigable, FRAME, pose, 0.25)
+        elif res.action is Action.TURN_LEFT:
+            pose = pose.rotated(math.radians(30.0))
+        elif res.action is Action.TURN_RIGHT:
+            pose = pose.rotated(-math.radians(30.0))
+    return pose, results
+
+
+def l_corridor() -> BoolArray:
+    floor = empty()
+    rect(floor, -0.5, 4.0, -0.5, 0.5)  # 1 m wide, along +x
+    rect(floor, 3.0, 4.0, -0.5, 4.0)  # then along +y
+    return floor
+
+
+def test_l_shaped_corridor_is_followed_to_the_goal() -> None:
+    floor = l_corridor()
+    nav = navigable_from_floor(floor, empty(), 0.05)
+    goal = (3.5, 3.5)
+    pose, results = drive(FMMPlanner(), nav, ~floor, goal)
+    assert results[-1].action is Action.STOP and results[-1].reached
+    assert math.hypot(pose.x - goal[0], pose.y - goal[1]) <= 0.25 + 0.05
+    actions = {r.action for r in results}
+    assert {Action.MOVE_FORWARD, Action.TURN_LEFT} <= actions
+    # About 6.5 m of path: 26 steps forward plus the turns, with little slack.
+    assert len(results) < 45
+    dists = [r.distance_m for r in results]
+    assert dists[0] == pytest.approx(6.0, abs=0.8)
+    assert dists[-1] == 0.0
+
+
+def test_goal_region_mask() -> None:
+    floor = l_corridor()
+    nav = navigable_from_floor(floor, empty(), 0.05)
+    region = empty()
+    rect(region, 3.0, 4.0, 3.0, 4.0)
+    pose, results = drive(FMMPlanner(), nav, ~floor, region)
+    assert results[-1].reached
+    assert pose.y > 2.7
+
+
+def test_reached_immediately_and_stop() -> None:
+    res = FMMPlanner().plan(empty(), empty(), START, (0.1, 0.0), FRAME)
+    assert res.action is Action.STOP and res.reached and res.distance_m == 0.0
+
+
+def test_collision_changes_the_action() -> None:
+    planner = FMMPlanner()
+    goal = (3.0, 0.0)
+    first = planner.plan(empty(), empty(), START, goal, FRAME)
+    assert first.action is Action.MOVE_FORWARD
+    # The step collided (an obstacle the map does not show): the planner steers away.
+    second = planner.plan(empty(), empty(), START, goal, FRAME, collided=True)
+    assert second.action in (Action.TURN_LEFT, Action.TURN_RIGHT)
+    cmap = planner.collision_map
+    assert cmap is not None and cmap[FRAME.to_cell(0.22, 0.0)]
+
+
+def test_repeated_collisions_trigger_recovery() -> None:
+    planner = FMMPlanner()
+    goal = (3.0, 0.0)
+    pose = START
+    res = planner.plan(empty(), empty(), pose, goal, FRAME)
+    recovered = False
+    for _ in range(60):  # turns work, every forward step collides without moving
+        if res.action is Action.TURN_LEFT:
+            pose = pose.rotated(math.radians(30.0))
+        elif res.action is Action.TURN_RIGHT:
+            pose = pose.rotated(-math.radians(30.0))
+        res = planner.plan(
+            empty(), empty(), pose, goal, FRAME, collided=res.action is Action.MOVE_FORWARD
+        )
+        recovered |= res.recovering
+    assert recovered
+
+
+def test_no_progress_triggers_recovery() -> None:
+    planner = FMMPlanner(PlannerConfig(stuck_window=6))
+    goal = (3.0, 0.0)
+    results = [planner.plan(empty(), empty(), START, goal, FRAME) for _ in range(8)]
+    # Forward steps that silently do not move the agent (no collision flag).
+    assert results[0].action is Action.MOVE_FORWARD
+    assert any(r.recovering for r in results)
+    assert results[-1].action is not Action.MOVE_FORWARD or results[-1].recovering
+
+
+def test_unmapped_obstacle_is_passed_by_collision_recovery() -> None:
+    floor = empty()
+    rect(floor, -4.0, 4.0, -4.0, 4.0)
+    post = empty()
+    rect(post, 1.5, 1.7, -0.4, 0.4)  # in the way, and missing from the agent's map
+    nav = navigable_from_floor(floor, post, 0.05)
+    goal = (3.0, 0.0)
+    pose, results = drive(FMMPlanner(), nav, ~floor, goal, max_steps=200)
+    assert results[-1].reached
+    assert math.hypot(pose.x - goal[0], pose.y - goal[1]) <= 0.3
+
+
+def test_enclosed_goal_is_unreachable() -> None:
+    obstacle = empty()
+    rect(obstacle, 2.0, 3.0, -0.5, 0.5)
+    rect(obstacle, 2.2, 2.8, -0.3, 0.3, value=False)  # a closed box with a hollow inside
+    res = FMMPlanner().plan(obstacle, ~obstacle, START, (2.5, 0.0), FRAME)
+    assert res.unreachable and not res.reached
+    assert res.action is not Action.STOP
+    assert res.distance_m == math.inf
+
+
+def test_goal_inside_a_large_obstacle_is_approached() -> None:
+    floor = empty()
+    rect(floor, -4.0, 4.0, -4.0, 4.0)
+    bed = empty()
+    rect(bed, 2.0, 4.0, -1.0, 1.0)
+    nav = navigable_from_floor(floor, bed, 0.05)
+    obstacle = ~floor | bed
+    pose, results = drive(FMMPlanner(), nav, obstacle, (3.0, 0.0))
+    assert results[-1].reached
+    assert 1.4 < pose.x < 2.0 and abs(pose.y) < 0.5
+
+
+def test_known_only_planning_refuses_unknown_space() -> None:
+    explored = empty()
+    rect(explored, -1.0, 1.0, -1.0, 1.0)
+    cfg = PlannerConfig(unknown_traversable=False)
+    res = FMMPlanner(cfg).plan(empty(), explored, START, (3.0, 0.0), FRAME)
+    assert res.unreachable
+    res = FMMPlanner().plan(empty(), explored, START, (3.0, 0.0), FRAME)
+    assert not res.unreachable and res.action is Action.MOVE_FORWARD
+
+
+def test_reset_forgets_collisions() -> None:
+    planner = FMMPlanner()
+    planner.plan(empty(), empty(), START, (3.0, 0.0), FRAME)
+    planner.plan(empty(), empty(), START, (3.0, 0.0), FRAME, collided=True)
+    assert planner.collision_map is not None and planner.collision_map.any()
+    planner.reset()
+    assert planner.collision_map is None
+    assert planner.plan(empty(), empty(), START, (3.0, 0.0), FRAME).action is Action.MOVE_FORWARD
+
+
+def test_bad_inputs() -> None:
+    planner = FMMPlanner()
+    with pytest.raises(ValueError, match="outside the map"):
+        planner.plan(empty(), empty(), START, (50.0, 0.0), FRAME)
+    with pytest.raises(ValueError, match="empty"):
+        planner.plan(empty(), empty(), START, empty(), FRAME)
+    with pytest.raises(ValueError, match="match the frame"):
+        planner.plan(np.zeros((3, 3), bool), empty(), START, (1.0, 0.0), FRAME)
+    with pytest.raises(CognavError, match="planner.goal_radius"):
+        PlannerConfig(goal_radius=0.0)
