@@ -1,0 +1,518 @@
+"""Tests of the landmark graph (:mod:`cognav.mapping.landmarks`) on hand-made corridor maps."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import networkx as nx
+import numpy as np
+import numpy.typing as npt
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+
+from cognav.core.errors import CognavError
+from cognav.core.frames import GridFrame
+from cognav.mapping.landmarks import (
+    AGENT_ID,
+    DIRECTIONS,
+    HERE,
+    LandmarkConfig,
+    LandmarkGraph,
+    UnknownLandmarkError,
+    build_landmark_graph,
+    should_rebuild,
+)
+
+RES = 0.05
+Cells = tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]
+
+
+def _frame(size: int = 140) -> GridFrame:
+    return GridFrame(x0=0.0, y0=0.0, resolution=RES, shape=(size, size))
+
+
+def _rect(frame: GridFrame, x0: float, x1: float, y0: float, y1: float) -> npt.NDArray[np.bool_]:
+    """Cells whose centres lie in [x0, x1] x [y0, y1] (m)."""
+    xs, ys = frame.cells_to_world(np.arange(frame.shape[0]), np.arange(frame.shape[1]))
+    rows = (ys >= y0) & (ys <= y1)
+    cols = (xs >= x0) & (xs <= x1)
+    return np.asarray(rows[:, None] & cols[None, :], dtype=np.bool_)
+
+
+def _cells(mask: npt.NDArray[np.bool_]) -> Cells:
+    r, c = np.nonzero(mask)
+    return r.astype(np.int64), c.astype(np.int64)
+
+
+def _t_corridor(frame: GridFrame) -> npt.NDArray[np.bool_]:
+    """A T of 1 m wide corridors: the bar along x over [0.5, 5.5] at y in [3, 4], the stem
+    along y over [0.5, 4] at x in [2.5, 3.5]. Medial axis: junction at (3, 3.5), leaves at
+    (1, 3.5), (5, 3.5) and (3, 1) (half a width in from each end)."""
+    return _rect(frame, 0.5, 5.5, 3.0, 4.0) | _rect(frame, 2.5, 3.5, 0.5, 4.0)
+
+
+def _plus_corridor(frame: GridFrame) -> npt.NDArray[np.bool_]:
+    """A plus of 1 m wide corridors centred on (3.5, 3.5), arms reaching 3 m out."""
+    return _rect(frame, 0.5, 6.5, 3.0, 4.0) | _rect(frame, 3.0, 4.0, 0.5, 6.5)
+
+
+def _leaves(lg: LandmarkGraph) -> list[tuple[float, float]]:
+    return [lm.xy for lm in lg.landmarks() if lm.kind == "leaf"]
+
+
+def _near(lg: LandmarkGraph, xy: tuple[float, float], kind: str | None = None) -> int:
+    cands = [lm for lm in lg.landmarks() if kind is None or lm.kind == kind]
+    return min(cands, key=lambda lm: math.hypot(lm.xy[0] - xy[0], lm.xy[1] - xy[1])).id
+
+
+def _dist(a: tuple[float, float], b: tuple[float, float]) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+# --------------------------------------------------------------------------- skeleton topology
+
+
+def test_corridor_with_one_junction_and_three_leaves() -> None:
+    """The issue's "L-shaped corridor whose skeleton has one junction and three leaves": a
+    plain L has two leaves and no junction (see the next test), so the corridor built here is
+    a T (an L whose corner continues into a third arm)."""
+    frame = _frame()
+    lg = build_landmark_graph(_t_corridor(frame), frame, (3.0, 3.5))
+    kinds = [lm.kind for lm in lg.landmarks()]
+    assert kinds.count("junction") == 1
+    assert kinds.count("leaf") == 3
+    leaves = _leaves(lg)
+    for expected in [(1.0, 3.5), (5.0, 3.5), (3.0, 1.0)]:
+        assert min(_dist(expected, p) for p in leaves) < 0.15
+    junction = next(lm for lm in lg.landmarks() if lm.kind == "junction")
+    assert _dist(junction.xy, (3.0, 3.5)) < 0.15
+
+
+def test_plain_l_corridor_has_two_leaves_and_no_junction() -> None:
+    frame = _frame()
+    trav = _rect(frame, 0.5, 5.0, 0.5, 1.5) | _rect(frame, 0.5, 1.5, 0.5, 5.0)
+    lg = build_landmark_graph(trav, frame, (1.0, 1.0))
+    kinds = [lm.kind for lm in lg.landmarks()]
+    assert kinds.count("leaf") == 2
+    # The only junction is the point where the agent's edge joins the skeleton.
+    attach = next(iter(lg.graph.neighbors(AGENT_ID)))
+    assert [lm.id for lm in lg.landmarks() if lm.kind == "junction"] == [attach]
+
+
+def test_edge_lengths_are_geometric_lengths() -> None:
+    frame = _frame()
+    lg = build_landmark_graph(_t_corridor(frame), frame, (3.0, 3.5))
+    junction = next(lm for lm in lg.landmarks() if lm.kind == "junction").id
+    for leaf_xy, length in [((1.0, 3.5), 2.0), ((5.0, 3.5), 2.0), ((3.0, 1.0), 2.5)]:
+        leaf = _near(lg, leaf_xy, "leaf")
+        d = lg.distance(leaf, junction)
+        assert d == pytest.approx(length, abs=0.2)
+
+
+def test_dijkstra_distance_is_the_sum_of_edge_lengths() -> None:
+    frame = _frame()
+    lg = build_landmark_graph(_t_corridor(frame), frame, (3.0, 3.5))
+    a, b = _near(lg, (1.0, 3.5), "leaf"), _near(lg, (3.0, 1.0), "leaf")
+    path = lg.path(a, b)
+    assert path[0] == a and path[-1] == b and len(path) >= 3
+    total = sum(lg.graph.edges[u, v]["length"] for u, v in itertools.pairwise(path))
+    assert lg.distance(a, b) == pytest.approx(total)
+    assert lg.distance(a, b) == pytest.approx(4.5, abs=0.3)
+
+
+def test_narrow_doorway_keeps_the_graph_connected() -> None:
+    """Two rooms joined by a doorway two cells wide, narrower than the cleaning opening: the
+    doorway is kept, and the graph runs through it."""
+    frame = _frame()
+    trav = (
+        _rect(frame, 0.5, 2.5, 0.5, 2.5)
+        | _rect(frame, 3.5, 5.5, 0.5, 2.5)
+        | _rect(frame, 2.5, 3.5, 1.45, 1.5)
+    )
+    lg = build_landmark_graph(trav, frame, (1.5, 1.5))
+    assert nx.is_connected(lg.graph)
+    far = _near(lg, (4.5, 1.5))
+    assert lg.distance_from_agent(far) == pytest.approx(3.0, abs=0.6)
+
+
+def test_loop_around_an_obstacle_stays_a_loop() -> None:
+    frame = _frame()
+    trav = _rect(frame, 0.5, 5.5, 0.5, 5.5) & ~_rect(frame, 2.0, 4.0, 2.0, 4.0)
+    lg = build_landmark_graph(trav, frame, (1.0, 1.0))
+    sk = lg.graph.subgraph([lm.id for lm in lg.landmarks()])
+    assert len(nx.cycle_basis(sk)) == 1
+
+
+# --------------------------------------------------------------------------- targets
+
+
+def _t_with_instance(frame: GridFrame) -> tuple[npt.NDArray[np.bool_], dict[int, Cells]]:
+    """The T corridor with a 0.4 m object 0.2 m past the end of its east arm (the gap is the
+    band the agent radius leaves around an object)."""
+    trav = _t_corridor(frame)
+    obj = _rect(frame, 5.7, 6.1, 3.2, 3.8)
+    return trav, {7: _cells(obj)}
+
+
+def test_leaf_next_to_an_instance_maps_to_it() -> None:
+    frame = _frame()
+    trav, inst = _t_with_instance(frame)
+    lg = build_landmark_graph(trav, frame, (3.0, 3.5), inst)
+    east = lg.node(_near(lg, (5.0, 3.5), "leaf"))
+    assert east.target == 7
+    assert east.target_dist == pytest.approx(0.7, abs=0.15)
+    for xy in [(1.0, 3.5), (3.0, 1.0)]:
+        assert lg.node(_near(lg, xy, "leaf")).target is None
+
+
+def test_instance_behind_a_wall_is_not_a_target() -> None:
+    frame = _frame()
+    trav = _t_corridor(frame)
+    # An object 0.9 m past the east end: too far for the ray to cross non-traversable cells.
+    obj = _rect(frame, 6.4, 6.8, 3.2, 3.8)
+    lg = build_landmark_graph(trav, frame, (3.0, 3.5), {3: _cells(obj)})
+    assert lg.node(_near(lg, (5.0, 3.5), "leaf")).target is None
+    assert lg.landmarks_for_instance(3) == []
+
+
+def test_obstacles_block_target_rays() -> None:
+    frame = _frame()
+    trav, inst = _t_with_instance(frame)
+    wall = _rect(frame, 5.51, 5.54, 2.5, 4.5)  # one cell column, 0.2 m from the object
+    lg = build_landmark_graph(trav, frame, (3.0, 3.5), inst, obstacles=wall)
+    assert lg.landmarks_for_instance(7) == []
+    # Obstacle cells hugging the object (parts the detector missed) do not block.
+    skirt = _rect(frame, 5.6, 6.2, 3.1, 3.9)
+    lg = build_landmark_graph(trav, frame, (3.0, 3.5), inst, obstacles=skirt)
+    assert lg.node(_near(lg, (5.0, 3.5), "leaf")).target == 7
+
+
+def test_instance_with_one_approach_gets_a_second_landmark() -> None:
+    frame = _frame()
+    trav, inst = _t_with_instance(frame)
+    lg = build_landmark_graph(trav, frame, (3.0, 3.5), inst)
+    views = lg.landmarks_for_instance(7)
+    assert len(views) >= 2
+    assert any(v.kind == "instance_view" for v in views)
+    assert all(trav[v.cell] for v in views)
+    assert _dist(views[0].xy, views[1].xy) >= 0.5
+    assert nx.is_connected(lg.graph)
+
+
+def test_second_view_sees_the_instance_from_another_side() -> None:
+    """A 1 m object in the middle of a 5 m room: the skeleton rings it, and its two landmarks
+    look at it from directions at least 45 degrees apart."""
+    frame = _frame()
+    room = _rect(frame, 0.5, 5.5, 0.5, 5.5)
+    obj = _rect(frame, 2.5, 3.5, 2.5, 3.5)
+    trav = room & ~_rect(frame, 2.3, 3.7, 2.3, 3.7)
+    lg = build_landmark_graph(trav, frame, (1.0, 1.0), {4: _cells(obj)})
+    views = lg.landmarks_for_instance(4)
+    assert len(views) >= 2
+    angles = [math.atan2(v.xy[1] - 3.0, v.xy[0] - 3.0) for v in views]
+    seps = [
+        abs((a - b + math.pi) % (2 * math.pi) - math.pi)
+        for a, b in itertools.combinations(angles, 2)
+    ]
+    assert max(seps) >= math.radians(45) - 1e-6
+    for v in views:
+        assert v.target_dist is not None and v.target_dist <= 2.0
+
+
+def test_object_on_another_object_gets_views_across_it() -> None:
+    """A bottle standing in the middle of a counter is seen across the counter's cells."""
+    frame = _frame()
+    room = _rect(frame, 0.5, 5.5, 0.5, 5.5)
+    counter = _rect(frame, 2.0, 4.0, 2.6, 3.4)
+    bottle = _rect(frame, 2.95, 3.05, 2.95, 3.05)
+    trav = room & ~_rect(frame, 1.8, 4.2, 2.4, 3.6)
+    inst = {1: _cells(counter & ~bottle), 2: _cells(bottle)}
+    lg = build_landmark_graph(trav, frame, (1.0, 1.0), inst)
+    assert len(lg.landmarks_for_instance(1)) >= 2
+    assert len(lg.landmarks_for_instance(2)) >= 2
+
+
+def test_min_views_zero_adds_no_views() -> None:
+    frame = _frame()
+    trav, inst = _t_with_instance(frame)
+    lg = build_landmark_graph(trav, frame, (3.0, 3.5), inst, config=LandmarkConfig(min_views=0))
+    assert [lm.kind for lm in lg.landmarks_for_instance(7)] == ["leaf"]
+
+
+# --------------------------------------------------------------------------- frontiers
+
+
+def _comb_room(frame: GridFrame) -> tuple[npt.NDArray[np.bool_], Cells]:
+    """A 1.2 m wide corridor ending (y = 3) in a comb of five 0.15 m wide, 0.45 m long teeth
+    0.25 m apart, as a ragged boundary with unexplored space gives; the frontier is the top
+    cell row of the teeth."""
+    trav = _rect(frame, 1.0, 2.2, 0.5, 3.0)
+    top = np.zeros_like(trav)
+    for k in range(5):
+        x = 1.0 + k * 0.25
+        tooth = _rect(frame, x, x + 0.15, 3.0, 3.45)
+        trav |= tooth
+        rows = np.flatnonzero(tooth.any(axis=1))
+        top[rows[-1]] |= tooth[rows[-1]]
+    return trav, _cells(top)
+
+
+def test_leaves_near_the_same_frontier_fuse() -> None:
+    frame = _frame()
+    trav, front = _comb_room(frame)
+    frontiers = [(5, front[0], front[1])]
+    raw = build_landmark_graph(
+        trav,
+        frame,
+        (1.6, 1.0),
+        frontiers=frontiers,
+        config=LandmarkConfig(fuse_m=0.01, prune_m=0.05),
+    )
+    fused = build_landmark_graph(trav, frame, (1.6, 1.0), frontiers=frontiers)
+    raw_f = [lm for lm in raw.landmarks() if lm.frontier_id == 5]
+    fused_f = [lm for lm in fused.landmarks() if lm.frontier_id == 5]
+    assert len(raw_f) >= 3
+    assert 1 <= len(fused_f) < len(raw_f)
+    for a, b in itertools.combinations(fused_f, 2):
+        assert _dist(a.xy, b.xy) > 1.0 or fused.distance(a.id, b.id) > 2.5
+    assert all(lm.is_frontier for lm in fused_f)
+
+
+def test_every_frontier_cluster_gets_a_landmark() -> None:
+    """A frontier along the side of the stem that no leaf points at still gets a landmark."""
+    frame = _frame()
+    trav = _t_corridor(frame)
+    side = trav & _rect(frame, 3.45, 3.5, 1.5, 2.2)
+    f = _cells(side)
+    lg = build_landmark_graph(trav, frame, (3.0, 3.5), frontiers=[(9, f[0], f[1])])
+    mine = [lm for lm in lg.landmarks() if lm.frontier_id == 9]
+    assert len(mine) == 1
+    assert mine[0].kind == "frontier"
+    assert trav[mine[0].cell]
+    assert lg.distance_from_agent(mine[0].id) < math.inf
+    assert mine[0] in lg.landmarks_for_frontiers()
+    # δ: within 1 m of the frontier; the far leaves are not.
+    assert not lg.node(_near(lg, (1.0, 3.5), "leaf")).is_frontier
+    assert lg.node(_near(lg, (3.0, 1.0), "leaf")).is_frontier
+
+
+# --------------------------------------------------------------------------- agent
+
+
+def test_agent_node_exists_and_connects() -> None:
+    frame = _frame()
+    lg = build_landmark_graph(_t_corridor(frame), frame, (1.7, 3.2))
+    agent = lg.agent
+    assert agent.id == AGENT_ID and agent.kind == "agent"
+    assert agent.xy == (1.7, 3.2)
+    assert lg.graph.degree(AGENT_ID) == 1
+    assert nx.is_connected(lg.graph)
+    for lm in lg.landmarks():
+        p = lg.path_from_agent(lm.id)
+        assert p[0] == AGENT_ID and p[-1] == lm.id
+        assert lg.distance_from_agent(lm.id) == pytest.approx(lg.distance(AGENT_ID, lm.id))
+    west = _near(lg, (1.0, 3.5), "leaf")
+    assert lg.distance_from_agent(west) == pytest.approx(0.8, abs=0.25)
+
+
+def test_agent_off_the_traversable_area_still_connects() -> None:
+    frame = _frame()
+    lg = build_landmark_graph(_t_corridor(frame), frame, (3.0, 4.15))
+    assert lg.graph.degree(AGENT_ID) == 1
+    assert nx.is_connected(lg.graph)
+
+
+def test_agent_attaches_on_its_own_side_of_a_thin_wall() -> None:
+    """Two corridors split by a one-cell wall and joined at the top: the agent stands against
+    the wall in the wide one, nearer to the narrow one's skeleton, which it cannot see; it
+    must join its own corridor's skeleton (by a straight segment or the geodesic fallback)."""
+    frame = _frame()
+    trav = _rect(frame, 2.0, 3.45, 0.5, 5.0) & ~_rect(frame, 3.0, 3.04, 0.0, 4.0)
+    for cfg in (LandmarkConfig(), LandmarkConfig(attach_candidates=1)):
+        lg = build_landmark_graph(trav, frame, (2.97, 2.0), config=cfg)
+        assert nx.is_connected(lg.graph)
+        (m,) = lg.graph.neighbors(AGENT_ID)
+        assert lg.node(m).xy[0] < 3.0
+        assert lg.graph.edges[AGENT_ID, m]["length"] < 1.0
+
+
+def test_empty_map_has_only_the_agent() -> None:
+    frame = _frame(40)
+    lg = build_landmark_graph(np.zeros(frame.shape, bool), frame, (1.0, 1.0))
+    assert len(lg) == 1 and lg.landmarks() == []
+    assert lg.nearest_landmark((1.0, 1.0)) is None
+
+
+# --------------------------------------------------------------------------- directions, flags
+
+
+def test_direction_strings_on_a_plus_corridor() -> None:
+    frame = _frame()
+    lg = build_landmark_graph(_plus_corridor(frame), frame, (3.5, 3.5))
+    east, north = _near(lg, (6.0, 3.5), "leaf"), _near(lg, (3.5, 6.0), "leaf")
+    west, south = _near(lg, (1.0, 3.5), "leaf"), _near(lg, (3.5, 1.0), "leaf")
+    assert [lg.direction_from_agent(n, 0.0) for n in (east, north, west, south)] == [
+        "ahead",
+        "left",
+        "behind",
+        "right",
+    ]
+    assert [lg.direction_from_agent(n, math.pi / 2) for n in (east, north, west, south)] == [
+        "right",
+        "ahead",
+        "left",
+        "behind",
+    ]
+    junction = next(lm for lm in lg.landmarks() if lm.kind == "junction")
+    assert lg.direction_from_agent(junction.id, 0.0) == HERE
+
+
+def test_direction_sectors() -> None:
+    frame = _frame(40)
+    g = nx.Graph()
+    base = {"target": None, "frontier_id": None, "target_dist": None, "room_type": None}
+    g.add_node(0, kind="agent", xy=(1.0, 1.0), cell=(20, 20), is_frontier=False, explored=True)
+    for k in range(8):
+        a = 0.3 + k * math.pi / 4  # yaw 0.3: sector k sits at 0.3 + k * 45 degrees
+        xy = (1.0 + 0.8 * math.cos(a), 1.0 + 0.8 * math.sin(a))
+        g.add_node(k + 1, kind="leaf", xy=xy, cell=(0, 0), is_frontier=False, explored=False)
+    for n in g.nodes:
+        g.nodes[n].update(base)
+    lg = LandmarkGraph(g, frame)
+    assert [lg.direction_from_agent(k + 1, 0.3) for k in range(8)] == list(DIRECTIONS)
+    assert lg.direction_from_agent(3, 0.3 + 0.5) == "ahead-left"  # 90 - 29 degrees
+    assert lg.direction_from_agent(1, 0.3 - 0.5) == "ahead-left"  # 29 degrees
+
+
+def test_explored_flag_from_a_trajectory() -> None:
+    frame = _frame()
+    trav = _plus_corridor(frame)
+    walk = np.array([(3.5 + 0.25 * k, 3.5) for k in range(11)])  # centre to the east end
+    lg = build_landmark_graph(trav, frame, (6.0, 3.5), visited=walk)
+    east, north = _near(lg, (6.0, 3.5), "leaf"), _near(lg, (3.5, 6.0), "leaf")
+    west, south = _near(lg, (1.0, 3.5), "leaf"), _near(lg, (3.5, 1.0), "leaf")
+    assert lg.node(east).explored
+    assert not lg.node(north).explored
+    assert not lg.node(west).explored
+    assert not lg.node(south).explored
+    # The same from a trajectory mask.
+    mask = np.zeros(frame.shape, bool)
+    for x, y in walk:
+        mask[frame.to_cell(x, y)] = True
+    lg2 = build_landmark_graph(trav, frame, (6.0, 3.5), visited=mask)
+    assert [lm.explored for lm in lg2.landmarks()] == [lm.explored for lm in lg.landmarks()]
+
+
+def test_queries_and_room_slot() -> None:
+    frame = _frame()
+    trav, inst = _t_with_instance(frame)
+    lg = build_landmark_graph(trav, frame, (3.0, 3.5), inst, step=40)
+    assert lg.built_step == 40
+    near = lg.nearest_landmark((1.1, 3.4))
+    assert near is not None and _dist(near.xy, (1.0, 3.5)) < 0.2
+    lg.set_room_type(near.id, "hallway")
+    assert lg.node(near.id).room_type == "hallway"
+    with pytest.raises(UnknownLandmarkError, match="landmark 999"):
+        lg.path(0, 999)
+    ids = [lm.id for lm in lg.landmarks()]
+    assert ids == list(range(1, len(ids) + 1))
+    assert set(lg.distances_from_agent()) == set(ids)
+    assert len(lg.edge_polylines()) == len(lg.edges())
+    assert len(lg.skeleton_cells) > 0
+    assert all(trav[tuple(c)] for c in lg.skeleton_cells)
+
+
+def test_should_rebuild() -> None:
+    assert should_rebuild(0, None)
+    assert not should_rebuild(9, 0)
+    assert should_rebuild(10, 0)
+    assert should_rebuild(3, 0, every=3)
+    assert should_rebuild(1, 0, force=True)
+    with pytest.raises(ValueError):
+        should_rebuild(1, 0, every=0)
+
+
+def test_config_validation_names_the_field() -> None:
+    with pytest.raises(CognavError, match="LandmarkConfig.reach_m"):
+        LandmarkConfig(reach_m=0.0)
+    with pytest.raises(CognavError, match="LandmarkConfig.n_rays"):
+        LandmarkConfig(n_rays=0)
+    with pytest.raises(CognavError, match="LandmarkConfig.prune_m"):
+        LandmarkConfig(prune_m=-1.0)
+    with pytest.raises(CognavError, match="LandmarkConfig.min_views"):
+        LandmarkConfig(min_views=1.5)  # type: ignore[arg-type]
+    with pytest.raises(CognavError, match="LandmarkConfig.view_min_m"):
+        LandmarkConfig(view_min_m=3.0)
+
+
+def test_bad_shapes_raise() -> None:
+    frame = _frame(40)
+    with pytest.raises(ValueError, match="traversable"):
+        build_landmark_graph(np.zeros((10, 10), bool), frame, (0.5, 0.5))
+
+
+# --------------------------------------------------------------------------- properties
+
+
+@st.composite
+def _rooms(draw: st.DrawFn) -> tuple[npt.NDArray[np.bool_], tuple[int, int], dict[int, Cells]]:
+    """Rectangles of free space on a 72 x 72 grid (rooms, and corridors down to one cell
+    wide), each sharing at least one cell with an earlier one (so the area is connected), plus
+    up to two objects outside it."""
+    size = 72
+    trav = np.zeros((size, size), bool)
+    rects: list[tuple[int, int, int, int]] = []
+    for i in range(draw(st.integers(1, 5))):
+        h = draw(st.integers(1, 30))
+        w = draw(st.integers(1, 30)) if h > 3 else draw(st.integers(4, 30))
+        if i == 0:
+            r0 = draw(st.integers(2, size - 2 - h))
+            c0 = draw(st.integers(2, size - 2 - w))
+        else:
+            pr0, pc0, ph, pw = rects[draw(st.integers(0, len(rects) - 1))]
+            ar = draw(st.integers(pr0, pr0 + ph - 1))  # a cell of the earlier rectangle
+            ac = draw(st.integers(pc0, pc0 + pw - 1))
+            r0 = ar - draw(st.integers(0, h - 1))
+            c0 = ac - draw(st.integers(0, w - 1))
+            # Keep inside the map while still covering (ar, ac).
+            r0 = min(max(r0, 2, ar - h + 1), size - 2 - h, ar)
+            c0 = min(max(c0, 2, ac - w + 1), size - 2 - w, ac)
+        rects.append((r0, c0, h, w))
+        trav[r0 : r0 + h, c0 : c0 + w] = True
+    free = np.argwhere(trav)
+    agent = free[draw(st.integers(0, len(free) - 1))]
+    outside = np.argwhere(~ndimage.binary_dilation(trav, iterations=2))
+    inst: dict[int, Cells] = {}
+    for k in range(draw(st.integers(0, 2))):
+        r, c = outside[draw(st.integers(0, len(outside) - 1))]
+        rr, cc = np.mgrid[r : r + 3, c : c + 3]
+        ok = (rr < size) & (cc < size)
+        inst[k + 1] = (rr[ok].astype(np.int64), cc[ok].astype(np.int64))
+    return trav, (int(agent[0]), int(agent[1])), inst
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_rooms())
+def test_graph_properties_on_random_rooms(
+    case: tuple[npt.NDArray[np.bool_], tuple[int, int], dict[int, Cells]],
+) -> None:
+    trav, (ar, ac), inst = case
+    frame = GridFrame(x0=-1.0, y0=2.0, resolution=RES, shape=trav.shape)
+    lg = build_landmark_graph(trav, frame, frame.to_world(ar, ac), inst)
+    assert nx.is_connected(lg.graph)
+    if len(lg) > 1:
+        assert lg.graph.degree(AGENT_ID) == 1  # a pendant node: no path runs through it
+    for lm in lg.landmarks():
+        assert trav[lm.cell]
+        assert lm.kind in ("junction", "leaf", "instance_view", "frontier")
+    for _, _, length in lg.edges():
+        assert length >= 0.0
+    nodes = sorted(lg.graph.nodes)[:7]
+    d = {(a, b): lg.distance(a, b) for a in nodes for b in nodes}
+    for a, b in itertools.product(nodes, nodes):
+        assert d[a, b] == pytest.approx(d[b, a])
+    for a, b, c in itertools.product(nodes, nodes, nodes):
+        assert d[a, c] <= d[a, b] + d[b, c] + 1e-9
