@@ -23,9 +23,18 @@ def _oracle(sim: Simulator, seed: int) -> Agent:
     return OracleAgent(sim)
 
 
+def _fbe(sim: Simulator, seed: int) -> Agent:
+    from cognav.agents.fbe import FBEAgent
+    from cognav.perception.sim_detector import SimDetector
+
+    detector = SimDetector({i.id: i.category for i in sim.scene.instances}, seed=seed)
+    return FBEAgent(detector, seed=seed)
+
+
 #: name -> (factory, privileged?, one-line description)
 AGENTS: dict[str, tuple[AgentFactory, bool, str]] = {
     "random": (_random, False, "uniformly random moves; never stops early"),
+    "fbe": (_fbe, False, "frontier exploration, approach the first detection, stop"),
     "oracle": (_oracle, True, "privileged shortest-path follower (validates the world)"),
 }
 

@@ -1,0 +1,163 @@
+"""The ``fbe`` baseline: frontier-based exploration, then approach the first detection.
+
+This is the classic two-state process of SemExp/L3MVN-style modular agents that CogNav
+improves on: *explore* (go to the nearest frontier of the occupancy map) until the detector
+reports the target category, then *approach* (plan to the detected object's map cells) and
+stop on arrival. It trusts the first detection — with a noisy detector it makes real false
+stops, which is the failure mode CogNav's verification states address.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cognav.core.geometry import backproject
+from cognav.core.types import Action, Detection, EpisodeInfo, Observation
+from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells
+from cognav.mapping.occupancy import OccupancyConfig, OccupancyMap
+from cognav.perception.base import Detector
+from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
+
+
+@dataclass(frozen=True)
+class FBEConfig:
+    """``score_threshold``: detections of the target below it are ignored;
+    ``min_frontier_distance``: frontiers nearer than this (m) are skipped (the unseen ring
+    around a level camera); ``min_frontier_cells``: smaller frontier clusters are dropped;
+    ``initial_spin``: turn a full circle first to map the surroundings;
+    ``max_goal_failures``: unreachable plans before a frontier goal is abandoned."""
+
+    score_threshold: float = 0.0
+    min_frontier_distance: float = 1.0
+    min_frontier_cells: int = 10
+    initial_spin: bool = True
+    max_goal_failures: int = 3
+    occupancy: OccupancyConfig = field(default_factory=OccupancyConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+
+
+class FBEAgent:
+    """Frontier exploration + approach-first-detection (see the module docstring)."""
+
+    def __init__(self, detector: Detector, config: FBEConfig | None = None, seed: int = 0) -> None:
+        self.detector = detector
+        self.config = config or FBEConfig()
+        self.seed = seed
+        self.map = OccupancyMap(self.config.occupancy)
+        self.planner = FMMPlanner(self.config.planner)
+        self._target = ""
+        self._goal_cells: np.ndarray | None = None  # (M, M) bool: the detected target
+        self._frontier_goal: tuple[float, float] | None = None
+        self._banned: list[tuple[float, float]] = []
+        self._failures = 0
+        self._spin_left = 0
+        self._started = False
+        self.state = "explore"
+
+    def reset(self, episode_info: EpisodeInfo) -> None:
+        self._target = episode_info.object_category
+        self.detector.reset(self.seed ^ zlib.crc32(episode_info.episode_id.encode()))
+        self.planner.reset()
+        self._goal_cells = None
+        self._frontier_goal = None
+        self._banned = []
+        self._failures = 0
+        self._spin_left = (
+            round(360 / self.config.planner.turn_angle) if self.config.initial_spin else 0
+        )
+        self._started = False
+        self.state = "explore"
+
+    # ------------------------------------------------------------------ step
+    def act(self, observation: Observation) -> Action:
+        if not self._started:
+            self.map.reset(observation.pose)
+            self._started = True
+        self.map.update(observation)
+        if self._goal_cells is None:
+            hit = self._first_target_detection(self.detector.detect(observation), observation)
+            if hit is not None:
+                self._goal_cells = hit
+                self.state = "approach"
+        if self._goal_cells is not None:
+            res = self._plan(observation, self._goal_cells)
+            if res.reached:
+                return Action.STOP
+            if not res.unreachable:
+                return res.action
+            self._goal_cells = None  # cannot get there: forget it and keep exploring
+            self.state = "explore"
+        if self._spin_left > 0:
+            self._spin_left -= 1
+            return Action.TURN_LEFT
+        return self._explore(observation)
+
+    def _plan(self, obs: Observation, goal: tuple[float, float] | np.ndarray) -> PlanResult:
+        return self.planner.plan(
+            self.map.obstacle, self.map.explored, obs.pose, goal, self.map.frame, obs.collided
+        )
+
+    def _first_target_detection(
+        self, detections: list[Detection], obs: Observation
+    ) -> np.ndarray | None:
+        """Map cells of the best-scoring target detection in this frame, if any."""
+        for det in detections:  # sorted by score, highest first
+            if det.label != self._target or det.score < self.config.score_threshold:
+                continue
+            pts = backproject(obs.depth, obs.camera, obs.pose, obs.tilt, mask=det.mask, stride=2)
+            if len(pts) == 0:
+                continue
+            rows, cols = self.map.frame.world_to_cells(pts[:, 0], pts[:, 1])
+            m = self.map.frame.shape
+            ok = (rows >= 0) & (rows < m[0]) & (cols >= 0) & (cols < m[1])
+            if not ok.any():
+                continue
+            cells = np.zeros(m, dtype=np.bool_)
+            cells[rows[ok], cols[ok]] = True
+            return cells
+        return None
+
+    # ------------------------------------------------------------- explore
+    def _explore(self, obs: Observation) -> Action:
+        for _ in range(3):
+            if self._frontier_goal is None:
+                self._frontier_goal = self._nearest_frontier(obs)
+                self._failures = 0
+            if self._frontier_goal is None:
+                return Action.TURN_LEFT  # nothing left to explore: look around
+            res = self._plan(obs, self._frontier_goal)
+            if res.reached:
+                self._banned.append(self._frontier_goal)
+                self._frontier_goal = None
+                continue
+            if res.unreachable:
+                self._failures += 1
+                if self._failures >= self.config.max_goal_failures:
+                    self._banned.append(self._frontier_goal)
+                    self._frontier_goal = None
+                    continue
+            return res.action
+        return Action.TURN_LEFT
+
+    def _nearest_frontier(self, obs: Observation) -> tuple[float, float] | None:
+        m = self.map
+        mask = frontier_cells(m.explored, m.obstacle, bounds=m.crop_box(1))
+        clusters: list[Frontier] = cluster_frontiers(
+            mask, m.frame, min_size_cells=self.config.min_frontier_cells
+        )
+        best: tuple[float, tuple[float, float]] | None = None
+        for fr in clusters:
+            d = math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y)
+            if d < self.config.min_frontier_distance:
+                continue
+            if any(
+                math.hypot(fr.anchor[0] - bx, fr.anchor[1] - by) < 0.5 for bx, by in self._banned
+            ):
+                continue
+            if best is None or d < best[0]:
+                best = (d, fr.anchor)
+        return None if best is None else best[1]

@@ -1,0 +1,62 @@
+"""The fbe baseline: frontier exploration, approach the first detection, stop."""
+
+from __future__ import annotations
+
+from cognav.agents.fbe import FBEAgent
+from cognav.core import Action, Camera, EpisodeInfo
+from cognav.eval.runner import run_episode
+from cognav.perception.sim_detector import SimDetector, SimDetectorConfig
+from cognav.scenes.procedural import generate_house
+from cognav.sim.env import SimConfig, Simulator
+from cognav.sim.episodes import sample_episodes
+
+#: A detector that sees every visible instance with its true label and never hallucinates.
+PERFECT = SimDetectorConfig(
+    p_max=1.0, area_scale_px=1e-6, near_range_m=100.0, confusions={}, false_positive_rate=0.0
+)
+
+
+def _agent(sim: Simulator, config: SimDetectorConfig | None = None) -> FBEAgent:
+    cats = {i.id: i.category for i in sim.scene.instances}
+    return FBEAgent(SimDetector(cats, config=config, seed=0), seed=0)
+
+
+def test_fbe_finds_its_target_in_a_small_generated_house() -> None:
+    scene = generate_house(3, n_rooms=4)
+    sim = Simulator(scene, SimConfig(camera=Camera(width=320, height=240)))
+    records = [
+        run_episode(sim, _agent(sim, PERFECT), ep, "fbe", 0).record
+        for ep in sample_episodes(scene, 3, seed=1)
+    ]
+    assert sum(r.success for r in records) >= 2, records
+    assert all(r.called_stop for r in records if r.success)
+
+
+def test_fbe_explores_before_it_sees_anything() -> None:
+    scene = generate_house(5)
+    sim = Simulator(scene, SimConfig(camera=Camera(width=160, height=120)))
+    ep = sample_episodes(scene, 1, seed=0)[0]
+    agent = _agent(sim, SimDetectorConfig(p_max=1e-9, false_positive_rate=0.0))
+    obs = sim.reset(ep)
+    agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
+    actions = []
+    for _ in range(60):
+        a = agent.act(obs)
+        actions.append(a)
+        obs = sim.step(a)
+    assert actions[:12] == [Action.TURN_LEFT] * 12  # the initial spin
+    assert Action.MOVE_FORWARD in actions[12:]
+    assert Action.STOP not in actions  # nothing detected, nothing to stop at
+    assert agent.map.explored.sum() > 0 and agent.state == "explore"
+    moved = sum(p.distance_to(q) for p, q in zip(sim.path, sim.path[1:], strict=False))
+    assert moved > 2.0
+
+
+def test_fbe_is_deterministic_for_a_seed() -> None:
+    scene = generate_house(4, n_rooms=3)
+    sim = Simulator(scene, SimConfig(camera=Camera(width=160, height=120)))
+    ep = sample_episodes(scene, 1, seed=2)[0]
+    a = run_episode(sim, _agent(sim), ep, "fbe", 0)
+    b = run_episode(sim, _agent(sim), ep, "fbe", 0)
+    assert a.path == b.path
+    assert a.record.success == b.record.success
