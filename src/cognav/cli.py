@@ -20,6 +20,7 @@ from cognav.scenes.scene import Scene
 from cognav.scenes.spec import SCENE_SPEC_HELP, load_scenes
 
 if TYPE_CHECKING:
+    from cognav.agents.registry import AgentOptions
     from cognav.eval.runner import EpisodeRecord
     from cognav.sim.episodes import Episode
 
@@ -83,14 +84,91 @@ def _cmd_episodes_sample(args: argparse.Namespace) -> int:
     return 0
 
 
+def _agent_options(args: argparse.Namespace) -> AgentOptions:
+    """AgentOptions from the ``--engine``/``--scorer``/``--states``/``--llm-*`` flags."""
+    from cognav.agents.registry import AgentOptions
+
+    llm: dict[str, object] = {}
+    if args.llm_config:
+        llm.update(_read_yaml_mapping(Path(args.llm_config)))
+    for key in ("backend", "model", "base_url", "cache_path", "model_path", "log_path"):
+        value = getattr(args, f"llm_{key}")
+        if value is not None:
+            llm[key] = value
+    policy: dict[str, object] = {}
+    if args.states:
+        policy["enabled_states"] = tuple(s.strip().upper() for s in args.states.split(",") if s)
+    if args.decide_every is not None:
+        policy["decide_every"] = args.decide_every
+    prompts: dict[str, object] = {}
+    if args.prompt_ablation:
+        prompts["ablation"] = args.prompt_ablation
+    return AgentOptions(
+        engine=args.engine, llm=llm, scorer=args.scorer, policy=policy, prompts=prompts
+    )
+
+
+def _read_yaml_mapping(path: Path) -> dict[str, object]:
+    import yaml
+
+    from cognav.core.errors import InputFileError
+
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise InputFileError(path, "no such file") from None
+    except (OSError, yaml.YAMLError) as e:
+        raise InputFileError(path, f"not valid YAML ({str(e).splitlines()[0]})") from None
+    if isinstance(data, dict) and isinstance(data.get("llm"), dict):
+        data = data["llm"]
+    if not isinstance(data, dict):
+        raise InputFileError(path, "expected a mapping of LLM settings (or an 'llm:' section)")
+    return {str(k): v for k, v in data.items()}
+
+
+def _add_agent_flags(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("CogNav agent")
+    g.add_argument(
+        "--engine",
+        choices=["evidence", "llm"],
+        default="evidence",
+        help="state-transition engine (default: evidence)",
+    )
+    g.add_argument(
+        "--scorer",
+        choices=["embedded", "prior", "llm"],
+        default="embedded",
+        help="commonsense scores (default: embedded Gemma 3 270M PMI scores)",
+    )
+    g.add_argument("--states", default=None, help="enabled states, e.g. BS,OT (ablation)")
+    g.add_argument("--decide-every", type=int, default=None, help="steps between decisions")
+    g.add_argument(
+        "--prompt-ablation",
+        default=None,
+        help="only_categories, no_edges, no_room_type, no_spatial or no_history",
+    )
+    g.add_argument("--llm-config", default=None, help="YAML file with LLM settings")
+    g.add_argument("--llm-backend", default=None, help="openai, llamacpp or replay")
+    g.add_argument("--llm-model", default=None)
+    g.add_argument("--llm-base-url", default=None, help="OpenAI-compatible API root")
+    g.add_argument("--llm-cache-path", default=None, help="replay cache (records when live)")
+    g.add_argument("--llm-model-path", default=None, help="GGUF file for llamacpp")
+    g.add_argument("--llm-log-path", default=None, help="JSONL log of every LLM call")
+
+
 def _run(
-    agent: str, scenes_spec: str, episodes_spec: str, out: Path, max_episodes: int | None, seed: int
+    agent: str,
+    scenes_spec: str,
+    episodes_spec: str,
+    out: Path,
+    max_episodes: int | None,
+    seed: int,
+    options: AgentOptions,
 ) -> dict[str, object]:
-    from cognav.agents.registry import AGENTS, agent_names, make_agent
+    from cognav.agents.registry import check_agent, make_agent
     from cognav.eval.runner import match_episodes, run_agent
 
-    if agent not in AGENTS:  # before loading anything heavy
-        raise SpecError(f"unknown agent {agent!r}; available: {', '.join(agent_names())}")
+    check_agent(agent)  # before loading anything heavy
     scenes = load_scenes(scenes_spec)
     pairs = match_episodes(scenes, load_episodes(episodes_spec, scenes, seed))
     if max_episodes is not None:
@@ -104,13 +182,24 @@ def _run(
         )
 
     return run_agent(
-        agent, pairs, out, lambda sim, s: make_agent(agent, sim, s), seed=seed, progress=progress
+        agent,
+        pairs,
+        out,
+        lambda sim, s: make_agent(agent, sim, s, options),
+        seed=seed,
+        progress=progress,
     )
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     summary = _run(
-        args.agent, args.scenes, args.episodes, Path(args.out), args.max_episodes, args.seed
+        args.agent,
+        args.scenes,
+        args.episodes,
+        Path(args.out),
+        args.max_episodes,
+        args.seed,
+        _agent_options(args),
     )
     print(
         f"{summary['agent']}: {summary['episodes']} episodes, success {summary['success']:.3f}, "
@@ -123,7 +212,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from cognav.demo import run_demo
 
-    outputs = run_demo(Path(args.out), agent=args.agent, episodes=args.episodes)
+    outputs = run_demo(
+        Path(args.out), agent=args.agent, episodes=args.episodes, options=_agent_options(args)
+    )
     print("demo outputs:")
     for name, path in outputs.items():
         print(f"  {name}: {path}")
@@ -135,10 +226,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = p.add_subparsers(dest="command", required=True)
 
-    d = sub.add_parser("demo", help="run the best agent on a bundled generated house")
+    d = sub.add_parser("demo", help="run CogNav on a bundled generated house, with pictures and traces")
     d.add_argument("--out", default="cognav-demo", help="output folder (default: cognav-demo)")
-    d.add_argument("--agent", default="oracle")
+    d.add_argument("--agent", default="cognav")
     d.add_argument("--episodes", type=int, default=DEMO_EPISODES)
+    _add_agent_flags(d)
     d.set_defaults(func=_cmd_demo)
 
     sc = sub.add_parser("scene", help="inspect scenes")
@@ -166,6 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--max-episodes", type=int, default=None)
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--out", required=True)
+    _add_agent_flags(r)
     r.set_defaults(func=_cmd_run)
     return p
 

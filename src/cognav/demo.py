@@ -2,14 +2,19 @@
 
 It generates the house (procedural seed :data:`DEMO_HOUSE_SEED`, so every machine gets the
 same one), samples episodes, runs the agent through :mod:`cognav.eval.runner`, and writes
-pictures: the top-down map with each episode's path and first-person RGB/depth frames.
+pictures and traces: the top-down map with each episode's path, first-person RGB/depth
+frames, and for CogNav the final cognitive map and the decision trace (states, landmarks,
+prompts and answers per decision).
 """
 
 from __future__ import annotations
 
+import json
+from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
-from cognav.agents.registry import make_agent
+from cognav.agents.registry import AgentOptions, make_agent
 from cognav.eval.runner import RESULTS_FILE, SUMMARY_FILE, run_episode, summarize
 from cognav.report.maps import save_frame, save_scene_map
 from cognav.scenes.procedural import generate_house
@@ -20,18 +25,21 @@ from cognav.sim.render import Frame
 DEMO_HOUSE_SEED = 7
 
 
-def run_demo(out: Path, agent: str = "oracle", episodes: int = 3, seed: int = 0) -> dict[str, Path]:
+def run_demo(
+    out: Path,
+    agent: str = "cognav",
+    episodes: int = 3,
+    seed: int = 0,
+    options: AgentOptions | None = None,
+) -> dict[str, Path]:
     """Run the demo into ``out`` and return the paths it wrote, by name."""
-    import json
-    from dataclasses import asdict
-
     out.mkdir(parents=True, exist_ok=True)
     scene = generate_house(DEMO_HOUSE_SEED)
     eps = sample_episodes(scene, episodes, seed=seed)
     write_episodes(out / "episodes.json.gz", eps, {scene.name: scene})
     sim = Simulator(scene)
     outputs: dict[str, Path] = {"episodes": out / "episodes.json.gz"}
-    records = []
+    records: list[dict[str, Any]] = []
     results = out / RESULTS_FILE
     results.unlink(missing_ok=True)
     for i, ep in enumerate(eps):
@@ -41,7 +49,8 @@ def run_demo(out: Path, agent: str = "oracle", episodes: int = 3, seed: int = 0)
             if not first:
                 first.append(s.render_frame())
 
-        run = run_episode(sim, make_agent(agent, sim, seed), ep, agent, seed, on_step=grab)
+        the_agent = make_agent(agent, sim, seed, options)
+        run = run_episode(sim, the_agent, ep, agent, seed, on_step=grab)
         records.append(asdict(run.record))
         with results.open("a") as f:
             f.write(json.dumps(asdict(run.record), sort_keys=True) + "\n")
@@ -55,10 +64,21 @@ def run_demo(out: Path, agent: str = "oracle", episodes: int = 3, seed: int = 0)
             title=f"{agent}: find a {ep.object_category} — {verdict}, SPL {run.record.spl:.2f}, "
             f"{run.record.steps} steps",
         )
-        start = first[0]
         end = sim.render_frame()
-        outputs[f"{tag}_start_frame"] = save_frame(start.rgb, start.depth, out / f"{tag}_start.png")
+        outputs[f"{tag}_start_frame"] = save_frame(
+            first[0].rgb, first[0].depth, out / f"{tag}_start.png"
+        )
         outputs[f"{tag}_end_frame"] = save_frame(end.rgb, end.depth, out / f"{tag}_end.png")
+        trace = getattr(the_agent, "trace", None)
+        if callable(trace):
+            path = out / f"{tag}_trace.json"
+            path.write_text(json.dumps(trace(), indent=1, default=str) + "\n")
+            outputs[f"{tag}_trace"] = path
+        cog_map = getattr(the_agent, "map", None)
+        if cog_map is not None and hasattr(cog_map, "save_png"):
+            outputs[f"{tag}_cognitive_map"] = cog_map.save_png(
+                out / f"{tag}_cognitive_map.png", target=ep.object_category
+            )
     summary = summarize(records, agent)
     (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     outputs["results"] = results

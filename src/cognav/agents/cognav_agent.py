@@ -1,0 +1,159 @@
+"""``CogNavAgent``: perception -> cognitive map -> cognitive policy -> FMM planner.
+
+Every step the detector's detections update the cognitive map. Every ``decide_every`` steps,
+on arrival at the current goal, and when the goal turns out unreachable, the policy takes a
+decision (state + landmark, see :mod:`cognav.reasoning.policy`); the FMM planner turns the
+goal into actions. On arrival in the stopping state (Target Confirmation) the agent stops.
+The agent keeps a trace of its decisions (states, prompts, answers) for reports.
+"""
+
+from __future__ import annotations
+
+import time
+import zlib
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cognav.core.types import Action, BoolArray, EpisodeInfo, Observation
+from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
+from cognav.perception.base import Detector
+from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
+from cognav.reasoning.policy import CognitivePolicy, Decision
+
+
+@dataclass(frozen=True)
+class CogNavConfig:
+    """``initial_spin``: look around (a full turn) before the first decision;
+    ``max_unreachable``: consecutive unreachable plans before a new decision is forced;
+    ``record_states``: keep the state of every step in the trace (for state-ratio plots)."""
+
+    initial_spin: bool = True
+    max_unreachable: int = 2
+    map: CognitiveMapConfig = field(default_factory=CognitiveMapConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+
+
+class CogNavAgent:
+    """The CogNav agent (see the module docstring)."""
+
+    def __init__(
+        self,
+        detector: Detector,
+        policy: CognitivePolicy,
+        config: CogNavConfig | None = None,
+        seed: int = 0,
+        cognitive_map: CognitiveMap | None = None,
+    ) -> None:
+        self.detector = detector
+        self.policy = policy
+        self.config = config or CogNavConfig()
+        self.seed = seed
+        self.map = cognitive_map or CognitiveMap(self.config.map)
+        self.planner = FMMPlanner(self.config.planner)
+        self._target = ""
+        self._decision: Decision | None = None
+        self._last_decision_step = -(10**9)
+        self._unreachable = 0
+        self._spin_left = 0
+        self._started = False
+        self.decisions: list[Decision] = []
+        self.states: list[str] = []
+        self.timings: dict[str, float] = {"detection": 0.0, "reasoning": 0.0, "planning": 0.0}
+
+    def reset(self, episode_info: EpisodeInfo) -> None:
+        self._target = episode_info.object_category
+        self.detector.reset(self.seed ^ zlib.crc32(episode_info.episode_id.encode()))
+        self.policy.reset()
+        self.planner.reset()
+        self._decision = None
+        self._last_decision_step = -(10**9)
+        self._unreachable = 0
+        turns = round(360 / self.config.planner.turn_angle)
+        self._spin_left = turns if self.config.initial_spin else 0
+        self._started = False
+        self.decisions = []
+        self.states = []
+        self.timings = {"detection": 0.0, "reasoning": 0.0, "planning": 0.0}
+
+    # ------------------------------------------------------------------ step
+    def act(self, observation: Observation) -> Action:
+        if not self._started:
+            self.map.reset(observation.pose)
+            self._started = True
+        t0 = time.perf_counter()
+        detections = self.detector.detect(observation)
+        self.timings["detection"] += time.perf_counter() - t0
+        self.map.update(observation, detections)
+        action = self._act(observation)
+        self.states.append(self.policy.state)
+        return action
+
+    def _act(self, obs: Observation) -> Action:
+        if self._spin_left > 0:
+            self._spin_left -= 1
+            return Action.TURN_LEFT
+        step = obs.step
+        due = step - self._last_decision_step >= self.policy.config.decide_every
+        if self._decision is None or due:
+            self._decide(step)
+        for _ in range(3):  # arrival or a dead goal triggers a fresh decision at once
+            decision = self._decision
+            assert decision is not None
+            goal = self._goal(decision)
+            if goal is None:
+                return Action.TURN_LEFT  # nothing mapped to go to: look around
+            res = self._plan(obs, goal)
+            if res.reached:
+                if decision.state == self.policy.config.stop_state and decision.goal_is_instance:
+                    return Action.STOP
+                self._decide(step)
+                continue
+            if res.unreachable:
+                self._unreachable += 1
+                if self._unreachable >= self.config.max_unreachable:
+                    self._unreachable = 0
+                    self._decide(step)
+                    continue
+            else:
+                self._unreachable = 0
+            return res.action
+        return Action.TURN_LEFT
+
+    def _decide(self, step: int) -> None:
+        if self.map.landmarks is None or step - self._last_decision_step > 1:
+            self.map.rebuild_landmarks()  # decide on a fresh landmark graph
+        t0 = time.perf_counter()
+        decision = self.policy.decide(self.map, self._target, step)
+        self.timings["reasoning"] += time.perf_counter() - t0
+        self._decision = decision
+        self._last_decision_step = step
+        self.decisions.append(decision)
+
+    def _goal(self, d: Decision) -> tuple[float, float] | BoolArray | None:
+        if d.goal_is_instance and d.instance is not None:
+            cells = self.map.instance_footprint(d.instance)
+            if cells is not None and len(cells[0]):
+                mask = np.zeros(self.map.frame.shape, dtype=np.bool_)
+                mask[cells[0], cells[1]] = True
+                return mask
+        return d.goal_xy
+
+    def _plan(self, obs: Observation, goal: tuple[float, float] | BoolArray) -> PlanResult:
+        t0 = time.perf_counter()
+        occ = self.map.occupancy
+        res = self.planner.plan(occ.obstacle, occ.explored, obs.pose, goal, occ.frame, obs.collided)
+        self.timings["planning"] += time.perf_counter() - t0
+        return res
+
+    # ----------------------------------------------------------------- trace
+    def trace(self) -> dict[str, Any]:
+        """States per step, decisions (with prompts and answers) and component timings."""
+        return {
+            "target": self._target,
+            "states": list(self.states),
+            "decisions": [d.to_dict() for d in self.decisions],
+            "timings_s": dict(self.timings),
+            "map_timings": self.map.timing_summary(),
+        }
