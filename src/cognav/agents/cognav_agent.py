@@ -9,6 +9,7 @@ The agent keeps a trace of its decisions (states, prompts, answers) for reports.
 
 from __future__ import annotations
 
+import math
 import time
 import zlib
 from dataclasses import dataclass, field
@@ -27,10 +28,12 @@ from cognav.reasoning.policy import CognitivePolicy, Decision
 class CogNavConfig:
     """``initial_spin``: look around (a full turn) before the first decision;
     ``max_unreachable``: consecutive unreachable plans before a new decision is forced;
-    ``record_states``: keep the state of every step in the trace (for state-ratio plots)."""
+    ``min_frontier_distance``: the fallback frontier goal (when a decision has no goal) is
+    at least this far (m)."""
 
     initial_spin: bool = True
     max_unreachable: int = 2
+    min_frontier_distance: float = 1.0
     map: CognitiveMapConfig = field(default_factory=CognitiveMapConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -103,6 +106,8 @@ class CogNavAgent:
             assert decision is not None
             goal = self._goal(decision)
             if goal is None:
+                goal = self._nearest_frontier(obs)
+            if goal is None:
                 return Action.TURN_LEFT  # nothing mapped to go to: look around
             res = self._plan(obs, goal)
             if res.reached:
@@ -139,6 +144,16 @@ class CogNavAgent:
                 mask[cells[0], cells[1]] = True
                 return mask
         return d.goal_xy
+
+    def _nearest_frontier(self, obs: Observation) -> tuple[float, float] | None:
+        """Fallback goal when the decision has none: the nearest frontier at least
+        ``min_frontier_distance`` away (the unseen ring around a level camera is skipped)."""
+        best: tuple[float, tuple[float, float]] | None = None
+        for fr in self.map.frontiers():
+            d = math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y)
+            if d >= self.config.min_frontier_distance and (best is None or d < best[0]):
+                best = (d, fr.anchor)
+        return None if best is None else best[1]
 
     def _plan(self, obs: Observation, goal: tuple[float, float] | BoolArray) -> PlanResult:
         t0 = time.perf_counter()

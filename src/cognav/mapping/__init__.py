@@ -1,14 +1,120 @@
-"""The agent's online maps: occupancy, frontiers (and, from other modules, instances, the
-scene graph, landmarks and the cognitive map)."""
+"""The agent's online maps (issue 3): the occupancy map, frontiers, 3-D instances and the
+scene graph with room types, the landmark graph, and the :class:`CognitiveMap` composing them."""
 
-from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells
-from cognav.mapping.occupancy import OccupancyConfig, OccupancyMap, dilate_cells
+from cognav.mapping.cognitive_map import (
+    TIMING_KEYS,
+    CognitiveMap,
+    CognitiveMapConfig,
+)
+from cognav.mapping.frontiers import (
+    Frontier,
+    cluster_frontiers,
+    frontier_cells,
+)
+from cognav.mapping.instances import (
+    VOXEL_SIZE,
+    InstanceConfig,
+    InstanceStore,
+    Int64Array,
+    MapInstance,
+    SameInstanceJudge,
+    Sighting,
+    box_overlap,
+    pack_voxels,
+    unpack_voxels,
+    voxel_keys,
+    voxel_overlap,
+)
+from cognav.mapping.landmarks import (
+    AGENT_ID,
+    DIRECTIONS,
+    HERE,
+    KINDS,
+    Landmark,
+    LandmarkConfig,
+    LandmarkGraph,
+    LandmarkKind,
+    UnknownLandmarkError,
+    build_landmark_graph,
+    should_rebuild,
+)
+from cognav.mapping.occupancy import (
+    OccupancyConfig,
+    OccupancyMap,
+    dilate_cells,
+)
+from cognav.mapping.rooms import (
+    ROOM_PRIOR,
+    UNKNOWN_ROOM,
+    CooccurrenceRoomTyper,
+    RoomTyper,
+    room_types_for_points,
+)
+from cognav.mapping.scene_graph import (
+    RELATIONS,
+    WALL_ID,
+    Edge,
+    GraphRefiner,
+    PairGuess,
+    Relation,
+    RelationConfig,
+    SceneGraph,
+    WallHint,
+    classify_pair,
+    hangs_on_wall,
+    inverse_relation,
+    wall_hint_from_grid,
+)
 
 __all__ = [
+    "AGENT_ID",
+    "CognitiveMap",
+    "CognitiveMapConfig",
+    "CooccurrenceRoomTyper",
+    "DIRECTIONS",
+    "Edge",
     "Frontier",
+    "GraphRefiner",
+    "HERE",
+    "InstanceConfig",
+    "InstanceStore",
+    "Int64Array",
+    "KINDS",
+    "Landmark",
+    "LandmarkConfig",
+    "LandmarkGraph",
+    "LandmarkKind",
+    "MapInstance",
     "OccupancyConfig",
     "OccupancyMap",
+    "PairGuess",
+    "RELATIONS",
+    "ROOM_PRIOR",
+    "Relation",
+    "RelationConfig",
+    "RoomTyper",
+    "SameInstanceJudge",
+    "SceneGraph",
+    "Sighting",
+    "TIMING_KEYS",
+    "UNKNOWN_ROOM",
+    "UnknownLandmarkError",
+    "VOXEL_SIZE",
+    "WALL_ID",
+    "WallHint",
+    "box_overlap",
+    "build_landmark_graph",
+    "classify_pair",
     "cluster_frontiers",
     "dilate_cells",
     "frontier_cells",
+    "hangs_on_wall",
+    "inverse_relation",
+    "pack_voxels",
+    "room_types_for_points",
+    "should_rebuild",
+    "unpack_voxels",
+    "voxel_keys",
+    "voxel_overlap",
+    "wall_hint_from_grid",
 ]

@@ -174,7 +174,10 @@ class Candidates:
         self.by_state: dict[str, list[Landmark]] = {s: [] for s in STATES}
         if graph is None:
             return
-        lms = [lm for lm in graph.landmarks() if math.isfinite(graph.distance_from_agent(lm.id))]
+        everything = graph.landmarks()
+        lms = [lm for lm in everything if math.isfinite(graph.distance_from_agent(lm.id))]
+        if not lms:  # the agent node is cut off from the graph: judge by straight lines
+            lms = everything
         by_id = {i.id: i for i in instances}
         relevant = set(memory.relevant or ())
         rooms = set(memory.likely_rooms or ())
@@ -192,6 +195,19 @@ class Candidates:
 
     def ids(self) -> dict[str, tuple[int, ...]]:
         return {s: tuple(lm.id for lm in v) for s, v in self.by_state.items()}
+
+
+def _distances(graph: LandmarkGraph, pose: Pose) -> dict[int, float]:
+    """Landmark id -> metres from the agent along the graph, or (when the graph does not
+    reach a landmark) the straight-line distance plus a 5 m penalty."""
+    along = graph.distances_from_agent()
+    out: dict[int, float] = {}
+    for lm in graph.landmarks():
+        d = along.get(lm.id, math.inf)
+        out[lm.id] = (
+            d if math.isfinite(d) else math.hypot(lm.xy[0] - pose.x, lm.xy[1] - pose.y) + 5.0
+        )
+    return out
 
 
 class EvidenceEngine:
@@ -316,7 +332,7 @@ class EvidenceEngine:
         pool = cands.by_state[state]
         if graph is None or not pool:
             return []
-        dist = graph.distances_from_agent()
+        dist = _distances(graph, view.agent_pose)
         w = self.config.distance_weight
         if state == "BS":
             return sorted(pool, key=lambda lm: (lm.explored, dist.get(lm.id, math.inf), lm.id))
