@@ -226,7 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = p.add_subparsers(dest="command", required=True)
 
-    d = sub.add_parser("demo", help="run CogNav on a bundled generated house, with pictures and traces")
+    d = sub.add_parser(
+        "demo", help="run CogNav on a bundled generated house, with pictures and traces"
+    )
     d.add_argument("--out", default="cognav-demo", help="output folder (default: cognav-demo)")
     d.add_argument("--agent", default="cognav")
     d.add_argument("--episodes", type=int, default=DEMO_EPISODES)

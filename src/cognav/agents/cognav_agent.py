@@ -56,6 +56,7 @@ class CogNavAgent:
         self.map = cognitive_map or CognitiveMap(self.config.map)
         self.planner = FMMPlanner(self.config.planner)
         self._target = ""
+        self._usage_at_reset: dict[str, int] = {}
         self._decision: Decision | None = None
         self._last_decision_step = -(10**9)
         self._unreachable = 0
@@ -67,6 +68,7 @@ class CogNavAgent:
 
     def reset(self, episode_info: EpisodeInfo) -> None:
         self._target = episode_info.object_category
+        self._usage_at_reset = _log_totals(self.policy.client)
         self.detector.reset(self.seed ^ zlib.crc32(episode_info.episode_id.encode()))
         self.policy.reset()
         self.planner.reset()
@@ -113,12 +115,14 @@ class CogNavAgent:
             if res.reached:
                 if decision.state == self.policy.config.stop_state and decision.goal_is_instance:
                     return Action.STOP
+                self.policy.goal_done(decision)  # so that it is not chosen again at once
                 self._decide(step)
                 continue
             if res.unreachable:
                 self._unreachable += 1
                 if self._unreachable >= self.config.max_unreachable:
                     self._unreachable = 0
+                    self.policy.goal_done(decision)
                     self._decide(step)
                     continue
             else:
@@ -127,8 +131,9 @@ class CogNavAgent:
         return Action.TURN_LEFT
 
     def _decide(self, step: int) -> None:
-        if self.map.landmarks is None or step - self._last_decision_step > 1:
-            self.map.rebuild_landmarks()  # decide on a fresh landmark graph
+        graph = self.map.landmarks
+        if graph is None or graph.built_step != self.map.step:
+            self.map.rebuild_landmarks()  # decide on a fresh landmark graph (once per step)
         t0 = time.perf_counter()
         decision = self.policy.decide(self.map, self._target, step)
         self.timings["reasoning"] += time.perf_counter() - t0
@@ -162,6 +167,12 @@ class CogNavAgent:
         self.timings["planning"] += time.perf_counter() - t0
         return res
 
+    # ----------------------------------------------------------------- usage
+    def llm_usage(self) -> dict[str, int]:
+        """LLM calls and tokens spent since :meth:`reset` (zeros for the evidence engine)."""
+        now = _log_totals(self.policy.client)
+        return {k: now[k] - self._usage_at_reset.get(k, 0) for k in now}
+
     # ----------------------------------------------------------------- trace
     def trace(self) -> dict[str, Any]:
         """States per step, decisions (with prompts and answers) and component timings."""
@@ -172,3 +183,14 @@ class CogNavAgent:
             "timings_s": dict(self.timings),
             "map_timings": self.map.timing_summary(),
         }
+
+
+def _log_totals(client: Any) -> dict[str, int]:
+    """``llm_calls``, ``llm_prompt_tokens``, ``llm_completion_tokens`` of a client's call log."""
+    log = getattr(client, "log", None)
+    summary = log.summary() if log is not None and hasattr(log, "summary") else {}
+    return {
+        "llm_calls": int(summary.get("calls", 0)),
+        "llm_prompt_tokens": int(summary.get("prompt_tokens", 0)),
+        "llm_completion_tokens": int(summary.get("completion_tokens", 0)),
+    }

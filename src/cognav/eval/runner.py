@@ -49,6 +49,9 @@ class EpisodeRecord:
     called_stop: bool
     agent: str
     seed: int
+    llm_calls: int = 0
+    llm_prompt_tokens: int = 0
+    llm_completion_tokens: int = 0
 
 
 @dataclass
@@ -96,6 +99,8 @@ def run_episode(
             on_step(sim)
     res = sim.result()
     dtg = res.distance_to_goal
+    usage_fn = getattr(agent, "llm_usage", None)
+    usage: dict[str, int] = usage_fn() if callable(usage_fn) else {}
     record = EpisodeRecord(
         episode_id=episode.episode_id,
         scene=sim.scene.name,
@@ -111,6 +116,9 @@ def run_episode(
         called_stop=sim.called_stop,
         agent=agent_name,
         seed=seed,
+        llm_calls=usage.get("llm_calls", 0),
+        llm_prompt_tokens=usage.get("llm_prompt_tokens", 0),
+        llm_completion_tokens=usage.get("llm_completion_tokens", 0),
     )
     return EpisodeRun(record=record, path=list(sim.path))
 
@@ -189,6 +197,13 @@ def summarize(records: Sequence[dict[str, Any]], agent: str) -> dict[str, Any]:
         "soft_spl": mean([r["soft_spl"] for r in records]),
         "distance_to_goal": mean(dtgs),
         "steps": mean([float(r["steps"]) for r in records]),
+        "llm_calls": mean([float(r.get("llm_calls", 0)) for r in records]),
+        "llm_tokens": mean(
+            [
+                float(r.get("llm_prompt_tokens", 0) + r.get("llm_completion_tokens", 0))
+                for r in records
+            ]
+        ),
         "per_category": per_category,
     }
 

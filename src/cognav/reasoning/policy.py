@@ -68,6 +68,8 @@ class PolicyConfig:
     when its share falls below ``refute_share`` or no unexplored view is left unconfirmed.
     ``relevant_top_k``: how many categories count as related to the target (by the scorer);
     ``room_min_probability``: a room type counts as likely for the target at or above it.
+    ``done_radius``: landmarks within this distance (m) of a goal point the agent reached or
+    gave up on (:meth:`CognitivePolicy.goal_done`) are no longer BS, CS, OT or CV candidates.
     """
 
     enabled_states: tuple[str, ...] = STATES
@@ -82,6 +84,7 @@ class PolicyConfig:
     relevant_top_k: int = 6
     room_min_probability: float = 0.25
     distance_weight: float = 0.15
+    done_radius: float = 0.75
 
     def __post_init__(self) -> None:
         bad = [s for s in self.enabled_states if s not in STATES]
@@ -97,6 +100,8 @@ class PolicyConfig:
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise CognavError(f"policy.{name}: must be in [0, 1], got {v}")
+        if not self.done_radius >= 0.0:
+            raise CognavError(f"policy.done_radius: must be >= 0, got {self.done_radius}")
 
     @property
     def stop_state(self) -> State:
@@ -149,6 +154,10 @@ class EpisodeMemory:
     history: list[str] = field(default_factory=list)
     relevant: tuple[str, ...] | None = None
     likely_rooms: tuple[str, ...] | None = None
+    #: Goal points (world x, y m) the agent reached or gave up on.
+    done: list[tuple[float, float]] = field(default_factory=list)
+    #: The instance under Candidate Verification (kept until confirmed or refuted).
+    verifying: int | None = None
 
 
 def _share(inst: MapInstance, target: str) -> float:
@@ -160,7 +169,9 @@ def _views(inst: MapInstance) -> int:
 
 
 class Candidates:
-    """The candidate landmark sets of one decision (ids in ``graph``)."""
+    """The candidate landmark sets of one decision (ids in ``graph``). BS, CS, OT and CV
+    leave out landmarks within ``done_radius`` m of the goals in ``memory.done``; TC keeps
+    every landmark facing the candidate."""
 
     def __init__(
         self,
@@ -169,6 +180,7 @@ class Candidates:
         instances: Sequence[MapInstance],
         memory: EpisodeMemory,
         candidate: MapInstance | None,
+        done_radius: float = 0.0,
     ) -> None:
         self.graph = graph
         self.by_state: dict[str, list[Landmark]] = {s: [] for s in STATES}
@@ -181,17 +193,26 @@ class Candidates:
         by_id = {i.id: i for i in instances}
         relevant = set(memory.relevant or ())
         rooms = set(memory.likely_rooms or ())
-        self.by_state["BS"] = [lm for lm in lms if lm.is_frontier]
+        done = memory.done if done_radius > 0 else []
+
+        def fresh(lm: Landmark) -> bool:
+            return all(math.hypot(lm.xy[0] - x, lm.xy[1] - y) > done_radius for x, y in done)
+
+        self.by_state["BS"] = [lm for lm in lms if lm.is_frontier and fresh(lm)]
         self.by_state["CS"] = [
             lm
             for lm in lms
-            if (lm.target in by_id and by_id[lm.target].label in relevant)
-            or (lm.room_type in rooms and (lm.is_frontier or not lm.explored))
+            if (
+                (lm.target in by_id and by_id[lm.target].label in relevant)
+                or (lm.room_type in rooms and (lm.is_frontier or not lm.explored))
+            )
+            and fresh(lm)
         ]
         if candidate is not None:
-            self.by_state["OT"] = [lm for lm in lms if lm.target == candidate.id]
-            self.by_state["CV"] = [lm for lm in self.by_state["OT"] if not lm.explored]
-            self.by_state["TC"] = list(self.by_state["OT"])
+            facing = [lm for lm in lms if lm.target == candidate.id]
+            self.by_state["OT"] = [lm for lm in facing if fresh(lm)]
+            self.by_state["CV"] = [lm for lm in facing if not lm.explored and fresh(lm)]
+            self.by_state["TC"] = facing
 
     def ids(self) -> dict[str, tuple[int, ...]]:
         return {s: tuple(lm.id for lm in v) for s, v in self.by_state.items()}
@@ -239,7 +260,13 @@ class EvidenceEngine:
     def candidate(
         self, instances: Sequence[MapInstance], target: str, memory: EpisodeMemory
     ) -> MapInstance | None:
-        """The best unrefuted target-labelled instance (share x log(1 + detections))."""
+        """The instance under verification while it is neither refuted nor merged away
+        (whatever its share now: :meth:`next_state` refutes it), else the best unrefuted
+        target-labelled instance (share x log(1 + detections))."""
+        if memory.verifying is not None and memory.verifying not in memory.refuted:
+            for inst in instances:
+                if inst.id == memory.verifying:
+                    return inst
         best: tuple[float, int, MapInstance] | None = None
         for inst in instances:
             if inst.id in memory.refuted or inst.label != target:
@@ -409,6 +436,12 @@ class CognitivePolicy:
     def reset(self) -> None:
         self.memory = EpisodeMemory()
 
+    def goal_done(self, decision: Decision) -> None:
+        """Note that the agent reached ``decision``'s goal point or gave up on it: landmarks
+        near it are no longer BS, CS, OT or CV candidates (instance goals are not noted)."""
+        if decision.goal_xy is not None and not decision.goal_is_instance:
+            self.memory.done.append((float(decision.goal_xy[0]), float(decision.goal_xy[1])))
+
     @property
     def state(self) -> State:
         return self.memory.state
@@ -418,18 +451,21 @@ class CognitivePolicy:
         mem = self.memory
         self.evidence.prepare(target, mem)
         instances = view.instances()
+        radius = self.config.done_radius
         candidate = self.evidence.candidate(instances, target, mem)
-        cands = Candidates(view.landmarks, target, instances, mem, candidate)
+        cands = Candidates(view.landmarks, target, instances, mem, candidate, radius)
         state, reason = self.evidence.next_state(view, target, mem, candidate, cands)
         # a refutation inside next_state may change the candidate
         if candidate is not None and candidate.id in mem.refuted:
+            mem.verifying = None
             candidate = self.evidence.candidate(instances, target, mem)
-            cands = Candidates(view.landmarks, target, instances, mem, candidate)
+            cands = Candidates(view.landmarks, target, instances, mem, candidate, radius)
         ranked = self.evidence.rank(state, cands, view, target, candidate, mem)
         decision = self._evidence_decision(step, state, ranked, candidate, cands, reason, view)
         if self.config.engine == "llm":
             decision = self._llm_decision(step, view, target, candidate, cands, decision)
         mem.state = decision.state
+        mem.verifying = decision.instance if decision.state == "CV" else None
         if decision.instance is not None:
             mem.approached.add(decision.instance)
         where = (

@@ -542,7 +542,7 @@ def STATE_SCHEMA(enabled: Iterable[str]) -> dict[str, Any]:
         "type": "object",
         "properties": {
             "state": {"type": "string", "enum": codes},
-            "reason": {"type": "string"},
+            "reason": {"type": "string", "maxLength": 160},
         },
         "required": ["state", "reason"],
     }
@@ -561,7 +561,7 @@ def LANDMARK_SCHEMA(candidates: Iterable[int]) -> dict[str, Any]:
         "type": "object",
         "properties": {
             "landmark": {"type": "integer", "enum": ids},
-            "reason": {"type": "string"},
+            "reason": {"type": "string", "maxLength": 160},
         },
         "required": ["landmark", "reason"],
     }
