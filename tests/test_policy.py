@@ -1,0 +1,516 @@
+"""The cognitive policy's evidence engine and candidate sets (:mod:`cognav.reasoning.policy`)
+on hand-made map views.
+
+The map is a T of 1 m corridors: the bar along x over [0.5, 5.5] at y in [3, 4], the stem
+along y over [0.5, 4] at x in [2.5, 3.5]. A frontier closes the bar's west end; a chair
+(the target) stands beyond its east end and a desk (related to chairs) beyond the stem's
+south end. Skeleton landmarks: the west leaf (frontier), the east leaf and a view point on
+the bar (both facing the chair), the south leaf and a view point on the stem (both facing
+the desk).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+
+from cognav.core.errors import CognavError
+from cognav.core.frames import GridFrame
+from cognav.core.types import Pose
+from cognav.mapping.instances import InstanceConfig, InstanceStore, MapInstance
+from cognav.mapping.landmarks import LandmarkGraph, build_landmark_graph
+from cognav.mapping.scene_graph import SceneGraph
+from cognav.reasoning.commonsense import PriorScorer
+from cognav.reasoning.policy import (
+    Candidates,
+    CognitivePolicy,
+    Decision,
+    EpisodeMemory,
+    EvidenceEngine,
+    PolicyConfig,
+)
+
+RES = 0.05
+FRAME = GridFrame(0.0, 0.0, RES, (140, 140))
+Mask = npt.NDArray[np.bool_]
+Corner = tuple[float, float, float]
+
+FAR = Pose(1.0, 3.5, 0.0)  # at the west (frontier) end, 4.8 m from the chair
+NEAR = Pose(4.5, 3.5, 0.0)  # 1.3 m from the chair
+CHAIR_CENTRE = (5.8, 3.5)
+
+
+def _rect(x0: float, x1: float, y0: float, y1: float) -> Mask:
+    """Cells whose centres lie in [x0, x1] x [y0, y1] (m)."""
+    xs, ys = FRAME.cells_to_world(np.arange(FRAME.shape[1]), np.arange(FRAME.shape[0]))
+    rows = (ys >= y0) & (ys <= y1)
+    cols = (xs >= x0) & (xs <= x1)
+    return np.asarray(rows[:, None] & cols[None, :], dtype=np.bool_)
+
+
+TRAVERSABLE = _rect(0.5, 5.5, 3.0, 4.0) | _rect(2.5, 3.5, 0.5, 4.0)
+_FRONTIER_ROWS, _FRONTIER_COLS = np.nonzero(_rect(0.3, 0.45, 3.0, 4.0))
+
+
+def box_points(lo: Corner, hi: Corner) -> npt.NDArray[np.float64]:
+    """Points (N, 3) m on the six faces of a box, every 2.5 cm."""
+    s = 0.025
+    xs = np.arange(lo[0], hi[0] + 1e-9, s)
+    ys = np.arange(lo[1], hi[1] + 1e-9, s)
+    zs = np.arange(lo[2], hi[2] + 1e-9, s)
+    faces = []
+    gx, gy = np.meshgrid(xs, ys)
+    for z in (lo[2], hi[2]):
+        faces.append(np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], 1))
+    gy2, gz = np.meshgrid(ys, zs)
+    for x in (lo[0], hi[0]):
+        faces.append(np.stack([np.full(gy2.size, x), gy2.ravel(), gz.ravel()], 1))
+    gx2, gz2 = np.meshgrid(xs, zs)
+    for y in (lo[1], hi[1]):
+        faces.append(np.stack([gx2.ravel(), np.full(gx2.size, y), gz2.ravel()], 1))
+    return np.concatenate(faces)
+
+
+CHAIR = box_points((5.6, 3.3, 0.0), (6.0, 3.7, 0.9))
+DESK = box_points((2.6, 0.05, 0.0), (3.4, 0.4, 0.75))
+
+
+@dataclass
+class View:
+    """A hand-made map view: what the policy reads of a cognitive map."""
+
+    landmarks: LandmarkGraph | None
+    scene_graph: SceneGraph
+    agent_pose: Pose
+    step: int
+
+    def instances(self) -> list[MapInstance]:
+        return list(self.scene_graph.store)
+
+
+class World:
+    """An instance store on the T map; :meth:`view` builds the landmark graph of now."""
+
+    def __init__(self) -> None:
+        self.store = InstanceStore(InstanceConfig(merge_every=0))
+        self.step = 0
+
+    def see(self, points: npt.NDArray[np.float64], label: str, pose: Pose, n: int = 1) -> int:
+        """``n`` detections of ``points`` labelled ``label`` from ``pose``; the instance id."""
+        iid = None
+        for _ in range(n):
+            iid = self.store.add_points(points, label, 0.9, pose, self.step)
+            self.step += 1
+        assert iid is not None
+        return iid
+
+    def view(
+        self,
+        pose: Pose,
+        visited: Sequence[tuple[float, float]] | None = None,
+        rooms: str | None = None,
+    ) -> View:
+        """The view from ``pose``; ``visited``: past positions (default: ``pose`` only)."""
+        been = [(pose.x, pose.y)] if visited is None else list(visited)
+        cells = {i.id: i.footprint_cells(FRAME) for i in self.store}
+        lg = build_landmark_graph(
+            TRAVERSABLE,
+            FRAME,
+            (pose.x, pose.y),
+            cells,
+            frontiers=[(1, _FRONTIER_ROWS, _FRONTIER_COLS)],
+            visited=np.array(been, dtype=np.float64).reshape(-1, 2),
+            step=self.step,
+        )
+        if rooms is not None:
+            for lm in lg.landmarks():
+                lg.set_room_type(lm.id, rooms)
+        return View(lg, SceneGraph(self.store), pose, self.step)
+
+
+def graph(view: View) -> LandmarkGraph:
+    assert view.landmarks is not None
+    return view.landmarks
+
+
+def facing(view: View, iid: int) -> set[int]:
+    return {lm.id for lm in graph(view).landmarks_for_instance(iid)}
+
+
+def frontier_ids(view: View) -> set[int]:
+    return {lm.id for lm in graph(view).landmarks() if lm.is_frontier}
+
+
+def policy(**changes: object) -> CognitivePolicy:
+    return CognitivePolicy(PolicyConfig(**changes), scorer=PriorScorer())  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------- the map itself
+
+
+def test_the_hand_made_map_has_the_landmarks_the_tests_rely_on() -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR)
+    desk = w.see(DESK, "desk", FAR)
+    v = w.view(FAR)
+    assert len(facing(v, chair)) >= 2  # the chair is seen from two landmarks
+    assert len(facing(v, desk)) >= 1
+    fronts = frontier_ids(v)
+    assert fronts and not fronts & (facing(v, chair) | facing(v, desk))
+    for lm in graph(v).landmarks():
+        if lm.id in fronts:
+            assert lm.xy[0] < 1.5  # only the west end is near the frontier
+
+
+# --------------------------------------------------------------------------- BS
+
+
+def test_broad_search_without_target_evidence_goes_to_a_frontier_landmark() -> None:
+    w = World()
+    v = w.view(Pose(3.0, 3.5, 0.0))
+    p = policy()
+    d = p.decide(v, "chair", 12)
+    assert d.state == "BS" and p.state == "BS"
+    assert d.engine == "evidence" and not d.fallback
+    assert set(d.candidates["BS"]) == frontier_ids(v)
+    assert d.landmark in d.candidates["BS"]
+    assert d.goal_xy == graph(v).node(d.landmark).xy
+    assert d.instance is None and not d.goal_is_instance
+    for s in ("CS", "OT", "CV", "TC"):
+        assert d.candidates[s] == ()
+
+
+def test_an_unrelated_object_does_not_leave_broad_search() -> None:
+    w = World()
+    w.see(DESK, "toilet", FAR, n=3)
+    d = policy().decide(w.view(FAR), "chair", 0)
+    assert d.state == "BS"
+    assert d.candidates["CS"] == ()
+
+
+def test_a_goal_reached_is_not_chosen_again() -> None:
+    w = World()
+    p = policy()
+    v = w.view(Pose(3.0, 3.5, 0.0))
+    first = p.decide(v, "chair", 0)
+    assert first.landmark is not None
+    p.goal_done(first)
+    again = p.decide(w.view(Pose(3.0, 3.5, 0.0)), "chair", 1)
+    assert again.landmark != first.landmark
+    assert first.landmark not in again.candidates["BS"]
+
+
+# --------------------------------------------------------------------------- CS
+
+
+def test_contextual_search_when_a_related_object_is_mapped() -> None:
+    w = World()
+    desk = w.see(DESK, "desk", FAR, n=2)
+    v = w.view(FAR)
+    p = policy()
+    d = p.decide(v, "chair", 0)
+    assert p.memory.relevant is not None and "desk" in p.memory.relevant
+    assert d.state == "CS", d.reason
+    assert set(d.candidates["CS"]) == facing(v, desk)
+    assert d.landmark in facing(v, desk)
+    assert d.instance is None
+
+
+def test_without_a_scorer_a_related_object_means_nothing() -> None:
+    w = World()
+    w.see(DESK, "desk", FAR, n=2)
+    d = CognitivePolicy(PolicyConfig()).decide(w.view(FAR), "chair", 0)
+    assert d.state == "BS"
+
+
+def test_contextual_search_in_a_room_likely_to_hold_the_target() -> None:
+    w = World()
+    v = w.view(FAR, rooms="bathroom")
+    p = policy()
+    d = p.decide(v, "toilet", 0)
+    assert p.memory.likely_rooms is not None and "bathroom" in p.memory.likely_rooms
+    assert d.state == "CS"
+    explored = {lm.id for lm in graph(v).landmarks() if lm.explored and not lm.is_frontier}
+    assert not set(d.candidates["CS"]) & explored
+
+
+def test_contextual_search_needs_cs_enabled() -> None:
+    w = World()
+    w.see(DESK, "desk", FAR, n=2)
+    d = policy(enabled_states=("BS", "OT", "CV", "TC")).decide(w.view(FAR), "chair", 0)
+    assert d.state == "BS"
+
+
+# --------------------------------------------------------------------------- OT / CV / TC
+
+
+def test_observe_target_when_a_target_instance_has_enough_share() -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    v = w.view(FAR)
+    d = policy().decide(v, "chair", 0)
+    assert d.state == "OT", d.reason
+    assert d.instance == chair
+    assert set(d.candidates["OT"]) == facing(v, chair)
+    assert set(d.candidates["TC"]) == facing(v, chair)
+    assert set(d.candidates["CV"]) <= set(d.candidates["OT"])
+    assert d.landmark in facing(v, chair)
+    assert not d.goal_is_instance  # OT approaches a landmark; only the stop state stops
+
+
+def test_a_low_share_instance_is_no_candidate() -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=1)
+    w.see(CHAIR, "sofa", FAR, n=2)  # the same object, mostly seen as a sofa
+    inst = w.store[chair]
+    assert inst.label_share("chair") < PolicyConfig().candidate_share
+    d = policy().decide(w.view(FAR), "chair", 0)
+    assert d.state == "BS" and d.instance is None
+
+
+def test_candidate_verification_near_an_unconfirmed_candidate() -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)  # 2 detections, one viewpoint: unconfirmed
+    v = w.view(NEAR, visited=[(1.0, 3.5)])
+    assert any(not graph(v).node(i).explored for i in facing(v, chair))
+    p = policy()
+    d = p.decide(v, "chair", 0)
+    assert d.state == "CV", d.reason
+    assert d.instance == chair
+    assert d.candidates["CV"]
+    assert set(d.candidates["CV"]) <= set(d.candidates["OT"])
+    assert d.landmark in d.candidates["CV"]
+    assert not graph(v).node(d.landmark).explored
+    assert p.memory.verifying == chair
+
+
+def test_a_near_candidate_without_unexplored_views_is_refuted() -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    # every view of the chair explored already
+    v = w.view(NEAR, visited=[(4.3, 3.5), (5.0, 3.5)])
+    assert all(graph(v).node(i).explored for i in facing(v, chair))
+    p = policy()
+    d = p.decide(v, "chair", 0)
+    assert d.state in ("BS", "CS")
+    assert chair in p.memory.refuted
+    assert "no unexplored view" in d.reason
+
+
+def test_target_confirmation_with_share_detections_and_views() -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    w.see(CHAIR, "chair", NEAR, n=2)  # a second, distinct viewpoint
+    inst = w.store[chair]
+    cfg = PolicyConfig()
+    assert inst.detection_count >= cfg.confirm_detections
+    assert len(inst.distinct_viewpoints()) >= cfg.confirm_views
+    v = w.view(NEAR)
+    p = policy()
+    d = p.decide(v, "chair", 0)
+    assert d.state == "TC" == cfg.stop_state, d.reason
+    assert d.instance == chair and d.goal_is_instance
+    assert d.goal_xy is not None
+    assert math.dist(d.goal_xy, CHAIR_CENTRE) < 0.1
+    assert d.landmark in facing(v, chair)
+    assert "confirmed" in d.reason
+
+
+def test_many_detections_from_one_viewpoint_do_not_confirm() -> None:
+    w = World()
+    w.see(CHAIR, "chair", FAR, n=6)
+    d = policy().decide(w.view(FAR), "chair", 0)
+    assert d.state == "OT"  # not TC: one viewpoint only
+
+
+def test_refutation_in_verification_and_the_refuted_instance_is_not_chosen_again() -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    p = policy()
+    d = p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 0)
+    assert d.state == "CV"
+    # Closer looks say "sofa": the share of chair falls below refute_share.
+    assert w.see(CHAIR, "sofa", NEAR, n=4) == chair
+    assert w.store[chair].label_share("chair") < PolicyConfig().refute_share
+    d = p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 10)
+    assert d.state in ("BS", "CS"), d.reason
+    assert chair in p.memory.refuted
+    assert "refuted" in d.reason
+    assert d.instance is None
+    # Even with overwhelming chair evidence later, the refuted instance stays refuted.
+    w.see(CHAIR, "chair", FAR, n=10)
+    w.see(CHAIR, "chair", Pose(3.0, 3.5, 0.0), n=10)
+    assert w.store[chair].label_share("chair") > PolicyConfig().confirm_share
+    for step in (20, 30):
+        d = p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", step)
+        assert d.state in ("BS", "CS")
+        assert d.instance is None
+        assert d.candidates["OT"] == () and d.candidates["TC"] == ()
+
+
+def test_verification_keeps_its_candidate_between_the_two_thresholds() -> None:
+    """Hysteresis: a candidate under verification whose share sinks between refute_share
+    and candidate_share is still verified, not silently dropped."""
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    p = policy()
+    assert p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 0).state == "CV"
+    w.see(CHAIR, "sofa", NEAR, n=2)  # share 0.5 -> 2 / 4 = 0.5; one more makes 0.4
+    w.see(CHAIR, "sofa", NEAR, n=1)
+    share = w.store[chair].label_share("chair")
+    cfg = PolicyConfig()
+    assert cfg.refute_share <= share < cfg.candidate_share
+    d = p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 10)
+    assert d.state == "CV" and d.instance == chair
+    assert chair not in p.memory.refuted
+
+
+def test_another_candidate_after_a_refutation() -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    p = policy()
+    p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 0)
+    w.see(CHAIR, "sofa", NEAR, n=4)
+    p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 10)
+    assert chair in p.memory.refuted
+    other = w.see(DESK, "chair", FAR, n=3)  # a chair down the stem
+    assert other != chair
+    d = p.decide(w.view(FAR), "chair", 20)
+    assert d.state == "OT" and d.instance == other
+
+
+# --------------------------------------------------------------------------- state ablation
+
+
+def test_state_ablation_bs_ot_goes_ot_and_stops_there() -> None:
+    cfg = PolicyConfig(enabled_states=("BS", "OT"))
+    assert cfg.stop_state == "OT"
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)  # unconfirmed
+    p = CognitivePolicy(cfg, scorer=PriorScorer())
+    for pose in (FAR, NEAR):
+        d = p.decide(w.view(pose, visited=[(1.0, 3.5)]), "chair", 0)
+        assert d.state == "OT" == cfg.stop_state, d.reason
+        assert d.instance == chair and d.goal_is_instance  # approach it and stop
+    assert not p.memory.refuted
+
+
+def test_state_ablation_without_cv_refutes_an_unconfirmed_candidate_up_close() -> None:
+    cfg = PolicyConfig(enabled_states=("BS", "CS", "OT", "TC"))
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    p = CognitivePolicy(cfg, scorer=PriorScorer())
+    assert p.decide(w.view(FAR), "chair", 0).state == "OT"
+    d = p.decide(w.view(NEAR), "chair", 10)
+    assert d.state in ("BS", "CS") and chair in p.memory.refuted
+    # without CV, viewpoints are not needed to confirm
+    w2 = World()
+    w2.see(CHAIR, "chair", FAR, n=4)
+    d2 = CognitivePolicy(cfg, scorer=PriorScorer()).decide(w2.view(FAR), "chair", 0)
+    assert d2.state == "TC"
+
+
+# --------------------------------------------------------------------------- pieces
+
+
+def test_candidates_of_a_view_without_a_graph_are_empty() -> None:
+    w = World()
+    v = View(None, SceneGraph(w.store), FAR, 0)
+    c = Candidates(None, "chair", [], EpisodeMemory(), None)
+    assert all(ids == () for ids in c.ids().values())
+    d = policy().decide(v, "chair", 0)
+    assert d.state == "BS" and d.landmark is None and d.goal_xy is None
+
+
+def test_candidates_leave_out_landmarks_near_done_goals() -> None:
+    w = World()
+    v = w.view(Pose(3.0, 3.5, 0.0))
+    fronts = frontier_ids(v)
+    (fid,) = fronts
+    mem = EpisodeMemory(done=[graph(v).node(fid).xy])
+    assert Candidates(graph(v), "chair", [], mem, None, done_radius=0.5).ids()["BS"] == ()
+    assert set(Candidates(graph(v), "chair", [], mem, None).ids()["BS"]) == fronts
+
+
+def test_the_evidence_engine_prefers_the_better_supported_candidate() -> None:
+    w = World()
+    weak = w.see(DESK, "chair", FAR, n=1)
+    strong = w.see(CHAIR, "chair", FAR, n=5)
+    eng = EvidenceEngine(PolicyConfig(), None)
+    best = eng.candidate(list(w.store), "chair", EpisodeMemory())
+    assert best is not None and best.id == strong
+    best = eng.candidate(list(w.store), "chair", EpisodeMemory(refuted={strong}))
+    assert best is not None and best.id == weak
+
+
+def test_decisions_are_deterministic() -> None:
+    def run() -> list[dict[str, object]]:
+        w = World()
+        p = policy()
+        out = [p.decide(w.view(FAR), "chair", 0).to_dict()]
+        w.see(DESK, "desk", FAR, n=2)
+        out.append(p.decide(w.view(FAR), "chair", 10).to_dict())
+        w.see(CHAIR, "chair", FAR, n=2)
+        out.append(p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 20).to_dict())
+        return out
+
+    assert run() == run()
+
+
+def test_decision_to_dict_is_json_serialisable() -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    p = policy()
+    decisions: list[Decision] = [p.decide(w.view(FAR), "chair", 0)]
+    decisions.append(p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 10))
+    w.see(CHAIR, "chair", NEAR, n=2)
+    decisions.append(p.decide(w.view(NEAR), "chair", 20))
+    assert [d.state for d in decisions] == ["OT", "CV", "TC"]
+    for d in decisions:
+        data = json.loads(json.dumps(d.to_dict()))
+        assert data["state"] == d.state and data["step"] == d.step
+        assert data["instance"] == chair
+        assert set(data["candidates"]) == {"BS", "CS", "OT", "CV", "TC"}
+    assert p.memory.history[-1].startswith("step 20: TC")
+
+
+# --------------------------------------------------------------------------- configuration
+
+
+@pytest.mark.parametrize(
+    ("changes", "field"),
+    [
+        ({"enabled_states": ("CS", "OT", "TC")}, "enabled_states"),
+        ({"enabled_states": ("BS", "XX")}, "enabled_states"),
+        ({"engine": "oracle"}, "engine"),
+        ({"decide_every": 0}, "decide_every"),
+        ({"candidate_share": 1.5}, "candidate_share"),
+        ({"confirm_share": -0.1}, "confirm_share"),
+        ({"refute_share": 2.0}, "refute_share"),
+        ({"done_radius": -1.0}, "done_radius"),
+    ],
+)
+def test_bad_policy_config_names_the_field(changes: dict[str, object], field: str) -> None:
+    with pytest.raises(CognavError, match=f"policy.{field}"):
+        PolicyConfig(**changes)  # type: ignore[arg-type]
+
+
+def test_the_llm_engine_needs_a_client_and_prompts() -> None:
+    with pytest.raises(CognavError, match="llm"):
+        CognitivePolicy(PolicyConfig(engine="llm"))
+
+
+def test_reset_forgets_the_episode() -> None:
+    w = World()
+    w.see(CHAIR, "chair", FAR, n=2)
+    p = policy()
+    d = p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 0)
+    assert d.state == "CV" and p.memory.history and p.memory.verifying is not None
+    p.reset()
+    assert p.state == "BS" and not p.memory.history and p.memory.verifying is None
