@@ -84,8 +84,12 @@ def test_sampling_is_deterministic(room: Scene) -> None:
 
 def test_sampling_stratifies_round_robin(room: Scene) -> None:
     eps = sample_episodes(room, 10, seed=0)
-    # GOAL_CATEGORIES order: chair before bed; only those two are present.
-    assert [e.object_category for e in eps] == ["chair", "bed"] * 5
+    # GOAL_CATEGORIES order (chair before bed; only those two are present), rotated to a
+    # seeded first category.
+    cats = [e.object_category for e in eps]
+    assert cats in (["chair", "bed"] * 5, ["bed", "chair"] * 5)
+    firsts = {sample_episodes(room, 1, seed=s)[0].object_category for s in range(8)}
+    assert firsts == {"chair", "bed"}  # the first category varies with the seed
     assert [e.episode_id for e in eps[:3]] == ["room-0000", "room-0001", "room-0002"]
     assert all(e.scene_id == "room" for e in eps)
     assert len({(e.start.x, e.start.y) for e in eps if e.object_category == "chair"}) == 5

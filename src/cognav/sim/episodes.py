@@ -122,8 +122,8 @@ def sample_episodes(
 
     The categories are the goal categories (:data:`GOAL_CATEGORIES`, or ``categories``,
     in that order) that the scene holds and that have a start to go with them; episode
-    ``i`` targets category ``i % k`` (round robin). A start is the centre of a navigable
-    cell whose geodesic distance to the category's view points (``radius`` m) is finite and
+    ``i`` targets category ``(i + f) % k`` (round robin from a seeded first category
+    ``f``). A start is the centre of a navigable cell whose geodesic distance to the category's view points (``radius`` m) is finite and
     within ``[min_geodesic, max_geodesic]`` metres; starts are drawn without replacement
     while a category's pool lasts. The heading is uniform over multiples of 30 degrees
     (Habitat's starts are arbitrary; a grid of headings keeps files readable).
@@ -165,6 +165,10 @@ def sample_episodes(
         )
     rng = np.random.default_rng(seed)
     k = len(pools)
+    # The round robin starts at a seeded category, so that a few episodes per scene over
+    # many scenes still cover every goal category, not just the first ones.
+    first = int(rng.integers(k))
+    pools = pools[first:] + pools[:first]
     drawn: list[tuple[_Cells, _Cells]] = []
     for j, (_, cells) in enumerate(pools):
         m = len(range(j, n, k))
