@@ -56,7 +56,7 @@ class LLMConfig(BaseModel):
             backend recorded for ``model`` in the cache file).
         log_path: JSONL file that receives every logged call (None: in memory only).
         model_path: GGUF file for ``llamacpp`` (None: the embedded Gemma 3 270M).
-        n_ctx: llama.cpp context length in tokens.
+        n_ctx: llama.cpp context length in tokens (8192: a landmark prompt is ~2000 Gemma tokens).
         n_threads: llama.cpp CPU threads (None: llama.cpp's default).
     """
 
@@ -75,7 +75,7 @@ class LLMConfig(BaseModel):
     replay_backend: Literal["openai", "llamacpp"] | None = None
     log_path: Path | None = None
     model_path: Path | None = None
-    n_ctx: int = Field(default=2048, ge=64)
+    n_ctx: int = Field(default=8192, ge=64)
     n_threads: int | None = Field(default=None, ge=1)
 
     @field_validator("api_key_env")
