@@ -123,10 +123,11 @@ def sample_episodes(
     The categories are the goal categories (:data:`GOAL_CATEGORIES`, or ``categories``,
     in that order) that the scene holds and that have a start to go with them; episode
     ``i`` targets category ``(i + f) % k`` (round robin from a seeded first category
-    ``f``). A start is the centre of a navigable cell whose geodesic distance to the category's view points (``radius`` m) is finite and
-    within ``[min_geodesic, max_geodesic]`` metres; starts are drawn without replacement
-    while a category's pool lasts. The heading is uniform over multiples of 30 degrees
-    (Habitat's starts are arbitrary; a grid of headings keeps files readable).
+    ``f``). A start is the centre of a navigable cell whose geodesic distance to the
+    category's view points (``radius`` m) is finite and within
+    ``[min_geodesic, max_geodesic]`` metres; starts are drawn without replacement while a
+    category's pool lasts. The heading is uniform over multiples of 30 degrees (Habitat's
+    starts are arbitrary; a grid of headings keeps files readable).
 
     Raises:
         ValueError: if ``n`` is negative.
