@@ -302,12 +302,17 @@ def test_refiner_hook_is_called() -> None:
     assert any(e.source == "refiner" for e in cmap.scene_graph.edges())
 
 
+#: An episode seed whose start sees several objects in the first frames (so the split masks
+#: produce merges); the precondition is asserted below.
+MERGE_SEED = 1
+
+
 def test_merged_instances_leave_the_instance_layer() -> None:
     """Split masks in the first frames make two instances per object; whole masks later
     join them, and the merged-away ids must vanish from the instance layer."""
     scene = generate_house(3)
     sim = Simulator(scene, SimConfig(camera=SMALL))
-    episode = sample_episodes(scene, 1, seed=0)[0]
+    episode = sample_episodes(scene, 1, seed=MERGE_SEED)[0]
     categories = {i.id: i.category for i in scene.instances}
     cfg = CognitiveMapConfig(occupancy=OccupancyConfig(size=480))
     cmap = CognitiveMap(cfg)
