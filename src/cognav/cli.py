@@ -21,7 +21,6 @@ from cognav.scenes.spec import SCENE_SPEC_HELP, load_scenes
 
 if TYPE_CHECKING:
     from cognav.agents.registry import AgentOptions
-    from cognav.eval.runner import EpisodeRecord
     from cognav.sim.episodes import Episode
 
 console = Console(stderr=True)
@@ -164,31 +163,71 @@ def _run(
     max_episodes: int | None,
     seed: int,
     options: AgentOptions,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    quiet: bool = False,
 ) -> dict[str, object]:
-    from cognav.agents.registry import check_agent, make_agent
-    from cognav.eval.runner import match_episodes, run_agent
+    """``cognav run``: a one-variant suite through :func:`cognav.eval.runner.run_suite`."""
+    from cognav.agents.registry import check_agent
+    from cognav.eval.runner import run_suite
+    from cognav.eval.suite import suite_from_mapping
 
     check_agent(agent)  # before loading anything heavy
-    scenes = load_scenes(scenes_spec)
-    pairs = match_episodes(scenes, load_episodes(episodes_spec, scenes, seed))
-    if max_episodes is not None:
-        pairs = pairs[:max_episodes]
-
-    def progress(rec: EpisodeRecord) -> None:
-        mark = "[green]✓[/]" if rec.success else "[red]✗[/]"
-        console.print(
-            f"{mark} {rec.scene} {rec.episode_id} {rec.object_category}: "
-            f"spl={rec.spl:.2f} steps={rec.steps} ({rec.wall_time_s:.1f}s)"
+    variant: dict[str, object] = {"name": agent, "agent": agent}
+    if agent == "cognav":
+        variant.update(
+            engine=options.engine,
+            scorer=options.scorer,
+            llm=dict(options.llm),
+            policy={k: list(v) if isinstance(v, tuple) else v for k, v in options.policy.items()},
+            prompts=dict(options.prompts),
         )
-
-    return run_agent(
-        agent,
-        pairs,
-        out,
-        lambda sim, s: make_agent(agent, sim, s, options),
-        seed=seed,
-        progress=progress,
+    suite = suite_from_mapping(
+        {
+            "name": f"run-{agent}",
+            "scenes": scenes_spec,
+            "episodes": episodes_spec,
+            "seed": seed,
+            "max_episodes": max_episodes,
+            "workers": workers,
+            "variants": [variant],
+        },
+        where="cognav run",
     )
+    return run_suite(suite, out, backend=backend, address=address, quiet=quiet, console=console)
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from cognav.eval.runner import RESULTS_FILE, SUMMARY_FILE, run_suite
+    from cognav.eval.suite import load_suite
+
+    suite = load_suite(args.config, args.set or ())
+    out = Path(args.out)
+    summary = run_suite(
+        suite,
+        out,
+        workers=args.workers,
+        backend=args.backend,
+        address=args.address,
+        quiet=args.quiet,
+        console=console,
+    )
+    variants: dict[str, dict[str, object]] = summary["variants"]
+    for name, v in variants.items():
+        sr = v["success"]
+        spl = v["spl"]
+        assert isinstance(sr, dict) and isinstance(spl, dict)
+        if sr["mean"] is None:
+            print(f"{name}: no episodes")
+            continue
+        lo, hi = sr["ci95"]
+        print(
+            f"{name}: {v['episodes']} episodes, success {sr['mean']:.3f} "
+            f"[{lo:.3f}, {hi:.3f}], SPL {spl['mean']:.3f}"
+        )
+    print(f"-> {out / RESULTS_FILE}, {out / SUMMARY_FILE}")
+    return 0
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -200,6 +239,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         args.max_episodes,
         args.seed,
         _agent_options(args),
+        workers=1 if args.workers is None else args.workers,
+        backend=args.backend,
+        address=args.address,
+        quiet=args.quiet,
     )
     print(
         f"{summary['agent']}: {summary['episodes']} episodes, success {summary['success']:.3f}, "
@@ -207,6 +250,24 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"{Path(args.out) / 'summary.json'}"
     )
     return 0
+
+
+def _add_worker_flags(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("workers")
+    g.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="parallel workers (default: the suite's, 1 for run; 0 = one per CPU)",
+    )
+    g.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help="local process pool (default) or Ray (the [ray] extra)",
+    )
+    g.add_argument("--address", default=None, help="Ray cluster address (default: start one)")
+    g.add_argument("--quiet", action="store_true", help="no progress bar or per-episode lines")
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -218,6 +279,23 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print("demo outputs:")
     for name, path in outputs.items():
         print(f"  {name}: {path}")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from cognav.report.html import build_report
+
+    index = build_report(Path(args.dir), Path(args.out) if args.out else None)
+    print(f"report -> {index} (open it in a browser; no server needed)")
+    return 0
+
+
+def _cmd_video(args: argparse.Namespace) -> int:
+    from cognav.report.video import episode_video, find_episode_dir
+
+    episode_dir = find_episode_dir(Path(args.dir), args.episode, args.variant)
+    out = episode_video(episode_dir, Path(args.out), fps=args.fps, every=args.every)
+    print(f"video of {episode_dir} -> {out}")
     return 0
 
 
@@ -261,7 +339,37 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--out", required=True)
     _add_agent_flags(r)
+    _add_worker_flags(r)
     r.set_defaults(func=_cmd_run)
+
+    ev = sub.add_parser(
+        "eval", help="run a suite (scenes x episodes x variants) from a YAML file, resumable"
+    )
+    ev.add_argument("--config", required=True, help="suite YAML file (see configs/)")
+    ev.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a suite key (dotted, YAML value), e.g. sim.max_steps=100; repeatable",
+    )
+    ev.add_argument("--out", required=True, help="results folder (re-running resumes)")
+    _add_worker_flags(ev)
+    ev.set_defaults(func=_cmd_eval)
+
+    rep = sub.add_parser("report", help="static HTML report of a results folder")
+    rep.add_argument("dir", help="results folder (cognav eval/run --out DIR)")
+    rep.add_argument("--out", default=None, help="report folder (default: DIR/report)")
+    rep.set_defaults(func=_cmd_report)
+
+    vid = sub.add_parser("video", help="GIF or MP4 of one episode's saved frames")
+    vid.add_argument("dir", help="results folder, or one episode folder")
+    vid.add_argument("--episode", default=None, help="episode id (in DIR/episodes/<variant>/)")
+    vid.add_argument("--variant", default=None, help="variant, when several have the episode")
+    vid.add_argument("--out", required=True, help="FILE.gif, or FILE.mp4 (needs imageio-ffmpeg)")
+    vid.add_argument("--fps", type=float, default=8.0)
+    vid.add_argument("--every", type=int, default=1, help="keep every N-th step")
+    vid.set_defaults(func=_cmd_video)
     return p
 
 

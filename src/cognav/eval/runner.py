@@ -1,8 +1,21 @@
-"""Run agents on episodes and record Habitat measures.
+"""Run agents on episodes and record Habitat measures; run whole evaluation suites.
 
-``DIR/results.jsonl`` gets one JSON line per finished episode, appended and flushed as each
-episode ends (so an interrupted run loses at most the episode in flight); re-running into
-the same folder skips episodes already recorded. ``DIR/summary.json`` aggregates them.
+``DIR/results.jsonl`` gets one JSON line per finished episode, appended, flushed and fsynced
+as each episode ends (so an interrupted run loses at most the episodes in flight);
+re-running into the same folder skips episodes already recorded. ``DIR/summary.json``
+aggregates them.
+
+* :func:`run_episode` runs one episode; :func:`run_agent` is the original serial runner of
+  one agent (kept for scripts);
+* :func:`run_suite` runs a :class:`~cognav.eval.suite.SuiteConfig` (scenes x episodes x
+  variants) through the workers of :mod:`cognav.eval.parallel` — the machinery behind both
+  ``cognav eval`` and ``cognav run``. Its results folder::
+
+      DIR/suite.yaml        the resolved suite (after --set overrides)
+      DIR/results.jsonl     one line per finished episode (see execute_episode)
+      DIR/summary.json      per variant, with 95 % CIs (cognav.eval.aggregate)
+      DIR/errors.jsonl      episodes that raised (retried by the next run)
+      DIR/episodes/<variant>/<episode_id>/trace.json, frames/NNN.jpg, maps/NNN.png
 """
 
 from __future__ import annotations
@@ -11,18 +24,38 @@ import json
 import logging
 import math
 import os
+import re
+import shutil
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TextIO
+
+import numpy as np
+import numpy.typing as npt
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TaskID,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 from cognav.agents.base import Agent
 from cognav.core.errors import CognavError
-from cognav.core.types import EpisodeInfo, Pose
+from cognav.core.types import EpisodeInfo, Observation, Pose
+from cognav.eval.failures import FailureRules, TargetWatch, classify_failure
 from cognav.scenes.scene import Scene
 from cognav.sim.env import SimConfig, Simulator
 from cognav.sim.episodes import Episode, validate_start
+
+if TYPE_CHECKING:
+    from cognav.eval.suite import SuiteConfig, VariantSpec
 
 log = logging.getLogger(__name__)
 
@@ -56,10 +89,17 @@ class EpisodeRecord:
 
 @dataclass
 class EpisodeRun:
-    """A record plus what happened along the way (for pictures)."""
+    """A record plus what happened along the way (for pictures and timings).
+
+    ``start_distance_to_goal``: DistanceToGoal (m) at the start, None if unreachable;
+    ``act_s`` / ``sim_s``: seconds spent in ``agent.act`` and in ``sim.step`` (with its
+    rendering) over the episode."""
 
     record: EpisodeRecord
     path: list[Pose]
+    start_distance_to_goal: float | None = None
+    act_s: float = 0.0
+    sim_s: float = 0.0
 
 
 def scene_key(scene_id: str) -> str:
@@ -79,10 +119,15 @@ def run_episode(
     agent_name: str,
     seed: int,
     on_step: Callable[[Simulator], None] | None = None,
+    on_observation: Callable[[Simulator, Observation], None] | None = None,
 ) -> EpisodeRun:
-    """Run one episode to its end and return its record and path."""
+    """Run one episode to its end and return its record and path.
+
+    ``on_step(sim)`` and ``on_observation(sim, obs)`` are called after the reset and after
+    every step (``obs``: the observation the agent gets next; ``sim.done`` tells the last)."""
     t0 = time.perf_counter()
     obs = sim.reset(episode)
+    start_dtg = sim.distance_to_goal()
     agent.reset(
         EpisodeInfo(
             episode_id=episode.episode_id,
@@ -93,10 +138,21 @@ def run_episode(
     )
     if on_step is not None:
         on_step(sim)
+    if on_observation is not None:
+        on_observation(sim, obs)
+    act_s = sim_s = 0.0
     while not sim.done:
-        obs = sim.step(agent.act(obs))
+        t1 = time.perf_counter()
+        action = agent.act(obs)
+        t2 = time.perf_counter()
+        obs = sim.step(action)
+        t3 = time.perf_counter()
+        act_s += t2 - t1
+        sim_s += t3 - t2
         if on_step is not None:
             on_step(sim)
+        if on_observation is not None:
+            on_observation(sim, obs)
     res = sim.result()
     dtg = res.distance_to_goal
     usage_fn = getattr(agent, "llm_usage", None)
@@ -120,7 +176,13 @@ def run_episode(
         llm_prompt_tokens=usage.get("llm_prompt_tokens", 0),
         llm_completion_tokens=usage.get("llm_completion_tokens", 0),
     )
-    return EpisodeRun(record=record, path=list(sim.path))
+    return EpisodeRun(
+        record=record,
+        path=list(sim.path),
+        start_distance_to_goal=float(start_dtg) if math.isfinite(start_dtg) else None,
+        act_s=act_s,
+        sim_s=sim_s,
+    )
 
 
 def match_episodes(
@@ -239,4 +301,579 @@ def run_agent(
             progress(run.record)
     summary = summarize(read_results(results_path), agent_name)
     (out_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    return summary
+
+
+# =========================================================================== suites
+#
+# ``run_suite`` runs every (variant, scene, episode) of a suite through the workers of
+# :mod:`cognav.eval.parallel`; the parent alone writes DIR/results.jsonl (one line per
+# finished episode, flushed and fsynced), the trace files and DIR/summary.json.
+
+ERRORS_FILE = "errors.jsonl"
+SUITE_FILE = "suite.yaml"
+EPISODES_DIR = "episodes"
+
+#: Per-episode timing components (``timings``: seconds; ``timing_calls``: executions).
+TIMING_COMPONENTS: dict[str, str] = {
+    "scene_graph": "CognitiveMap scene-graph update (3-D instance fusion, relation edges) plus "
+    "its projection onto the occupancy map; a call is one update",
+    "landmark_graph": "landmark graph builds (skeleton, landmarks, targets); a call is one build",
+    "room_type": "room-type inference of the landmark graph; a call is one inference",
+    "occupancy": "occupancy map update; a call is one step",
+    "frontiers": "frontier extraction and clustering; a call is one step",
+    "map_update": "the whole CognitiveMap.update; a call is one step",
+    "prompting": "llm engine: decision time not spent waiting for the LLM (landmark-centred "
+    "prompt building, candidate sets, the evidence engine's fallback choice); a call is one "
+    "decision. The evidence engine builds no prompt: 0 s, 0 calls",
+    "state_reasoning": "llm engine: time waiting for LLM answers (the client log's latency); a "
+    "call is one LLM query. evidence engine: the whole decision; a call is one decision",
+    "detection": "detector time; a call is one step",
+    "planning": "FMM planner time; a call is one step",
+    "agent": "all of Agent.act; a call is one step",
+    "sim": "simulator step and rendering; a call is one step",
+    "total": "the episode's wall time; a call is one step",
+}
+
+
+def result_key(line: Mapping[str, Any]) -> tuple[str, str, str]:
+    """The resume key of a results line: (variant, scene, episode_id). Lines written by an
+    older ``cognav run`` have no variant: their agent's name stands in."""
+    return (
+        str(line.get("variant") or line.get("agent")),
+        str(line["scene"]),
+        str(line["episode_id"]),
+    )
+
+
+def trace_dir_name(variant: str, episode_id: str) -> str:
+    """``episodes/<variant>/<episode_id>`` (characters outside ``[A-Za-z0-9._+-]`` -> ``_``),
+    relative to the results folder."""
+    safe = re.sub(r"[^A-Za-z0-9._+-]", "_", episode_id) or "_"
+    return f"{EPISODES_DIR}/{variant}/{safe}"
+
+
+def _llm_latency(agent: Agent) -> float:
+    """Seconds the agent's policy client has spent on LLM calls so far (0 without one)."""
+    client = getattr(getattr(agent, "policy", None), "client", None)
+    log_ = getattr(client, "log", None)
+    summary_fn = getattr(log_, "summary", None)
+    if not callable(summary_fn):
+        return 0.0
+    return float(summary_fn().get("latency_s", 0.0))
+
+
+def episode_timings(
+    trace: Mapping[str, Any] | None,
+    run: EpisodeRun,
+    engine: str,
+    llm_latency_s: float,
+) -> tuple[dict[str, float], dict[str, int]]:
+    """Seconds and calls per component for one episode (:data:`TIMING_COMPONENTS`).
+
+    ``trace``: the agent's :meth:`~cognav.agents.cognav_agent.CogNavAgent.trace` (None for
+    agents without one: only agent, sim and total are known); ``engine``: the transition
+    engine (``evidence``/``llm``); ``llm_latency_s``: LLM seconds spent in the episode."""
+    steps = run.record.steps
+    secs: dict[str, float] = {
+        "agent": run.act_s,
+        "sim": run.sim_s,
+        "total": run.record.wall_time_s,
+    }
+    calls: dict[str, int] = {"agent": steps, "sim": steps, "total": steps}
+    if trace is not None:
+        mt: Mapping[str, Mapping[str, float]] = trace.get("map_timings") or {}
+
+        def total(*keys: str) -> float:
+            return float(sum(mt.get(k, {}).get("total_s", 0.0) for k in keys))
+
+        def count(key: str) -> int:
+            return int(mt.get(key, {}).get("n", 0))
+
+        secs["scene_graph"] = total("scene_graph", "projection")
+        calls["scene_graph"] = count("scene_graph")
+        secs["landmark_graph"] = total("landmarks")
+        calls["landmark_graph"] = count("landmarks")
+        secs["room_type"] = total("room_types")
+        calls["room_type"] = count("room_types")
+        secs["occupancy"] = total("occupancy")
+        calls["occupancy"] = count("occupancy")
+        secs["frontiers"] = total("frontiers")
+        calls["frontiers"] = count("frontiers")
+        secs["map_update"] = total("total")
+        calls["map_update"] = count("total")
+        ts: Mapping[str, float] = trace.get("timings_s") or {}
+        decisions = len(trace.get("decisions") or [])
+        reasoning = float(ts.get("reasoning", 0.0))
+        if engine == "llm":
+            llm = min(max(llm_latency_s, 0.0), reasoning) if reasoning > 0 else llm_latency_s
+            secs["prompting"] = reasoning - llm
+            calls["prompting"] = decisions
+            secs["state_reasoning"] = llm
+            calls["state_reasoning"] = run.record.llm_calls
+        else:
+            secs["prompting"] = 0.0
+            calls["prompting"] = 0
+            secs["state_reasoning"] = reasoning
+            calls["state_reasoning"] = decisions
+        secs["detection"] = float(ts.get("detection", 0.0))
+        calls["detection"] = steps
+        secs["planning"] = float(ts.get("planning", 0.0))
+        calls["planning"] = steps
+    return {k: round(v, 6) for k, v in secs.items()}, calls
+
+
+def _json_default(o: object) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    return str(o)
+
+
+@dataclass
+class EpisodeOutput:
+    """What one finished episode produces: its results line and the files of its trace
+    (paths relative to the results folder)."""
+
+    line: dict[str, Any]
+    files: list[tuple[str, bytes]]
+
+
+class _Recorder:
+    """The per-observation hook of one episode: the target watch, and (with frames on) the
+    first-person JPEGs and the cognitive-map PNGs."""
+
+    def __init__(
+        self,
+        agent: Agent,
+        watch: TargetWatch,
+        target: str,
+        save_frames: bool,
+        frame_every: int,
+        frame_width: int,
+        map_every: int | None,
+    ) -> None:
+        self.agent = agent
+        self.watch = watch
+        self.target = target
+        self.save_frames = save_frames
+        self.frame_every = frame_every
+        self.frame_width = frame_width
+        self.map_every = map_every
+        self.frames: list[tuple[int, bytes]] = []
+        self.maps: list[tuple[int, bytes]] = []
+        self._decisions_seen = 0
+
+    def __call__(self, sim: Simulator, obs: Observation) -> None:
+        self.watch.observe(obs, done=sim.done)
+        if not self.save_frames:
+            return
+        if obs.step % self.frame_every == 0 or sim.done:
+            self.frames.append((obs.step, _encode_jpeg(obs.rgb, self.frame_width)))
+        self._maybe_map(sim)
+
+    def _maybe_map(self, sim: Simulator) -> None:
+        from cognav.mapping.cognitive_map import CognitiveMap
+        from cognav.mapping.occupancy import OccupancyMap
+
+        the_map = getattr(self.agent, "map", None)
+        decisions = getattr(self.agent, "decisions", None)
+        step: int | None = None
+        if self.map_every is None and isinstance(decisions, list):
+            if len(decisions) > self._decisions_seen:
+                self._decisions_seen = len(decisions)
+                step = int(getattr(decisions[-1], "step", sim.steps - 1))
+        else:
+            every = self.map_every or 10
+            last = sim.steps - 1  # the step whose observation the agent last mapped
+            if last >= 0 and (last % every == 0 or sim.done):
+                step = last
+        if step is None or (self.maps and self.maps[-1][0] == step):
+            return
+        if isinstance(the_map, CognitiveMap):
+            img = the_map.visualize(
+                target=self.target, path=list(sim.path), max_scale=2, target_px=480
+            )
+        elif isinstance(the_map, OccupancyMap):
+            img = np.ascontiguousarray(np.flipud(the_map.visualize(the_map.crop_box())))
+        else:
+            return
+        self.maps.append((step, _encode_png(img)))
+
+
+def _encode_jpeg(rgb: npt.NDArray[np.uint8], width: int, quality: int = 80) -> bytes:
+    import cv2
+
+    h, w = rgb.shape[:2]
+    img: npt.NDArray[Any] = rgb
+    if w > width:
+        img = cv2.resize(rgb, (width, max(1, round(h * width / w))), interpolation=cv2.INTER_AREA)
+    ok, buf = cv2.imencode(
+        ".jpg", np.ascontiguousarray(img[..., ::-1]), [cv2.IMWRITE_JPEG_QUALITY, quality]
+    )
+    if not ok:
+        raise CognavError("could not encode a frame as JPEG")
+    return bytes(buf.tobytes())
+
+
+def _encode_png(rgb: npt.NDArray[np.uint8]) -> bytes:
+    import cv2
+
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]))
+    if not ok:
+        raise CognavError("could not encode a map picture as PNG")
+    return bytes(buf.tobytes())
+
+
+def execute_episode(
+    sim: Simulator,
+    suite: SuiteConfig,
+    variant: VariantSpec,
+    episode: Episode,
+    rules: FailureRules | None = None,
+) -> EpisodeOutput:
+    """Build ``variant``'s agent for ``sim``, run ``episode`` and return its results line
+    (every :class:`EpisodeRecord` field plus ``variant``, ``fingerprint``, ``failure``,
+    ``start_distance_to_goal``, ``target_seen``, ``target_first_seen_step``,
+    ``target_seen_by``, ``timings``, ``timing_calls``, ``states``, ``trace_dir``) and, when
+    the suite saves traces for it, the trace files."""
+    from cognav.agents.registry import make_agent
+
+    agent = make_agent(variant.agent, sim, suite.seed, variant.options())
+    target = episode.object_category
+    target_ids = [i.id for i in sim.scene.instances_of(target)]
+    watch = TargetWatch(target_ids, target, agent=agent, rules=rules)
+    recorder = _Recorder(
+        agent,
+        watch,
+        target,
+        suite.save_frames,
+        suite.frame_every,
+        suite.frame_width,
+        suite.map_every,
+    )
+    latency0 = _llm_latency(agent)
+    run = run_episode(sim, agent, episode, variant.agent, suite.seed, on_observation=recorder)
+    latency = _llm_latency(agent) - latency0
+    rec = run.record
+    trace_fn = getattr(agent, "trace", None)
+    trace: dict[str, Any] | None = trace_fn() if callable(trace_fn) else None
+    timings, timing_calls = episode_timings(trace, run, variant.engine, latency)
+    failure = classify_failure(
+        success=rec.success,
+        called_stop=rec.called_stop,
+        distance_to_goal=rec.distance_to_goal,
+        start_distance_to_goal=run.start_distance_to_goal,
+        target_seen=watch.seen,
+        path=run.path,
+        collisions=rec.collisions,
+        steps=rec.steps,
+        rules=rules,
+    )
+    save = suite.traces_for(variant)
+    tdir = trace_dir_name(variant.label, rec.episode_id)
+    line: dict[str, Any] = asdict(rec)
+    line.update(
+        variant=variant.label,
+        fingerprint=variant.fingerprint(suite.sim, suite.seed),
+        failure=failure,
+        start_distance_to_goal=run.start_distance_to_goal,
+        target_seen=watch.seen,
+        target_first_seen_step=watch.first_seen_step,
+        target_seen_by=watch.source,
+        timings=timings,
+        timing_calls=timing_calls,
+        states=list(trace["states"]) if trace is not None and "states" in trace else None,
+        trace_dir=tdir if save else None,
+    )
+    files: list[tuple[str, bytes]] = []
+    if save:
+        doc: dict[str, Any] = (
+            dict(trace)
+            if trace is not None
+            else {
+                "target": target,
+                "states": None,
+                "decisions": [],
+                "timings_s": {},
+                "map_timings": {},
+            }
+        )
+        frames = [(f"frames/{s:03d}.jpg", s, b) for s, b in recorder.frames]
+        maps = [(f"maps/{s:03d}.png", s, b) for s, b in recorder.maps]
+        doc.update(
+            record=line,
+            path=[[p.x, p.y, p.yaw] for p in run.path],
+            frames=[{"step": s, "file": f} for f, s, _ in frames],
+            maps=[{"step": s, "file": f} for f, s, _ in maps],
+            scene=rec.scene,
+            episode_id=rec.episode_id,
+            variant=variant.label,
+        )
+        files.extend((f"{tdir}/{f}", b) for f, _, b in frames + maps)
+        text = json.dumps(doc, default=_json_default, separators=(",", ":")) + "\n"
+        files.append((f"{tdir}/trace.json", text.encode()))
+    return EpisodeOutput(line=line, files=files)
+
+
+class ResultsStore:
+    """``DIR/results.jsonl``, written by one process: one JSON line per finished episode,
+    flushed and fsynced before :meth:`append` returns. Opening repairs a torn last line
+    (from a crash mid-write) by cutting it off, so that the next line starts cleanly."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._fh: TextIO | None = None
+
+    def read(self) -> list[dict[str, Any]]:
+        return read_results(self.path)
+
+    def __enter__(self) -> ResultsStore:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.exists():
+            data = self.path.read_bytes()
+            if data and not data.endswith(b"\n"):
+                keep = data.rfind(b"\n") + 1
+                log.warning(
+                    "%s: cutting off a torn last line (%d bytes)", self.path, len(data) - keep
+                )
+                with self.path.open("r+b") as f:
+                    f.truncate(keep)
+                    f.flush()
+                    os.fsync(f.fileno())
+        self._fh = self.path.open("a", encoding="utf-8")
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def append(self, line: Mapping[str, Any]) -> None:
+        if self._fh is None:
+            raise RuntimeError("ResultsStore: use it as a context manager")
+        self._fh.write(json.dumps(line, sort_keys=True, default=_json_default) + "\n")
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def write_episode_files(out_dir: Path, output: EpisodeOutput) -> None:
+    """Write a finished episode's trace files (its folder is replaced whole)."""
+    tdir = output.line.get("trace_dir")
+    if tdir:
+        target = out_dir / str(tdir)
+        if target.exists():
+            shutil.rmtree(target)
+    for rel, data in output.files:
+        _write_atomic(out_dir / rel, data)
+
+
+class SuiteProgress:
+    """Progress on stderr: a rich progress bar per variant (ETA, running SR/SPL) when the
+    console is a terminal, and one line per finished episode; nothing with ``quiet``."""
+
+    def __init__(
+        self,
+        variants: Sequence[str],
+        totals: Mapping[str, int],
+        done: Sequence[Mapping[str, Any]],
+        console: Console | None = None,
+        quiet: bool = False,
+    ) -> None:
+        self.console = console or Console(stderr=True)
+        self.quiet = quiet
+        self.variants = list(variants)
+        self.totals = dict(totals)
+        self._stats: dict[str, list[tuple[bool, float]]] = {v: [] for v in variants}
+        for line in done:
+            name = result_key(line)[0]
+            if name in self._stats:
+                self._stats[name].append((bool(line["success"]), float(line["spl"])))
+        self.bar: Progress | None = None
+        self._tasks: dict[str, TaskID] = {}
+        if not quiet and self.console.is_terminal:
+            self.bar = Progress(
+                TextColumn("{task.description:<20}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.fields[stats]}"),
+                TimeElapsedColumn(),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                console=self.console,
+                transient=False,
+            )
+
+    def _text(self, name: str) -> str:
+        st = self._stats[name]
+        if not st:
+            return "SR  -    SPL  -   "
+        sr = sum(s for s, _ in st) / len(st)
+        spl = sum(p for _, p in st) / len(st)
+        return f"SR {sr:.2f} SPL {spl:.2f}"
+
+    def __enter__(self) -> SuiteProgress:
+        if self.bar is not None:
+            for name in self.variants:
+                self._tasks[name] = self.bar.add_task(
+                    name,
+                    total=self.totals.get(name, 0),
+                    completed=len(self._stats[name]),
+                    stats=self._text(name),
+                )
+            self.bar.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+    def finished(self, line: Mapping[str, Any]) -> None:
+        name = result_key(line)[0]
+        if name not in self._stats:
+            return
+        self._stats[name].append((bool(line["success"]), float(line["spl"])))
+        if self.bar is not None:
+            self.bar.update(self._tasks[name], advance=1, stats=self._text(name))
+        if not self.quiet:
+            mark = "[green]✓[/]" if line["success"] else "[red]✗[/]"
+            why = f" [dim]{line.get('failure')}[/]" if line.get("failure") else ""
+            what = f"{name} {line['scene']} {line['episode_id']} {line['object_category']}"
+            self.console.print(
+                f"{mark} {escape(what)}: spl={float(line['spl']):.2f} steps={line['steps']} "
+                f"({float(line['wall_time_s']):.1f}s){why}",
+                highlight=False,
+                soft_wrap=True,
+            )
+
+    def failed(self, variant: str, scene: str, episode_id: str, error: str) -> None:
+        if not self.quiet:
+            first = error.strip().splitlines()[-1] if error.strip() else "error"
+            self.console.print(
+                f"[red]![/] {escape(f'{variant} {scene} {episode_id}: {first}')}",
+                highlight=False,
+                soft_wrap=True,
+            )
+
+
+def run_suite(
+    suite: SuiteConfig,
+    out_dir: Path,
+    workers: int | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    quiet: bool = False,
+    console: Console | None = None,
+    rules: FailureRules | None = None,
+    pairs: Sequence[tuple[Scene, Episode]] | None = None,
+) -> dict[str, Any]:
+    """Run every (variant, scene, episode) of ``suite`` not yet in ``out_dir/results.jsonl``
+    and write ``suite.yaml``, the results, the traces and ``summary.json``.
+
+    Resume: episodes whose (variant, scene, episode_id) is already recorded are skipped, so
+    re-running the same command after a crash or ``kill -9`` only runs what is missing.
+    A variant whose settings changed since its lines were recorded (another fingerprint) is
+    an error. Episodes that raise are logged to ``errors.jsonl`` and the command fails at
+    the end (after writing the summary); re-running retries them.
+
+    ``workers``: None = ``suite.workers``; 0 = one per CPU (``local``) or per cluster CPU
+    (``ray``). ``backend``: ``local`` (process pool; one worker runs in this process) or
+    ``ray`` (``address``: the cluster, None = start a local one). ``pairs``: the (scene,
+    episode) pairs when already loaded (default: :meth:`SuiteConfig.load_pairs`).
+
+    Returns the summary (see :mod:`cognav.eval.aggregate`; a one-variant suite also gets
+    :func:`summarize`'s flat keys at the top level).
+    """
+    from cognav.eval.aggregate import summarize_suite
+    from cognav.eval.parallel import Task, WorkerSpec, run_tasks
+
+    if backend not in ("local", "ray"):
+        raise CognavError(f"--backend {backend!r}: use local or ray")
+    n_workers = suite.workers if workers is None else workers
+    if n_workers < 0:
+        raise CognavError(f"--workers {n_workers}: must be >= 0")
+    if pairs is None:
+        pairs = suite.load_pairs()  # every input error surfaces before anything runs
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _write_atomic(out_dir / SUITE_FILE, suite.to_yaml().encode())
+    prints = suite.fingerprints()
+    store = ResultsStore(out_dir / RESULTS_FILE)
+    existing = store.read()
+    done: set[tuple[str, str, str]] = set()
+    for line in existing:
+        key = result_key(line)
+        fp = line.get("fingerprint")
+        if key[0] in prints and fp is not None and fp != prints[key[0]]:
+            raise CognavError(
+                f"{store.path}: variant {key[0]!r} was recorded with other settings "
+                f"(fingerprint {fp}, now {prints[key[0]]}); write to another --out, rename the "
+                "variant, or remove its lines to re-run it"
+            )
+        done.add(key)
+    names = [v.label for v in suite.variants]
+    tasks: list[Task] = []
+    totals = dict.fromkeys(names, 0)
+    for scene, episode in pairs:
+        for name in names:
+            totals[name] += 1
+            if (name, scene.name, episode.episode_id) not in done:
+                tasks.append(Task(len(tasks), name, scene.name, episode, scene))
+    wanted = {(n, s.name, e.episode_id) for s, e in pairs for n in names}
+    recorded = [line for line in existing if result_key(line) in wanted]
+    errors: list[str] = []
+    errors_path = out_dir / ERRORS_FILE
+    with store, SuiteProgress(names, totals, recorded, console, quiet) as progress:
+
+        def on_outcome(outcome: Any) -> None:
+            if outcome.error is not None:
+                errors.append(f"{outcome.variant} {outcome.scene} {outcome.episode_id}")
+                with errors_path.open("a", encoding="utf-8") as f:
+                    f.write(
+                        json.dumps(
+                            {
+                                "variant": outcome.variant,
+                                "scene": outcome.scene,
+                                "episode_id": outcome.episode_id,
+                                "error": outcome.error,
+                            }
+                        )
+                        + "\n"
+                    )
+                progress.failed(outcome.variant, outcome.scene, outcome.episode_id, outcome.error)
+                return
+            output = EpisodeOutput(outcome.line, outcome.files)
+            write_episode_files(out_dir, output)
+            store.append(output.line)
+            progress.finished(output.line)
+
+        if tasks:
+            spec = WorkerSpec(suite=suite.model_dump(mode="json"), rules=rules)
+            run_tasks(tasks, spec, on_outcome, workers=n_workers, backend=backend, address=address)
+    lines = [line for line in store.read() if result_key(line) in wanted]
+    summary = summarize_suite(lines, {v.label: v.agent for v in suite.variants}, suite.name)
+    if len(suite.variants) == 1:
+        v = suite.variants[0]
+        summary = {
+            **summarize([ln for ln in lines if result_key(ln)[0] == v.label], v.agent),
+            **summary,
+        }
+    _write_atomic(
+        out_dir / SUMMARY_FILE,
+        (json.dumps(summary, indent=2, default=_json_default) + "\n").encode(),
+    )
+    if errors:
+        raise CognavError(
+            f"{len(errors)} episode(s) failed with an error (first: {errors[0]}); details in "
+            f"{errors_path}; re-run the same command to retry them"
+        )
     return summary

@@ -1,0 +1,30 @@
+# The comparison table (paper Table 1 style) on the 25 real Gibson houses: a random walk,
+# classic frontier exploration (fbe), CogNav with the embedded evidence engine, and CogNav
+# with the LLM engine (the paper's method) on the embedded Gemma 3 270M.
+#
+#   cognav eval --config configs/table1_comparison.yaml --workers 2 --out runs/table1
+#
+# The llm row records every answer into configs/cache/table1_llm.jsonl while the local model
+# runs (the [local-llm] extra); once recorded, the row re-runs offline, bit for bit, with
+#   --set variants.cognav-llm.llm.backend=replay \
+#   --set variants.cognav-llm.llm.model=<model name recorded in the cache>
+# Table 2 (per-category success) is read from the same results (summary.json per_category).
+name: table1_comparison
+scenes: semexp:../shared/data/gibson_semexp/train_info.pbz2
+episodes: sample:4
+seed: 0
+workers: 2
+variants:
+  - name: random
+    agent: random
+  - name: fbe
+    agent: fbe
+  - name: cognav-evidence
+    agent: cognav
+    engine: evidence
+  - name: cognav-llm
+    agent: cognav
+    engine: llm
+    llm:
+      backend: llamacpp
+      cache_path: configs/cache/table1_llm.jsonl

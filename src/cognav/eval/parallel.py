@@ -1,0 +1,422 @@
+"""Workers for :func:`cognav.eval.runner.run_suite`: serial, a local process pool, or Ray.
+
+A :class:`Task` is one (variant, scene, episode); a worker (:class:`EpisodeWorker`) runs it
+and returns an :class:`Outcome` — the results line and the trace files as bytes, or the
+error — to the parent, which alone writes the results folder. Every worker keeps the
+:class:`~cognav.sim.env.Simulator` of the last few scenes it ran (their goal-distance fields
+are cached inside), so tasks are handed out scene by scene.
+
+* ``workers == 1`` (``local``): the tasks run one after the other in this process;
+* ``workers > 1`` (``local``): a :class:`concurrent.futures.ProcessPoolExecutor` with the
+  ``spawn`` start method; each worker process limits numba, OpenCV and BLAS to one thread
+  (N processes on N cores, no oversubscription) and dies with its parent (Linux
+  ``PR_SET_PDEATHSIG``), so a ``kill -9`` of the parent leaves no orphan running. At most
+  two tasks per worker are queued at a time, so a kill loses at most the episodes in flight;
+* ``ray``: one actor per worker (``num_cpus=1``) on a Ray cluster (``address``, or a local
+  one started for the run); scenes go to the object store once and each actor fetches a
+  scene only when it does not hold its simulator; an actor that died is replaced and its
+  episode reported as an error (retried by the next run). Needs the optional extra
+  ``pip install 'cognav[ray]'``; the workers must be able to import cognav (same
+  environment, or a Ray ``runtime_env``) and read any LLM cache/model file the suite names.
+
+This module imports nothing heavy at import time (the worker processes set their thread
+limits before numba and BLAS start their pools).
+"""
+
+from __future__ import annotations
+
+import collections
+import ctypes
+import importlib
+import logging
+import multiprocessing
+import os
+import signal
+import socket
+import sys
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
+
+from cognav.core.errors import CognavError
+
+if TYPE_CHECKING:
+    from cognav.eval.failures import FailureRules
+    from cognav.eval.suite import SuiteConfig
+    from cognav.scenes.scene import Scene
+    from cognav.sim.env import Simulator
+    from cognav.sim.episodes import Episode
+
+__all__ = [
+    "RAY_MISSING",
+    "EpisodeWorker",
+    "Outcome",
+    "Task",
+    "WorkerSpec",
+    "limit_threads",
+    "run_tasks",
+]
+
+log = logging.getLogger(__name__)
+
+#: The one-line error when ``--backend ray`` is asked for without Ray installed.
+RAY_MISSING = (
+    "--backend ray needs Ray, which is not installed: pip install 'cognav[ray]' "
+    "(or use --backend local)"
+)
+#: Environment variables that cap the thread pools of BLAS, OpenMP and numba.
+THREAD_VARS = (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+    "NUMBA_NUM_THREADS",
+)
+#: Tasks queued per worker (one running, one waiting).
+QUEUE_PER_WORKER = 2
+#: Simulators a worker keeps (least recently used dropped first).
+SIM_CACHE = 3
+
+
+@dataclass(frozen=True)
+class Task:
+    """One episode to run. ``scene``: the Scene itself (serial and process pool), a
+    one-item list holding its Ray object reference (Ray), or None once resolved."""
+
+    index: int
+    variant: str
+    scene_name: str
+    episode: Episode
+    scene: Any = None
+
+
+@dataclass
+class Outcome:
+    """A finished task: the results ``line`` and trace ``files`` (path relative to the
+    results folder, bytes), or ``error`` (the traceback text) when the episode raised."""
+
+    index: int
+    variant: str
+    scene: str
+    episode_id: str
+    line: dict[str, Any] | None = None
+    files: list[tuple[str, bytes]] = field(default_factory=list)
+    error: str | None = None
+
+
+@dataclass(frozen=True)
+class WorkerSpec:
+    """What a worker needs besides its tasks, as plain data: the resolved suite
+    (``SuiteConfig.model_dump(mode="json")``) and the failure rules."""
+
+    suite: dict[str, Any]
+    rules: FailureRules | None = None
+
+
+def limit_threads(n: int = 1) -> None:
+    """Cap numba, OpenCV, BLAS and OpenMP to ``n`` threads in this process."""
+    for var in THREAD_VARS:
+        os.environ[var] = str(n)
+    import cv2
+    import numba
+
+    numba.set_num_threads(min(n, int(getattr(numba.config, "NUMBA_NUM_THREADS", n))))
+    cv2.setNumThreads(n)
+    # threadpoolctl (a scikit-learn dependency) caps BLAS pools already started
+    importlib.import_module("threadpoolctl").threadpool_limits(n)
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to SIGKILL this process when its parent dies (no-op elsewhere)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        pr_set_pdeathsig = 1
+        libc.prctl(pr_set_pdeathsig, signal.SIGKILL)
+    except OSError:
+        log.debug("prctl(PR_SET_PDEATHSIG) unavailable")
+
+
+class EpisodeWorker:
+    """Runs tasks; keeps the simulators of the last :data:`SIM_CACHE` scenes."""
+
+    def __init__(self, spec: WorkerSpec) -> None:
+        from cognav.eval.suite import suite_from_mapping
+
+        self.spec = spec
+        self.suite: SuiteConfig = suite_from_mapping(spec.suite, where="suite")
+        self.sim_config = self.suite.sim.to_config()
+        self._sims: collections.OrderedDict[str, Simulator] = collections.OrderedDict()
+
+    def simulator(self, name: str, scene: Callable[[], Scene]) -> Simulator:
+        """The cached simulator of scene ``name`` (``scene()`` gives it when not cached)."""
+        from cognav.sim.env import Simulator
+
+        sim = self._sims.get(name)
+        if sim is None:
+            sim = Simulator(scene(), self.sim_config)
+            self._sims[name] = sim
+            while len(self._sims) > SIM_CACHE:
+                self._sims.popitem(last=False)
+        self._sims.move_to_end(name)
+        return sim
+
+    def run(self, task: Task, scene: Callable[[], Scene] | None = None) -> Outcome:
+        """Run one task; an exception becomes the outcome's ``error``."""
+        from cognav.eval.runner import execute_episode
+
+        out = Outcome(task.index, task.variant, task.scene_name, task.episode.episode_id)
+        try:
+            sim = self.simulator(task.scene_name, scene or (lambda: task.scene))
+            result = execute_episode(
+                sim, self.suite, self.suite.variant(task.variant), task.episode, self.spec.rules
+            )
+        except Exception:  # an episode must not take the whole evaluation down
+            out.error = traceback.format_exc(limit=20)
+            return out
+        out.line = result.line
+        out.files = result.files
+        return out
+
+
+# ------------------------------------------------------------------- local pool
+
+_worker: EpisodeWorker | None = None  # one per worker process (set by the initializer)
+
+
+def _init_worker(spec: WorkerSpec) -> None:
+    global _worker
+    _die_with_parent()
+    limit_threads(1)
+    _worker = EpisodeWorker(spec)
+
+
+def _run_in_worker(task: Task) -> Outcome:
+    if _worker is None:
+        raise RuntimeError("worker process not initialised")
+    return _worker.run(task)
+
+
+@contextmanager
+def _thread_env() -> Iterator[None]:
+    """Thread caps in the environment while the pool spawns its workers (restored after)."""
+    saved = {v: os.environ.get(v) for v in THREAD_VARS}
+    os.environ.update(dict.fromkeys(THREAD_VARS, "1"))
+    try:
+        yield
+    finally:
+        for var, value in saved.items():
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
+
+
+def _run_serial(
+    tasks: Sequence[Task], spec: WorkerSpec, on_outcome: Callable[[Outcome], None]
+) -> None:
+    worker = EpisodeWorker(spec)
+    for task in tasks:
+        on_outcome(worker.run(task))
+
+
+def _run_pool(
+    tasks: Sequence[Task],
+    spec: WorkerSpec,
+    on_outcome: Callable[[Outcome], None],
+    workers: int,
+) -> None:
+    ctx = multiprocessing.get_context("spawn")
+    queue = iter(tasks)
+    pending: dict[Future[Outcome], Task] = {}
+    with _thread_env():
+        executor = ProcessPoolExecutor(
+            max_workers=workers, mp_context=ctx, initializer=_init_worker, initargs=(spec,)
+        )
+    try:
+
+        def submit_next() -> None:
+            task = next(queue, None)
+            if task is not None:
+                with _thread_env():
+                    pending[executor.submit(_run_in_worker, task)] = task
+
+        for _ in range(workers * QUEUE_PER_WORKER):
+            submit_next()
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in sorted(finished, key=lambda f: pending[f].index):
+                task = pending.pop(fut)
+                try:
+                    outcome = fut.result()
+                except BrokenProcessPool:
+                    raise CognavError(
+                        "a worker process died (killed or out of memory) while running "
+                        f"{task.variant} {task.episode.episode_id}; finished episodes are "
+                        "saved: re-run the same command to resume"
+                    ) from None
+                on_outcome(outcome)
+                submit_next()
+    except BaseException:
+        executor.shutdown(wait=False, cancel_futures=True)
+        for proc in list(getattr(executor, "_processes", {}).values()):
+            proc.kill()  # our own workers, by their handle
+        raise
+    executor.shutdown(wait=True)
+
+
+# ------------------------------------------------------------------------- ray
+
+
+class _RayWorker:
+    """The Ray actor body: an :class:`EpisodeWorker` that fetches scenes lazily."""
+
+    def __init__(self, spec: WorkerSpec) -> None:
+        limit_threads(1)
+        self.worker = EpisodeWorker(spec)
+
+    def run(self, task: Task) -> Outcome:
+        ray = importlib.import_module("ray")
+        holder = task.scene
+
+        def fetch() -> Scene:
+            scene: Scene = ray.get(holder[0]) if isinstance(holder, list) else holder
+            return scene
+
+        return self.worker.run(replace(task, scene=None), fetch)
+
+
+def _import_ray() -> Any:
+    try:
+        return importlib.import_module("ray")
+    except ImportError:
+        raise CognavError(RAY_MISSING) from None
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast (Ray itself retries for minutes) when ``HOST:PORT`` or ``ray://HOST:PORT``
+    does not accept connections; ``auto``/``local`` are left to Ray."""
+    if address in ("auto", "local"):
+        return
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        raise CognavError(f"--address {address!r}: expected HOST:PORT, ray://HOST:PORT or auto")
+    try:
+        socket.create_connection((host.strip("[]") or "127.0.0.1", int(port)), timeout_s).close()
+    except OSError as e:
+        raise CognavError(f"--address {address}: cannot reach the Ray cluster ({e})") from None
+
+
+def _run_ray(
+    tasks: Sequence[Task],
+    spec: WorkerSpec,
+    on_outcome: Callable[[Outcome], None],
+    workers: int,
+    address: str | None,
+) -> None:
+    ray = _import_ray()
+    started = not ray.is_initialized()
+    if started and address is not None:
+        _check_reachable(address)
+    if started:
+        try:
+            ray.init(
+                address=address,
+                include_dashboard=False,
+                logging_level=logging.WARNING,
+                configure_logging=True,
+            )
+        except Exception as e:  # a bad address, no cluster there
+            raise CognavError(f"--address {address}: cannot connect to Ray ({e})") from None
+    try:
+        n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        n = min(n, len(tasks))
+        actor_cls = ray.remote(num_cpus=1)(_RayWorker)
+        actors = [actor_cls.remote(spec) for _ in range(n)]
+        refs: dict[str, Any] = {}
+        queue = collections.deque(tasks)
+        last_scene: list[str | None] = [None] * n
+        inflight: dict[Any, tuple[int, Task]] = {}
+
+        def dispatch(i: int) -> None:
+            if not queue:
+                return
+            pick = 0
+            for j, t in enumerate(queue):  # keep an actor on its scene when possible
+                if j >= 64:
+                    break
+                if t.scene_name == last_scene[i]:
+                    pick = j
+                    break
+            task = queue[pick]
+            del queue[pick]
+            if task.scene_name not in refs:
+                refs[task.scene_name] = ray.put(task.scene)
+            last_scene[i] = task.scene_name
+            ref = actors[i].run.remote(replace(task, scene=[refs[task.scene_name]]))
+            inflight[ref] = (i, task)
+
+        for i in range(n):
+            dispatch(i)
+        while inflight:
+            ready, _ = ray.wait(list(inflight), num_returns=1)
+            for ref in ready:
+                i, task = inflight.pop(ref)
+                try:
+                    outcome = ray.get(ref)
+                except Exception as e:  # the actor died: replace it, report the episode
+                    outcome = Outcome(
+                        task.index,
+                        task.variant,
+                        task.scene_name,
+                        task.episode.episode_id,
+                        error=f"Ray worker failed: {type(e).__name__}: {e}",
+                    )
+                    actors[i] = actor_cls.remote(spec)
+                    last_scene[i] = None
+                on_outcome(outcome)
+                dispatch(i)
+    finally:
+        if started:
+            ray.shutdown()
+
+
+# ------------------------------------------------------------------------ entry
+
+
+def run_tasks(
+    tasks: Sequence[Task],
+    spec: WorkerSpec,
+    on_outcome: Callable[[Outcome], None],
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+) -> None:
+    """Run ``tasks`` and hand each :class:`Outcome` to ``on_outcome`` in this process as it
+    arrives (see the module docstring). ``workers`` 0: one per CPU (cluster CPUs for Ray).
+
+    Raises:
+        CognavError: Ray missing or unreachable, a worker process that died.
+    """
+    if not tasks:
+        return
+    if backend == "ray":
+        _run_ray(tasks, spec, on_outcome, workers, address)
+        return
+    if backend != "local":
+        raise CognavError(f"--backend {backend!r}: use local or ray")
+    if address is not None:
+        raise CognavError("--address is for --backend ray")
+    n = workers if workers > 0 else (os.cpu_count() or 1)
+    n = min(n, len(tasks))
+    if n <= 1:
+        _run_serial(tasks, spec, on_outcome)
+    else:
+        _run_pool(tasks, spec, on_outcome, n)

@@ -1,0 +1,535 @@
+"""Evaluation suites: scenes x episodes x variants (agents, ablations, LLM swaps) in one YAML.
+
+A suite file (examples under ``configs/``)::
+
+    name: smoke                     # names the suite in summary.json
+    scenes: procedural:0:2          # scene SPEC, or a list of SPECs
+    episodes: sample:2              # sample:N per scene, or a path/glob of .json.gz files
+    seed: 0                         # episode sampling and agents' seed
+    max_episodes: null              # keep the first N (scene, episode) pairs
+    categories: null                # keep only episodes of these goal categories
+    workers: 1                      # parallel workers, 0 = one per CPU (--workers wins)
+    sim:                            # cognav.sim.env.SimConfig fields
+      max_steps: 500
+      camera: {width: 640, height: 480}
+    save_traces: null               # trace.json per episode (null: for cognav variants)
+    save_frames: false              # first-person JPEGs and cognitive-map PNGs
+    variants:                       # also accepted as "agents"
+      - name: fbe
+        agent: fbe
+      - name: cognav-llm
+        agent: cognav
+        engine: llm                 # evidence | llm
+        scorer: embedded            # embedded | prior | llm
+        states: [BS, CS, OT, CV, TC]
+        decide_every: 10
+        prompt_ablation: null       # only_categories | no_edges | no_room_type | ...
+        llm: {backend: replay, model: ..., cache_path: ...}
+        policy: {}                  # extra PolicyConfig fields
+        prompts: {}                 # extra PromptOptions fields
+
+Paths inside (scene files, episode files, LLM cache and model files) are relative to the
+working directory, like the command line's. Every key is checked: an unknown key or a bad
+value is a :class:`SuiteError` whose one-line message names the file and the key
+(``suite.yaml: variants[1].engine: Input should be 'evidence' or 'llm' (got 'gpt')``).
+
+``--set KEY=VALUE`` overrides (:func:`apply_override`) address keys with dots; a list item
+by its index or, for ``variants``, by its name (``variants.cognav.engine=llm``); the value
+is parsed as YAML (``--set sim.camera.width=160``, ``--set 'scenes=[procedural:0:1]'``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import yaml
+from pydantic import (
+    AliasChoices,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from cognav.core.errors import CognavError, InputFileError
+
+if TYPE_CHECKING:
+    from cognav.agents.registry import AgentOptions
+    from cognav.scenes.scene import Scene
+    from cognav.sim.env import SimConfig
+    from cognav.sim.episodes import Episode
+
+__all__ = [
+    "CameraSettings",
+    "SimSettings",
+    "SuiteConfig",
+    "SuiteError",
+    "VariantSpec",
+    "apply_override",
+    "load_suite",
+    "suite_from_mapping",
+]
+
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
+#: LLM settings that do not change answers (left out of a variant's fingerprint).
+_NON_SEMANTIC_LLM = ("log_path", "timeout_s", "max_retries", "backoff_s", "n_threads")
+
+
+class SuiteError(CognavError):
+    """A bad suite file or override; the message names the file and the key."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class CameraSettings(_Strict):
+    """:class:`cognav.core.types.Camera` fields (pixels, degrees, metres)."""
+
+    width: int = Field(default=640, ge=16, le=4096)
+    height: int = Field(default=480, ge=16, le=4096)
+    hfov_deg: float = Field(default=79.0, gt=0.0, lt=180.0)
+    height_m: float = Field(default=0.88, gt=0.0)
+    min_depth: float = Field(default=0.5, ge=0.0)
+    max_depth: float = Field(default=5.0, gt=0.0)
+
+    @model_validator(mode="after")
+    def _depths(self) -> CameraSettings:
+        if self.max_depth <= self.min_depth:
+            raise ValueError("max_depth must be greater than min_depth")
+        return self
+
+
+class SimSettings(_Strict):
+    """:class:`cognav.sim.env.SimConfig` fields (metres, degrees, steps)."""
+
+    forward_step: float = Field(default=0.25, gt=0.0)
+    turn_angle: float = Field(default=30.0, gt=0.0, le=180.0)
+    tilt_angle: float = Field(default=30.0, gt=0.0, le=90.0)
+    max_tilt: float = Field(default=90.0, ge=0.0, le=90.0)
+    max_steps: int = Field(default=500, ge=1)
+    success_distance: float = Field(default=0.1, ge=0.0)
+    view_point_radius: float = Field(default=1.0, gt=0.0)
+    camera: CameraSettings = Field(default_factory=CameraSettings)
+
+    def to_config(self) -> SimConfig:
+        from cognav.core.types import Camera
+        from cognav.sim.env import SimConfig
+
+        fields = self.model_dump()
+        camera = Camera(**fields.pop("camera"))
+        return SimConfig(camera=camera, **fields)
+
+
+class VariantSpec(_Strict):
+    """One row of a table: an agent with its options (see the module docstring)."""
+
+    name: str | None = None
+    agent: str
+    engine: Literal["evidence", "llm"] = "evidence"
+    scorer: Literal["embedded", "prior", "llm"] = "embedded"
+    states: list[str] | None = None
+    decide_every: int | None = Field(default=None, ge=1)
+    prompt_ablation: str | None = None
+    llm: dict[str, Any] = Field(default_factory=dict)
+    policy: dict[str, Any] = Field(default_factory=dict)
+    prompts: dict[str, Any] = Field(default_factory=dict)
+    save_traces: bool | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str | None) -> str | None:
+        if v is not None and not _NAME.match(v):
+            raise ValueError(
+                "must start with a letter or digit and hold only letters, digits and . _ + -"
+            )
+        return v
+
+    @field_validator("agent")
+    @classmethod
+    def _agent(cls, v: str) -> str:
+        from cognav.agents.registry import AGENTS, agent_names
+
+        if v not in AGENTS:
+            raise ValueError(f"unknown agent {v!r}; available: {', '.join(agent_names())}")
+        return v
+
+    @field_validator("states")
+    @classmethod
+    def _states(cls, v: list[str] | None) -> list[str] | None:
+        if v is None:
+            return None
+        from cognav.reasoning.prompts import STATES
+
+        out = [str(s).strip().upper() for s in v]
+        bad = [s for s in out if s not in STATES]
+        if bad:
+            raise ValueError(f"unknown state(s) {bad}; use a subset of {list(STATES)}")
+        if "BS" not in out:
+            raise ValueError("Broad Search (BS) is always needed")
+        return out
+
+    @field_validator("prompt_ablation")
+    @classmethod
+    def _ablation(cls, v: str | None) -> str | None:
+        if v is None:
+            return None
+        from cognav.reasoning.prompts import PROMPT_ABLATIONS
+
+        if v not in PROMPT_ABLATIONS:
+            raise ValueError(f"unknown prompt ablation {v!r}; use one of {list(PROMPT_ABLATIONS)}")
+        return v
+
+    @property
+    def label(self) -> str:
+        """The variant's name (the agent's name when none was given)."""
+        return self.name or self.agent
+
+    @property
+    def uses_llm(self) -> bool:
+        return self.agent == "cognav" and (self.engine == "llm" or self.scorer == "llm")
+
+    def options(self) -> AgentOptions:
+        """The :class:`~cognav.agents.registry.AgentOptions` this variant describes."""
+        from cognav.agents.registry import AgentOptions
+
+        policy = dict(self.policy)
+        if self.states is not None:
+            policy["enabled_states"] = tuple(self.states)
+        if self.decide_every is not None:
+            policy["decide_every"] = self.decide_every
+        prompts = dict(self.prompts)
+        if self.prompt_ablation is not None:
+            prompts["ablation"] = self.prompt_ablation
+        return AgentOptions(
+            engine=self.engine,
+            llm=dict(self.llm),
+            scorer=self.scorer,
+            policy=policy,
+            prompts=prompts,
+        )
+
+    def check(self, where: str) -> None:
+        """Validate the option dicts the schema cannot see into (policy, prompts, llm);
+        raises SuiteError naming ``where``."""
+        if self.agent != "cognav":
+            return
+        from cognav.reasoning.llm.config import LLMConfig
+        from cognav.reasoning.policy import PolicyConfig
+        from cognav.reasoning.prompts import PromptOptions
+
+        opts = self.options()
+        try:
+            PolicyConfig(engine=self.engine, **opts.policy)
+        except TypeError as e:
+            raise SuiteError(f"{where}.policy: {_type_error(e)}") from None
+        except CognavError as e:
+            raise SuiteError(f"{where}: {e}") from None
+        prompts = dict(opts.prompts)
+        ablation = prompts.pop("ablation", None)
+        try:
+            base = PromptOptions(**prompts)
+            if ablation:
+                PromptOptions.ablation(str(ablation), base)
+        except TypeError as e:
+            raise SuiteError(f"{where}.prompts: {_type_error(e)}") from None
+        except CognavError as e:
+            raise SuiteError(f"{where}.prompts: {e}") from None
+        if self.uses_llm:
+            try:
+                cfg = LLMConfig.from_mapping(self.llm, where=f"{where}.llm")
+            except CognavError as e:
+                raise SuiteError(str(e)) from None
+            cache = cfg.cache_path
+            if cfg.backend == "replay" and cache is not None and not Path(cache).is_file():
+                raise SuiteError(f"{where}.llm.cache_path: {cache}: no such replay cache file")
+
+    def fingerprint(self, sim: SimSettings, seed: int) -> str:
+        """A short hash of everything that changes this variant's episodes (agent, options,
+        simulator, seed); results recorded under another fingerprint are not resumed."""
+        llm = {k: v for k, v in self.llm.items() if k not in _NON_SEMANTIC_LLM}
+        opts = self.options()
+        blob = json.dumps(
+            {
+                "agent": self.agent,
+                "engine": opts.engine if self.agent == "cognav" else None,
+                "scorer": opts.scorer if self.agent == "cognav" else None,
+                "llm": llm if self.uses_llm else {},
+                "policy": opts.policy if self.agent == "cognav" else {},
+                "prompts": opts.prompts if self.agent == "cognav" else {},
+                "sim": sim.model_dump(mode="json"),
+                "seed": seed,
+            },
+            sort_keys=True,
+            default=str,
+        )
+        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def _type_error(e: TypeError) -> str:
+    """``__init__() got an unexpected keyword argument 'x'`` -> ``unknown key 'x'``."""
+    m = re.search(r"unexpected keyword argument '([^']+)'", str(e))
+    return f"unknown key {m.group(1)!r}" if m else str(e)
+
+
+class SuiteConfig(_Strict):
+    """A validated suite (see the module docstring)."""
+
+    name: str
+    scenes: str | list[str]
+    episodes: str
+    seed: int = 0
+    max_episodes: int | None = Field(default=None, ge=1)
+    categories: list[str] | None = None
+    #: Parallel workers; 0 = one per CPU (per cluster CPU with Ray).
+    workers: int = Field(default=1, ge=0, le=4096)
+    sim: SimSettings = Field(default_factory=SimSettings)
+    variants: list[VariantSpec] = Field(
+        min_length=1, validation_alias=AliasChoices("variants", "agents")
+    )
+    save_traces: bool | None = None
+    save_frames: bool = False
+    #: Steps between saved first-person frames (the last frame is always saved).
+    frame_every: int = Field(default=1, ge=1)
+    #: Saved frames are downscaled to at most this width (px).
+    frame_width: int = Field(default=320, ge=32, le=1280)
+    #: Steps between saved cognitive-map pictures; null: at every decision step.
+    map_every: int | None = Field(default=None, ge=1)
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str) -> str:
+        if not v.strip():
+            raise ValueError("must not be empty")
+        return v
+
+    @field_validator("scenes")
+    @classmethod
+    def _scenes(cls, v: str | list[str]) -> str | list[str]:
+        if isinstance(v, list) and not v:
+            raise ValueError("needs at least one scene SPEC")
+        return v
+
+    @field_validator("categories")
+    @classmethod
+    def _categories(cls, v: list[str] | None) -> list[str] | None:
+        if v is None:
+            return None
+        from cognav.core.errors import UnknownCategoryError
+        from cognav.scenes.categories import canonical_category
+
+        try:
+            return [canonical_category(c) for c in v]
+        except UnknownCategoryError as e:
+            raise ValueError(str(e)) from None
+
+    @model_validator(mode="after")
+    def _unique(self) -> SuiteConfig:
+        seen: set[str] = set()
+        for v in self.variants:
+            if v.label in seen:
+                raise ValueError(f"variants: two variants are named {v.label!r}; name each one")
+            seen.add(v.label)
+        return self
+
+    # ------------------------------------------------------------------ views
+    @property
+    def scene_specs(self) -> list[str]:
+        return [self.scenes] if isinstance(self.scenes, str) else list(self.scenes)
+
+    def variant(self, name: str) -> VariantSpec:
+        for v in self.variants:
+            if v.label == name:
+                return v
+        raise SuiteError(f"suite {self.name}: no variant named {name!r}")
+
+    def traces_for(self, variant: VariantSpec) -> bool:
+        """Whether ``variant``'s episodes get a trace.json (variant, then suite setting;
+        by default only CogNav variants, whose traces hold the decisions)."""
+        for flag in (variant.save_traces, self.save_traces):
+            if flag is not None:
+                return flag
+        return variant.agent == "cognav" or self.save_frames
+
+    def fingerprints(self) -> dict[str, str]:
+        return {v.label: v.fingerprint(self.sim, self.seed) for v in self.variants}
+
+    def to_yaml(self) -> str:
+        """The resolved suite as YAML (every default written out)."""
+        data = self.model_dump(mode="json")
+        return yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
+
+    # --------------------------------------------------------------- episodes
+    def load_pairs(self) -> list[tuple[Scene, Episode]]:
+        """Load the scenes and episodes and pair them (filtered by ``categories``, cut to
+        ``max_episodes``). Raises CognavError (naming the spec or file) for bad input."""
+        from cognav.cli import load_episodes
+        from cognav.eval.runner import match_episodes
+        from cognav.scenes.spec import load_scenes
+
+        scenes: list[Scene] = []
+        names: set[str] = set()
+        for spec in self.scene_specs:
+            for scene in load_scenes(spec):
+                if scene.name in names:
+                    raise SuiteError(f"scenes: two scenes are named {scene.name!r} ({spec})")
+                names.add(scene.name)
+                scenes.append(scene)
+        episodes = load_episodes(self.episodes, scenes, self.seed)
+        if self.categories is not None:
+            keep = set(self.categories)
+            episodes = [e for e in episodes if e.object_category in keep]
+        pairs = match_episodes(scenes, episodes)
+        if self.max_episodes is not None:
+            pairs = pairs[: self.max_episodes]
+        if not pairs:
+            raise SuiteError(f"suite {self.name}: no episode to run (episodes: {self.episodes})")
+        return pairs
+
+
+# ----------------------------------------------------------------- loading
+
+
+def _loc(loc: Sequence[int | str]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _one_line(exc: ValidationError, where: str) -> str:
+    errors = exc.errors()
+    first = errors[0]
+    loc = [
+        p for p in first.get("loc", ()) if not (isinstance(p, str) and p.startswith("function-"))
+    ]
+    # pydantic names the branch of a union ("str", "list[str]") in the location: drop it
+    loc = [p for p in loc if p not in ("str", "list[str]", "int", "float", "bool")]
+    name = _loc(loc)
+    kind = first.get("type")
+    if kind == "extra_forbidden":
+        msg = f"{name}: unknown key"
+    elif kind == "missing":
+        msg = f"{name}: required key missing"
+    else:
+        text = str(first.get("msg", "invalid value")).removeprefix("Value error, ")
+        msg = f"{name}: {text}" if name else text
+        if "input" in first and name and not isinstance(first["input"], dict | list):
+            msg += f" (got {first['input']!r})"
+    if len(errors) > 1:
+        msg += f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})"
+    return f"{where}: {msg}"
+
+
+def suite_from_mapping(data: Mapping[str, Any], where: str = "suite") -> SuiteConfig:
+    """Validate a suite mapping; raises SuiteError whose message starts with ``where``."""
+    if not isinstance(data, Mapping):
+        raise SuiteError(f"{where}: expected a mapping of suite settings")
+    try:
+        suite = SuiteConfig.model_validate(dict(data))
+    except ValidationError as exc:
+        raise SuiteError(_one_line(exc, where)) from None
+    for i, v in enumerate(suite.variants):
+        try:
+            v.check(f"variants[{i}]")
+        except SuiteError as e:
+            raise SuiteError(f"{where}: {e}") from None
+    return suite
+
+
+def apply_override(data: dict[str, Any], assignment: str) -> None:
+    """Apply one ``KEY=VALUE`` override to a raw suite mapping in place (module docstring).
+
+    Raises:
+        SuiteError: a malformed assignment or a path that does not exist (naming it).
+    """
+    key, sep, raw = assignment.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise SuiteError(f"--set {assignment!r}: expected KEY=VALUE, e.g. sim.max_steps=100")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError as e:
+        raise SuiteError(
+            f"--set {key}: value is not valid YAML ({str(e).splitlines()[0]})"
+        ) from None
+    parts = key.split(".")
+    node: Any = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        here = ".".join(parts[: i + 1])
+        if isinstance(node, list):
+            idx = _list_index(node, part)
+            if idx is None:
+                raise SuiteError(f"--set {key}: {here}: no list item {part!r}")
+            if last:
+                node[idx] = value
+            else:
+                node = node[idx]
+        elif isinstance(node, dict):
+            if part == "agents" and "agents" not in node and "variants" in node:
+                part = "variants"
+            if last:
+                node[part] = value
+            else:
+                if part not in node or node[part] is None:
+                    node[part] = {}
+                node = node[part]
+        else:
+            raise SuiteError(f"--set {key}: {'.'.join(parts[:i])} is not a mapping or a list")
+
+
+def _list_index(items: list[Any], part: str) -> int | None:
+    if part.lstrip("-").isdigit():
+        idx = int(part)
+        return idx if -len(items) <= idx < len(items) else None
+    for j, item in enumerate(items):
+        if isinstance(item, dict) and (item.get("name") or item.get("agent")) == part:
+            return j
+    return None
+
+
+def _unshare(obj: Any) -> Any:
+    """A copy of nested dicts and lists with no object shared between two places."""
+    if isinstance(obj, dict):
+        return {k: _unshare(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_unshare(v) for v in obj]
+    return obj
+
+
+def load_suite(path: str | Path, overrides: Sequence[str] = ()) -> SuiteConfig:
+    """Read, override and validate a suite YAML file.
+
+    Raises:
+        InputFileError: a missing or unreadable file, or not YAML.
+        SuiteError: an unknown key, a bad value or a bad override (naming it).
+    """
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text())
+    except FileNotFoundError:
+        raise InputFileError(p, "no such file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputFileError(p, f"cannot read ({e})") from None
+    except yaml.YAMLError as e:
+        raise InputFileError(p, f"not valid YAML ({str(e).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise InputFileError(p, "expected a mapping of suite settings (name, scenes, ...)")
+    data = _unshare(data)  # YAML aliases share objects: an override must change one place
+    for assignment in overrides:
+        try:
+            apply_override(data, assignment)
+        except SuiteError as e:
+            raise SuiteError(f"{p}: {e}") from None
+    return suite_from_mapping(data, where=str(p))
