@@ -102,8 +102,13 @@ def _agent_options(args: argparse.Namespace) -> AgentOptions:
     prompts: dict[str, object] = {}
     if args.prompt_ablation:
         prompts["ablation"] = args.prompt_ablation
+    vlm: dict[str, object] = {}
+    if args.vlm_base_url is not None:
+        vlm = {"backend": "openai", "base_url": args.vlm_base_url}
+        if args.vlm_model is not None:
+            vlm["model"] = args.vlm_model
     return AgentOptions(
-        engine=args.engine, llm=llm, scorer=args.scorer, policy=policy, prompts=prompts
+        engine=args.engine, llm=llm, scorer=args.scorer, policy=policy, prompts=prompts, vlm=vlm
     )
 
 
@@ -153,6 +158,12 @@ def _add_agent_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--llm-cache-path", default=None, help="replay cache (records when live)")
     g.add_argument("--llm-model-path", default=None, help="GGUF file for llamacpp")
     g.add_argument("--llm-log-path", default=None, help="JSONL log of every LLM call")
+    g.add_argument(
+        "--vlm-base-url",
+        default=None,
+        help="OpenAI-compatible vision server for Set-of-Mark graph queries",
+    )
+    g.add_argument("--vlm-model", default=None, help="model name on the vision server")
 
 
 def _run(

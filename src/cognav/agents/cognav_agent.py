@@ -12,12 +12,14 @@ from __future__ import annotations
 import math
 import time
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from cognav.core.types import Action, BoolArray, EpisodeInfo, Observation
+from cognav.core.geometry import backproject
+from cognav.core.types import Action, BoolArray, Detection, EpisodeInfo, Observation
 from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
@@ -48,12 +50,15 @@ class CogNavAgent:
         config: CogNavConfig | None = None,
         seed: int = 0,
         cognitive_map: CognitiveMap | None = None,
+        refiner: Any = None,
     ) -> None:
         self.detector = detector
         self.policy = policy
         self.config = config or CogNavConfig()
         self.seed = seed
         self.map = cognitive_map or CognitiveMap(self.config.map)
+        #: A VLM refiner (``set_frame(rgb, masks_by_instance_id)``) shown each frame, if any.
+        self.refiner = refiner
         self.planner = FMMPlanner(self.config.planner)
         self._target = ""
         self._usage_at_reset: dict[str, int] = {}
@@ -90,6 +95,10 @@ class CogNavAgent:
         t0 = time.perf_counter()
         detections = self.detector.detect(observation)
         self.timings["detection"] += time.perf_counter() - t0
+        if self.refiner is not None:
+            self.refiner.set_frame(
+                observation.rgb, self._masks_by_instance(observation, detections)
+            )
         self.map.update(observation, detections)
         action = self._act(observation)
         self.states.append(self.policy.state)
@@ -149,6 +158,30 @@ class CogNavAgent:
                 mask[cells[0], cells[1]] = True
                 return mask
         return d.goal_xy
+
+    def _masks_by_instance(
+        self, obs: Observation, detections: Sequence[Detection]
+    ) -> dict[int, BoolArray]:
+        """Each detection's mask keyed by the mapped instance its pixels land on (majority of
+        the occupancy map's instance layer under a sample of its back-projected pixels), so a
+        VLM can be shown Set-of-Mark marks of instances it is asked about."""
+        if self.map.step < 0 or not detections:
+            return {}
+        occ = self.map.occupancy
+        out: dict[int, BoolArray] = {}
+        for det in detections:
+            pts = backproject(obs.depth, obs.camera, obs.pose, obs.tilt, mask=det.mask, stride=4)
+            if len(pts) == 0:
+                continue
+            rows, cols = occ.frame.world_to_cells(pts[:, 0], pts[:, 1])
+            m = occ.frame.shape
+            ok = (rows >= 0) & (rows < m[0]) & (cols >= 0) & (cols < m[1])
+            ids = occ.instance_ids[rows[ok], cols[ok]]
+            ids = ids[ids > 0]
+            if len(ids):
+                iid = int(np.bincount(ids).argmax())
+                out[iid] = out[iid] | det.mask if iid in out else det.mask
+        return out
 
     def _nearest_frontier(self, obs: Observation) -> tuple[float, float] | None:
         """Fallback goal when the decision has none: the nearest frontier at least

@@ -25,13 +25,16 @@ class AgentOptions:
     ``prior`` (a hand-written co-occurrence table) or ``llm`` (live scoring through the
     ``llm`` client); ``policy``: extra :class:`cognav.reasoning.policy.PolicyConfig` fields
     (e.g. ``enabled_states``); ``prompts``: :class:`cognav.reasoning.prompts.PromptOptions`
-    fields or an ablation name under ``"ablation"``."""
+    fields or an ablation name under ``"ablation"``; ``vlm``: settings of an
+    OpenAI-compatible vision model (LLMConfig keys) answering the scene graph's Set-of-Mark
+    relation and merge queries (empty: geometric defaults)."""
 
     engine: str = "evidence"
     llm: dict[str, Any] = field(default_factory=dict)
     scorer: str = "embedded"
     policy: dict[str, Any] = field(default_factory=dict)
     prompts: dict[str, Any] = field(default_factory=dict)
+    vlm: dict[str, Any] = field(default_factory=dict)
 
 
 AgentFactory = Callable[[Simulator, int, AgentOptions], Agent]
@@ -63,9 +66,17 @@ def _fbe(sim: Simulator, seed: int, options: AgentOptions) -> Agent:
 
 def _cognav(sim: Simulator, seed: int, options: AgentOptions) -> Agent:
     from cognav.agents.cognav_agent import CogNavAgent
-    from cognav.reasoning.factory import build_policy
+    from cognav.mapping.cognitive_map import CognitiveMap
+    from cognav.reasoning.factory import build_policy, build_refiner
 
-    return CogNavAgent(_sim_detector(sim, seed), build_policy(options), seed=seed)
+    refiner = build_refiner(options.vlm) if options.vlm else None
+    return CogNavAgent(
+        _sim_detector(sim, seed),
+        build_policy(options),
+        seed=seed,
+        cognitive_map=CognitiveMap(refiner=refiner) if refiner is not None else None,
+        refiner=refiner,
+    )
 
 
 #: name -> (factory, privileged?, one-line description)

@@ -78,3 +78,13 @@ def build_policy(options: AgentOptions) -> CognitivePolicy:
     return CognitivePolicy(
         cfg, scorer=scorer, client=llm_client(options.llm), prompts=PromptBuilder(popts)
     )
+
+
+def build_refiner(settings: dict[str, Any]) -> Any:
+    """A :class:`~cognav.reasoning.vlm.VLMGraphRefiner` over the (shared) client for these
+    VLM settings (an OpenAI-compatible server that takes image messages)."""
+    from cognav.reasoning.vlm import VLMClient, VLMGraphRefiner
+
+    if settings.get("backend", "openai") == "llamacpp":
+        raise CognavError("vlm.backend: llamacpp takes no images; use an openai-compatible server")
+    return VLMGraphRefiner(VLMClient(llm_client({"backend": "openai", **settings})))
