@@ -27,6 +27,12 @@ from cognav.eval.runner import SuiteProgress, read_results, result_key, run_suit
 from cognav.eval.suite import load_suite
 
 REPO = Path(__file__).resolve().parents[1]
+SMALL = {
+    "episodes": "sample:1",
+    "sim.max_steps": 30,
+    "sim.camera.width": 96,
+    "sim.camera.height": 72,
+}
 KEYS = ("success", "spl", "soft_spl", "steps", "collisions", "called_stop", "failure", "states")
 
 
@@ -55,9 +61,11 @@ def _by_key(lines: list[dict[str, Any]]) -> dict[tuple[str, str, str], dict[str,
 
 @pytest.fixture(scope="module")
 def serial(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    """The tiny suite run once, serially: (suite file, results folder)."""
+    """The smoke suite, made smaller, run once serially: (suite file, results folder)."""
     tmp = tmp_path_factory.mktemp("serial")
-    cfg = _suite_file(tmp)
+    cfg = tmp / "smoke.yaml"  # configs/smoke.yaml, one episode per house, shorter and smaller
+    smoke = load_suite(REPO / "configs" / "smoke.yaml", [f"{k}={v}" for k, v in SMALL.items()])
+    cfg.write_text(smoke.to_yaml())
     out = tmp / "out"
     run_suite(load_suite(cfg), out, quiet=True)
     return cfg, out
@@ -104,9 +112,9 @@ def test_results_layout(serial: tuple[Path, Path]) -> None:
             assert ln["states"] is None and ln["trace_dir"] is None
     assert not (out / "episodes" / "fbe").exists()  # traces by default for cognav only
     suite = yaml.safe_load((out / "suite.yaml").read_text())
-    assert suite["name"] == "tiny" and suite["sim"]["camera"]["width"] == 96
+    assert suite["name"] == "smoke" and suite["sim"]["camera"]["width"] == 96
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["suite"] == "tiny" and list(summary["variants"]) == ["fbe", "cognav"]
+    assert summary["suite"] == "smoke" and list(summary["variants"]) == ["fbe", "cognav"]
     cog = summary["variants"]["cognav"]
     assert cog["episodes"] == 2 and set(cog["failures"]) == set(FAILURE_KINDS)
     for metric in ("success", "spl", "soft_spl", "distance_to_goal"):
@@ -308,3 +316,15 @@ def test_run_is_a_one_variant_suite(tmp_path: Path) -> None:
     lines = _lines(out)
     assert len(lines) == 2 and len(_by_key(lines)) == 2
     assert np.isfinite([ln["spl"] for ln in lines]).all()
+
+
+def test_two_runs_never_write_one_folder(serial: tuple[Path, Path], tmp_path: Path) -> None:
+    fcntl = pytest.importorskip("fcntl")
+    cfg, _ = serial
+    out = tmp_path / "out"
+    out.mkdir()
+    with (out / ".lock").open("a") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)  # another run holds it
+        with pytest.raises(CognavError, match="another cognav run"):
+            run_suite(load_suite(cfg), out, quiet=True)
+    assert not (out / "results.jsonl").exists()

@@ -99,6 +99,8 @@ def test_bad_top_level_values_name_the_key(change: dict[str, Any], needle: str) 
             },
             "/no/such/cache.jsonl",
         ),
+        ({"agent": "cognav", "vlm": {"base_url": "ftp://x"}}, "variants[1].vlm.base_url"),
+        ({"agent": "cognav", "vlm": {"backend": "llamacpp"}}, "variants[1].vlm.backend"),
         ({"name": "fbe", "agent": "random"}, "two variants are named 'fbe'"),
         ({"name": "bad name!", "agent": "random"}, "variants[1].name"),
     ],
@@ -213,6 +215,9 @@ def test_fingerprints_follow_what_changes_episodes() -> None:
     other["variants"][1]["decide_every"] = 5
     changed = suite_from_mapping(other).fingerprints()
     assert changed["fbe"] == fp["fbe"] and changed["cog"] != fp["cog"]
+    vlm = _base()
+    vlm["variants"][1]["vlm"] = {"base_url": "http://127.0.0.1:9/v1", "model": "m"}
+    assert suite_from_mapping(vlm).fingerprints()["cog"] != fp["cog"]
     other = _base() | {"sim": {"max_steps": 100}}
     moved = suite_from_mapping(other).fingerprints()
     assert all(moved[k] != fp[k] for k in fp)

@@ -193,6 +193,7 @@ def _run(
             llm=dict(options.llm),
             policy={k: list(v) if isinstance(v, tuple) else v for k, v in options.policy.items()},
             prompts=dict(options.prompts),
+            vlm=dict(options.vlm),
         )
     suite = suite_from_mapping(
         {

@@ -27,7 +27,8 @@ import os
 import re
 import shutil
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
@@ -311,6 +312,7 @@ def run_agent(
 # finished episode, flushed and fsynced), the trace files and DIR/summary.json.
 
 ERRORS_FILE = "errors.jsonl"
+LOCK_FILE = ".lock"
 SUITE_FILE = "suite.yaml"
 EPISODES_DIR = "episodes"
 
@@ -794,9 +796,6 @@ def run_suite(
     Returns the summary (see :mod:`cognav.eval.aggregate`; a one-variant suite also gets
     :func:`summarize`'s flat keys at the top level).
     """
-    from cognav.eval.aggregate import summarize_suite
-    from cognav.eval.parallel import Task, WorkerSpec, run_tasks
-
     if backend not in ("local", "ray"):
         raise CognavError(f"--backend {backend!r}: use local or ray")
     n_workers = suite.workers if workers is None else workers
@@ -805,6 +804,48 @@ def run_suite(
     if pairs is None:
         pairs = suite.load_pairs()  # every input error surfaces before anything runs
     out_dir.mkdir(parents=True, exist_ok=True)
+    with _exclusive(out_dir):
+        return _run_suite_locked(
+            suite, out_dir, pairs, n_workers, backend, address, quiet, console, rules
+        )
+
+
+@contextmanager
+def _exclusive(out_dir: Path) -> Iterator[None]:
+    """Hold ``DIR/.lock`` (an advisory ``flock``, released by the kernel even on
+    ``kill -9``) so that two runs never write one results folder at once."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock
+        yield
+        return
+    with (out_dir / LOCK_FILE).open("a") as fh:
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise CognavError(
+                f"{out_dir}: another cognav run is writing this results folder"
+            ) from None
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+
+def _run_suite_locked(
+    suite: SuiteConfig,
+    out_dir: Path,
+    pairs: Sequence[tuple[Scene, Episode]],
+    n_workers: int,
+    backend: str,
+    address: str | None,
+    quiet: bool,
+    console: Console | None,
+    rules: FailureRules | None,
+) -> dict[str, Any]:
+    from cognav.eval.aggregate import summarize_suite
+    from cognav.eval.parallel import Task, WorkerSpec, run_tasks
+
     _write_atomic(out_dir / SUITE_FILE, suite.to_yaml().encode())
     prints = suite.fingerprints()
     store = ResultsStore(out_dir / RESULTS_FILE)

@@ -27,6 +27,7 @@ A suite file (examples under ``configs/``)::
         llm: {backend: replay, model: ..., cache_path: ...}
         policy: {}                  # extra PolicyConfig fields
         prompts: {}                 # extra PromptOptions fields
+        vlm: {}                     # a vision model for the scene graph (LLMConfig keys)
 
 Paths inside (scene files, episode files, LLM cache and model files) are relative to the
 working directory, like the command line's. Every key is checked: an unknown key or a bad
@@ -141,6 +142,7 @@ class VariantSpec(_Strict):
     llm: dict[str, Any] = Field(default_factory=dict)
     policy: dict[str, Any] = Field(default_factory=dict)
     prompts: dict[str, Any] = Field(default_factory=dict)
+    vlm: dict[str, Any] = Field(default_factory=dict)
     save_traces: bool | None = None
 
     @field_validator("name")
@@ -250,14 +252,27 @@ class VariantSpec(_Strict):
             cache = cfg.cache_path
             if cfg.backend == "replay" and cache is not None and not Path(cache).is_file():
                 raise SuiteError(f"{where}.llm.cache_path: {cache}: no such replay cache file")
+        if self.vlm:
+            if self.vlm.get("backend", "openai") == "llamacpp":
+                raise SuiteError(
+                    f"{where}.vlm.backend: llamacpp takes no images; use an openai-compatible "
+                    "server (or replay)"
+                )
+            try:
+                LLMConfig.from_mapping({"backend": "openai", **self.vlm}, where=f"{where}.vlm")
+            except CognavError as e:
+                raise SuiteError(str(e)) from None
 
     def fingerprint(self, sim: SimSettings, seed: int) -> str:
         """A short hash of everything that changes this variant's episodes (agent, options,
         simulator, seed); results recorded under another fingerprint are not resumed."""
         llm = {k: v for k, v in self.llm.items() if k not in _NON_SEMANTIC_LLM}
+        vlm = {k: v for k, v in self.vlm.items() if k not in _NON_SEMANTIC_LLM}
         opts = self.options()
+        extra = {"vlm": vlm} if vlm and self.agent == "cognav" else {}
         blob = json.dumps(
             {
+                **extra,
                 "agent": self.agent,
                 "engine": opts.engine if self.agent == "cognav" else None,
                 "scorer": opts.scorer if self.agent == "cognav" else None,
