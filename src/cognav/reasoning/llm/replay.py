@@ -45,6 +45,17 @@ __all__ = ["CacheEntry", "RecordingClient", "ReplayCache", "ReplayClient", "cach
 
 logger = logging.getLogger(__name__)
 
+try:  # POSIX advisory locks; elsewhere appends fall back to the in-process lock only.
+    import fcntl as _fcntl
+except ImportError:  # pragma: no cover - Windows
+    _fcntl = None  # type: ignore[assignment]
+
+
+def _lock_file(fd: int) -> None:
+    """Take an exclusive advisory lock on ``fd`` (released when ``fd`` is closed)."""
+    if _fcntl is not None:
+        _fcntl.flock(fd, _fcntl.LOCK_EX)
+
 #: Characters of the prompt stored with each entry (for people reading the file).
 PROMPT_HEAD = 160
 
@@ -161,6 +172,9 @@ class ReplayCache:
         data = (line + "\n").encode("utf-8")
         fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         try:
+            # Other writers (threads with their own cache object, or other processes) append
+            # to the same file: the torn-line check and the write must be one critical section.
+            _lock_file(fd)
             size = os.fstat(fd).st_size
             if size > 0:
                 # A torn last line (a crash mid-write) must not swallow this entry.
