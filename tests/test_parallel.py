@@ -217,6 +217,32 @@ def test_kill_9_then_resume_on_two_workers_gives_the_serial_results(
         assert {k: got[key][k] for k in KEYS} == {k: line[k] for k in KEYS}, key
 
 
+def test_a_variant_can_run_only_the_first_pairs(tmp_path: Path) -> None:
+    """``max_episodes`` on a variant (a slow LLM row) runs a prefix of the suite's pairs;
+    the other rows run all of them, and the summary counts each row's own episodes."""
+    variants = [
+        {"name": "random", "agent": "random"},
+        {"name": "random-2", "agent": "random", "max_episodes": 2},
+    ]
+    cfg = _suite_file(tmp_path, episodes="sample:2", variants=variants)
+    out = tmp_path / "out"
+    summary = run_suite(load_suite(cfg), out, quiet=True)
+    lines = _lines(out)
+    full = [(ln["scene"], ln["episode_id"]) for ln in lines if ln["variant"] == "random"]
+    cut = [(ln["scene"], ln["episode_id"]) for ln in lines if ln["variant"] == "random-2"]
+    assert len(full) == 4 and len(cut) == 2
+    pairs = [(s.name, e.episode_id) for s, e in load_suite(cfg).load_pairs()]
+    assert sorted(cut) == sorted(pairs[:2])
+    assert summary["variants"]["random-2"]["episodes"] == 2
+    assert summary["variants"]["random"]["episodes"] == 4
+    # a re-run with the row cut to 1 finds nothing to do and keeps both recorded lines
+    again = _suite_file(
+        tmp_path, episodes="sample:2", variants=[variants[0], variants[1] | {"max_episodes": 1}]
+    )
+    run_suite(load_suite(again), out, quiet=True)
+    assert len(_lines(out)) == 6
+
+
 def test_frames_and_maps_are_saved_small(tmp_path: Path) -> None:
     cfg = _suite_file(tmp_path, save_frames=True, frame_every=5, frame_width=64, max_episodes=1)
     out = tmp_path / "out"

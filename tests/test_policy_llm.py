@@ -539,3 +539,69 @@ def test_a_recorded_episode_replays_offline_bit_for_bit(tmp_path: Path) -> None:
     calls = replay.calls
     assert calls and all(c.cached and c.ok for c in calls)
     assert len(calls) == recorded
+
+
+def test_a_recorded_suite_re_runs_offline_with_replay(tmp_path: Path) -> None:
+    """``cognav eval --replay`` answers every LLM row from its recorded cache: with the
+    server gone, the episodes, their decisions and the results are those of the live run."""
+    import yaml
+
+    from cognav.cli import main
+    from cognav.eval.runner import read_results
+
+    cache = tmp_path / "answers.jsonl"
+    cfg = tmp_path / "suite.yaml"
+    live_out, offline_out = tmp_path / "live", tmp_path / "offline"
+
+    def write_suite(base_url: str) -> None:
+        llm = {"backend": "openai", "model": MODEL, "base_url": base_url, "max_retries": 0}
+        variant = {"name": "llm", "agent": "cognav", "engine": "llm", "decide_every": 5}
+        suite = {
+            "name": "offline",
+            "scenes": "procedural:2:1",
+            "episodes": "sample:2",
+            "seed": 0,
+            "sim": {"max_steps": 40, "camera": {"width": 160, "height": 120}},
+            "variants": [variant | {"llm": llm | {"cache_path": str(cache)}}],
+        }
+        cfg.write_text(yaml.safe_dump(suite))
+
+    with FakeOpenAIServer(schema_picker) as server:
+        write_suite(server.base_url)
+        assert main(["eval", "--config", str(cfg), "--out", str(live_out), "--quiet"]) == 0
+        asked = len(server.chat_requests)
+    assert asked > 0 and cache.is_file()
+    assert (
+        main(["eval", "--config", str(cfg), "--replay", "--out", str(offline_out), "--quiet"]) == 0
+    )
+    keys = ("scene", "episode_id", "success", "spl", "steps", "distance_to_goal", "failure")
+    live = sorted(tuple(ln[k] for k in keys) for ln in read_results(live_out / "results.jsonl"))
+    offline = sorted(
+        tuple(ln[k] for k in keys) for ln in read_results(offline_out / "results.jsonl")
+    )
+    assert len(live) == 2 and offline == live
+    for ln in read_results(live_out / "results.jsonl"):
+        t_live = json.loads((live_out / ln["trace_dir"] / "trace.json").read_text())
+        t_off = json.loads((offline_out / ln["trace_dir"] / "trace.json").read_text())
+        assert [d["state"] for d in t_off["decisions"]] == [d["state"] for d in t_live["decisions"]]
+        assert t_off["states"] == t_live["states"]
+
+
+def test_replay_needs_a_recorded_cache(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import yaml
+
+    from cognav.cli import main
+
+    suite = {
+        "name": "nocache",
+        "scenes": "procedural:2:1",
+        "episodes": "sample:1",
+        "variants": [
+            {"agent": "cognav", "engine": "llm", "llm": {"backend": "openai", "model": MODEL}}
+        ],
+    }
+    cfg = tmp_path / "s.yaml"
+    cfg.write_text(yaml.safe_dump(suite))
+    assert main(["eval", "--config", str(cfg), "--replay", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "llm.cache_path: not set" in err[0]

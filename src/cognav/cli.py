@@ -212,9 +212,11 @@ def _run(
 
 def _cmd_eval(args: argparse.Namespace) -> int:
     from cognav.eval.runner import RESULTS_FILE, SUMMARY_FILE, run_suite
-    from cognav.eval.suite import load_suite
+    from cognav.eval.suite import load_suite, offline_suite
 
     suite = load_suite(args.config, args.set or ())
+    if args.replay:
+        suite = offline_suite(suite)
     out = Path(args.out)
     summary = run_suite(
         suite,
@@ -366,6 +368,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a suite key (dotted, YAML value), e.g. sim.max_steps=100; repeatable",
     )
     ev.add_argument("--out", required=True, help="results folder (re-running resumes)")
+    ev.add_argument(
+        "--replay",
+        action="store_true",
+        help="answer every LLM/VLM from its recorded llm.cache_path (offline, no model)",
+    )
     _add_worker_flags(ev)
     ev.set_defaults(func=_cmd_eval)
 

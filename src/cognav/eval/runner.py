@@ -864,12 +864,16 @@ def _run_suite_locked(
     names = [v.label for v in suite.variants]
     tasks: list[Task] = []
     totals = dict.fromkeys(names, 0)
-    for scene, episode in pairs:
-        for name in names:
+    wanted: set[tuple[str, str, str]] = set()
+    for i, (scene, episode) in enumerate(pairs):
+        for variant in suite.variants:
+            name = variant.label
+            if variant.max_episodes is not None and i >= variant.max_episodes:
+                continue
             totals[name] += 1
+            wanted.add((name, scene.name, episode.episode_id))
             if (name, scene.name, episode.episode_id) not in done:
                 tasks.append(Task(len(tasks), name, scene.name, episode, scene))
-    wanted = {(n, s.name, e.episode_id) for s, e in pairs for n in names}
     recorded = [line for line in existing if result_key(line) in wanted]
     errors: list[str] = []
     errors_path = out_dir / ERRORS_FILE

@@ -23,6 +23,7 @@ A suite file (examples under ``configs/``)::
         scorer: embedded            # embedded | prior | llm
         states: [BS, CS, OT, CV, TC]
         decide_every: 10
+        max_episodes: 6             # this row runs only the first 6 pairs (slow LLM rows)
         prompt_ablation: null       # only_categories | no_edges | no_room_type | ...
         llm: {backend: replay, model: ..., cache_path: ...}
         policy: {}                  # extra PolicyConfig fields
@@ -75,12 +76,13 @@ __all__ = [
     "VariantSpec",
     "apply_override",
     "load_suite",
+    "offline_suite",
     "suite_from_mapping",
 ]
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
 #: LLM settings that do not change answers (left out of a variant's fingerprint).
-_NON_SEMANTIC_LLM = ("log_path", "timeout_s", "max_retries", "backoff_s", "n_threads")
+_NON_SEMANTIC_LLM = ("log_path", "cache_path", "timeout_s", "max_retries", "backoff_s", "n_threads")
 
 
 class SuiteError(CognavError):
@@ -138,6 +140,7 @@ class VariantSpec(_Strict):
     scorer: Literal["embedded", "prior", "llm"] = "embedded"
     states: list[str] | None = None
     decide_every: int | None = Field(default=None, ge=1)
+    max_episodes: int | None = Field(default=None, ge=1)
     prompt_ablation: str | None = None
     llm: dict[str, Any] = Field(default_factory=dict)
     policy: dict[str, Any] = Field(default_factory=dict)
@@ -548,3 +551,47 @@ def load_suite(path: str | Path, overrides: Sequence[str] = ()) -> SuiteConfig:
         except SuiteError as e:
             raise SuiteError(f"{p}: {e}") from None
     return suite_from_mapping(data, where=str(p))
+
+
+def _offline_llm(section: dict[str, Any], default_backend: str, where: str) -> dict[str, Any]:
+    """``section`` (an llm/vlm mapping) turned into a replay of its own cache file."""
+    backend = str(section.get("backend", default_backend))
+    if backend == "replay":
+        return dict(section)
+    cache = section.get("cache_path")
+    if not cache:
+        raise SuiteError(f"{where}.cache_path: not set, so there are no recorded answers to replay")
+    from cognav.reasoning.llm.replay import ReplayCache
+
+    recorded = ReplayCache(Path(cache))
+    if not len(recorded):
+        raise SuiteError(f"{where}.cache_path: {cache}: no recorded answers (run it live first)")
+    model = str(section.get("model") or "")
+    if not model:
+        models = sorted({e.model for e in recorded.entries() if e.backend == backend})
+        if len(models) != 1:
+            found = ", ".join(models) or "none"
+            raise SuiteError(
+                f"{where}.model: {cache} holds {backend} answers of models {found}; set the model"
+            )
+        model = models[0]
+    keep = {k: v for k, v in section.items() if k in ("seed", "cache_path", "log_path")}
+    return {**keep, "backend": "replay", "replay_backend": backend, "model": model}
+
+
+def offline_suite(suite: SuiteConfig) -> SuiteConfig:
+    """``suite`` with every LLM/VLM of every variant answered from its recorded replay cache
+    (``cognav eval --replay``): no model, server or llama.cpp is needed, and the decisions,
+    paths and results are those of the recorded run.
+
+    Raises:
+        SuiteError: a variant that uses a model but has no (or an empty) ``cache_path``.
+    """
+    data = suite.model_dump(mode="json")
+    for i, (variant, raw) in enumerate(zip(suite.variants, data["variants"], strict=True)):
+        where = f"{suite.name}: variants[{i}] ({variant.label})"
+        if variant.uses_llm:
+            raw["llm"] = _offline_llm(variant.llm, "llamacpp", f"{where}.llm")
+        if variant.vlm and variant.agent == "cognav":
+            raw["vlm"] = _offline_llm(variant.vlm, "openai", f"{where}.vlm")
+    return suite_from_mapping(data, where=suite.name)

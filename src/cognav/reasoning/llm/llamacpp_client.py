@@ -32,7 +32,6 @@ import math
 import os
 import time
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from types import ModuleType
 from typing import Any, Literal
 
@@ -42,7 +41,7 @@ from cognav.core.errors import CognavError, InputFileError
 from cognav.reasoning.llm.base import CallLog, LLMCall, LLMError, render_messages
 from cognav.reasoning.llm.config import LLMConfig
 from cognav.reasoning.llm.jsonparse import AnswerError, parse_answer
-from cognav.reasoning.llm.local_model import default_model_path
+from cognav.reasoning.llm.local_model import default_model_path, resolve_model_path
 
 __all__ = ["LlamaCppClient", "import_llama_cpp", "render_plain_prompt"]
 
@@ -117,7 +116,8 @@ class LlamaCppClient:
             8), ``seed`` (None: 0), ``max_retries`` (JSON re-asks) and ``log_path`` (JSONL
             call log). The temperature is per call (default 0: greedy).
         chat_template: ``"plain"`` (a ``User:``/``Assistant:`` dialogue, for base models) or
-            ``"model"`` (the GGUF's own chat template, for instruct models).
+            ``"model"`` (the GGUF's own chat template, for instruct models); None: the
+            config's ``chat_template``.
         load: load the model now (default: on the first call that needs it).
 
     Raises:
@@ -129,8 +129,10 @@ class LlamaCppClient:
     backend = "llamacpp"
 
     def __init__(
-        self, config: LLMConfig, *, chat_template: ChatTemplate = "plain", load: bool = False
+        self, config: LLMConfig, *, chat_template: ChatTemplate | None = None, load: bool = False
     ) -> None:
+        if chat_template is None:
+            chat_template = config.chat_template
         if chat_template not in ("plain", "model"):
             raise CognavError(
                 f"llamacpp: chat_template must be 'plain' or 'model', got {chat_template!r}"
@@ -141,7 +143,7 @@ class LlamaCppClient:
         if config.model_path is None:
             self.model_path = default_model_path()
         else:
-            self.model_path = Path(config.model_path).expanduser()
+            self.model_path = resolve_model_path(config.model_path)
             if not self.model_path.is_file():
                 raise InputFileError(self.model_path, "GGUF model file not found")
         self.model = config.model or self.model_path.stem

@@ -56,6 +56,7 @@ def _lock_file(fd: int) -> None:
     if _fcntl is not None:
         _fcntl.flock(fd, _fcntl.LOCK_EX)
 
+
 #: Characters of the prompt stored with each entry (for people reading the file).
 PROMPT_HEAD = 160
 
