@@ -3,14 +3,14 @@
 # remove room type, remove spatial information, remove navigation history, complete.
 #   cognav eval --config configs/table4_prompts.yaml --workers 2 --out runs/table4
 # All rows share one replay cache (answers are keyed by prompt, so rows never mix). The
-# embedded model is slow on a CPU: each row runs the first 3 of Table 1's episodes, with a
+# embedded model is slow on a CPU: each row runs the first of Table 1's episodes, with a
 # decision every 50 steps (and on arrival). Offline re-run from the recorded answers:
 #   --set variants.<name>.llm.backend=replay for each row, or edit the anchor below.
 name: table4_prompts
 scenes: semexp:../shared/data/gibson_semexp/train_info.pbz2
 episodes: sample:2
 seed: 0
-max_episodes: 3
+max_episodes: 1
 workers: 2
 variants:
   - name: only_categories
