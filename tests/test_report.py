@@ -14,6 +14,7 @@ import pytest
 
 from cognav.cli import main
 from cognav.core.errors import CognavError, InputFileError
+from cognav.eval.aggregate import bootstrap_interval
 from cognav.report import (
     build_report,
     category_table,
@@ -317,7 +318,9 @@ def test_confidence_intervals() -> None:
     assert e.lo == pytest.approx(0.3968, abs=1e-3) and e.hi == pytest.approx(0.8922, abs=1e-3)
     m = mean_ci([1.0, 2.0, 3.0])
     assert m.mean == pytest.approx(2.0)
-    assert m.lo == pytest.approx(2.0 - 4.302653 / math.sqrt(3), abs=1e-4)
+    assert (m.lo, m.hi) == bootstrap_interval([1.0, 2.0, 3.0])  # summary.json's method
+    assert 1.0 <= m.lo < 2.0 < m.hi <= 3.0
+    assert mean_ci([0.0, 0.0, 0.0, 1.0], 0.0, 0.2).hi == 0.2  # clipped to the range
     assert mean_ci([]).mean is None
     one = mean_ci([5.0])
     assert one.lo == one.hi == 5.0
@@ -642,3 +645,30 @@ def test_corrupt_trace_is_named(tmp_path: Path) -> None:
     trace.write_text("{oops")
     with pytest.raises(InputFileError, match=r"house0-0000/trace.json: not valid JSON"):
         build_report(d)
+
+
+def test_a_row_on_fewer_episodes_is_compared_on_its_own_episodes(tmp_path: Path) -> None:
+    from cognav.report.tables import comparison_table, subset_comparison_tables
+
+    root = make_results_dir(tmp_path / "r", frames=False, summary=False)
+    lines = [json.loads(x) for x in (root / "results.jsonl").read_text().splitlines()]
+    kept = [
+        ln for ln in lines if ln["variant"] != "cognav_llm" or ln["episode_id"].endswith(("0", "1"))
+    ]
+    (root / "results.jsonl").write_text("".join(json.dumps(ln) + "\n" for ln in kept))
+    res = load_results(root)
+    table = comparison_table(res)
+    rows = {r[0].text: r for r in table.rows}
+    assert rows["cognav_llm"][2].text == "2 †"
+    assert not any(c.bold for c in rows["cognav_llm"])
+    assert rows["fbe"][2].text == "6" and "†" in table.note
+    (sub,) = subset_comparison_tables(res)
+    assert sub.title == "Comparison on the 2 episodes of cognav_llm"
+    assert [r[0].text for r in sub.rows] == [v.name for v in res.variants]
+    assert all(r[2].text == "2" for r in sub.rows)
+    llm = variant_metrics(res, "cognav_llm")
+    on_sub = {r[0].text: r for r in sub.rows}
+    assert on_sub["cognav_llm"][3].text.startswith(f"{100 * llm.success.mean:.1f}")
+    # every row ran the same episodes: no † and no extra table
+    full = load_results(make_results_dir(tmp_path / "full", frames=False, summary=False))
+    assert "†" not in comparison_table(full).note and subset_comparison_tables(full) == []

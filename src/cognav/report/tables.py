@@ -36,7 +36,7 @@ import logging
 import math
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -376,17 +376,18 @@ def success_ci(successes: Sequence[bool]) -> Estimate:
 
 
 def mean_ci(values: Sequence[float], lo: float = -math.inf, hi: float = math.inf) -> Estimate:
-    """Mean with its Student-t 95 % interval, clipped to the metric's range [lo, hi]
-    (a single value: a zero-width interval)."""
-    x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
-    if x.size == 0:
+    """Mean with its percentile-bootstrap 95 % interval (the method and seed of
+    ``summary.json``, :func:`cognav.eval.aggregate.bootstrap_interval`), clipped to the
+    metric's range [lo, hi] (a single value: a zero-width interval)."""
+    from cognav.eval.aggregate import bootstrap_interval
+
+    x = [float(v) for v in values if v is not None and math.isfinite(v)]
+    if not x:
         return Estimate(None)
-    m = float(x.mean())
-    if x.size == 1:
-        return Estimate(m, m, m)
-    sem = float(x.std(ddof=1) / math.sqrt(x.size))
-    half = float(stats.t.ppf(0.975, x.size - 1)) * sem
-    return Estimate(m, max(lo, m - half), min(hi, m + half))
+    m = float(np.mean(x))
+    ci = bootstrap_interval(x)
+    assert ci is not None
+    return Estimate(m, max(lo, ci[0]), min(hi, ci[1]))
 
 
 @dataclass(frozen=True)
@@ -625,8 +626,11 @@ def _best(values: Sequence[float | None], higher: bool = True) -> list[bool]:
     return [v is not None and abs(v - target) < 1e-12 for v in values]
 
 
-def _metric_cells(ms: Sequence[VariantMetrics], ci: bool) -> list[list[Cell]]:
-    """SR, SPL, SoftSPL, DTG cells for each variant, best in bold."""
+def _metric_cells(
+    ms: Sequence[VariantMetrics], ci: bool, compared: Sequence[bool] | None = None
+) -> list[list[Cell]]:
+    """SR, SPL, SoftSPL, DTG cells for each variant, best in bold (among the ``compared``
+    variants only, when given)."""
     cols: list[list[Cell]] = [[] for _ in ms]
     specs: list[tuple[str, bool]] = [
         ("success", True),
@@ -636,7 +640,10 @@ def _metric_cells(ms: Sequence[VariantMetrics], ci: bool) -> list[list[Cell]]:
     ]
     for attr, higher in specs:
         ests = [getattr(m, attr) for m in ms]
-        best = _best([e.mean for e in ests], higher)
+        means = [e.mean for e in ests]
+        if compared is not None:
+            means = [v if keep else None for v, keep in zip(means, compared, strict=True)]
+        best = _best(means, higher)
         for i, e in enumerate(ests):
             text = _metres(e, ci) if attr == "distance_to_goal" else _pct(e, ci)
             cols[i].append(Cell(text, best[i], "mean (95 % CI)" if ci else ""))
@@ -649,26 +656,59 @@ _CI_NOTE = (
 )
 
 
-def comparison_table(results: Results, variants: Sequence[str] | None = None) -> Table:
+def episode_sets(results: Results) -> dict[str, frozenset[tuple[str, str]]]:
+    """Each variant's episodes as a set of (scene, episode_id)."""
+    return {
+        v.name: frozenset((str(r["scene"]), str(r["episode_id"])) for r in results.of(v.name))
+        for v in results.variants
+    }
+
+
+def _partial_variants(results: Results, names: Sequence[str]) -> set[str]:
+    """The variants of ``names`` that ran other episodes than the one with the most (a slow
+    LLM row cut with ``max_episodes``): their numbers are not comparable with the rest."""
+    sets = episode_sets(results)
+    if not names:
+        return set()
+    full = max((sets[n] for n in names), key=len)
+    return {n for n in names if sets[n] != full}
+
+
+_PARTIAL_NOTE = (
+    " † ran fewer episodes than the other rows: not compared here (see the comparison "
+    "on its episodes)."
+)
+
+
+def comparison_table(
+    results: Results,
+    variants: Sequence[str] | None = None,
+    *,
+    key: str = "comparison",
+    title: str = "Comparison across agents and variants (Table 1)",
+) -> Table:
     """Table 1: every variant (or ``variants``) with SR, SPL, SoftSPL, DTG (95 % CIs),
-    mean steps and LLM calls per episode."""
+    mean steps and LLM calls per episode. A variant that ran fewer episodes than the others
+    is marked † and left out of the best-in-bold comparison."""
     names = list(variants) if variants is not None else [v.name for v in results.variants]
     ms = [variant_metrics(results, v) for v in names]
+    partial = _partial_variants(results, names)
+    compared = [n not in partial for n in names]
     rows = []
-    for m, cells in zip(ms, _metric_cells(ms, ci=True), strict=True):
+    for m, cells in zip(ms, _metric_cells(ms, ci=True, compared=compared), strict=True):
         rows.append(
             (
                 Cell(m.variant),
                 Cell(m.agent),
-                Cell(str(m.episodes)),
+                Cell(f"{m.episodes} †" if m.variant in partial else str(m.episodes)),
                 *cells,
                 Cell(f"{m.steps:.0f}"),
                 Cell(f"{m.llm_calls:.1f}"),
             )
         )
     return Table(
-        "comparison",
-        "Comparison across agents and variants (Table 1)",
+        key,
+        title,
         (
             "Variant",
             "Agent",
@@ -681,9 +721,44 @@ def comparison_table(results: Results, variants: Sequence[str] | None = None) ->
             "LLM calls",
         ),
         tuple(rows),
-        _CI_NOTE + " Steps and LLM calls are means per episode.",
+        _CI_NOTE
+        + " Steps and LLM calls are means per episode."
+        + (_PARTIAL_NOTE if partial else ""),
         text_columns=2,
     )
+
+
+def subset_comparison_tables(results: Results) -> list[Table]:
+    """For each variant that ran only part of the episodes (†), the comparison table of
+    every variant on exactly those episodes (the rows that ran them all)."""
+    names = [v.name for v in results.variants]
+    sets = episode_sets(results)
+    seen: list[frozenset[tuple[str, str]]] = []
+    tables = []
+    for name in names:
+        if name not in _partial_variants(results, names) or sets[name] in seen or not sets[name]:
+            continue
+        subset = sets[name]
+        seen.append(subset)
+        cover = [n for n in names if subset <= sets[n]]
+        if len(cover) < 2:
+            continue
+        sub = replace(
+            results,
+            records=tuple(
+                r for r in results.records if (str(r["scene"]), str(r["episode_id"])) in subset
+            ),
+            summary=None,
+        )
+        tables.append(
+            comparison_table(
+                sub,
+                cover,
+                key=f"comparison_{name}",
+                title=f"Comparison on the {len(subset)} episodes of {name}",
+            )
+        )
+    return tables
 
 
 def category_table(results: Results, variants: Sequence[str] | None = None) -> Table:
@@ -955,6 +1030,7 @@ def all_tables(results: Results) -> list[Table]:
     """Every table that the results support, in report order."""
     tables: list[Table | None] = [
         comparison_table(results),
+        *subset_comparison_tables(results),
         category_table(results),
         state_ablation_table(results),
         prompt_ablation_table(results),
