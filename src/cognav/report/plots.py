@@ -278,16 +278,17 @@ def plot_sr_spl(results: Results, out: str | Path) -> Path:
         err = np.vstack([np.clip(mean - lo, 0, None), np.clip(hi - mean, 0, None)])
         pos = x + (j - (len(metrics) - 1) / 2) * width
         ax.bar(pos, mean, width, color=colour, label=label, yerr=err, capsize=2.5)
-        for px, v in zip(pos, mean, strict=True):
-            ax.text(px, v + 1.0, f"{v:.0f}", ha="center", va="bottom", fontsize=6.5)
+        for px, v, top in zip(pos, mean, hi, strict=True):
+            # the value sits above the error bar, where the bar's cap cannot hide it
+            ax.text(px, max(v, top) + 1.0, f"{v:.0f}", ha="center", va="bottom", fontsize=6.5)
     ax.set_xticks(
         x,
-        [m.variant for m in ms],
+        [f"{m.variant} ({m.episodes} ep.)" for m in ms],
         rotation=20 if len(ms) > 3 else 0,
         ha="right" if len(ms) > 3 else "center",
         fontsize=8,
     )
-    ax.set_ylim(0, 105)
+    ax.set_ylim(0, 110)
     ax.set_ylabel("%", fontsize=8)
     ax.set_title("Success rate, SPL and SoftSPL (95 % CI)", fontsize=10)
     ax.legend(fontsize=8, ncol=3, frameon=False, loc="upper right")
