@@ -42,6 +42,7 @@ def test_bootstrap_is_seeded_and_brackets_the_mean() -> None:
     values = list(rng.random(40))
     a = bootstrap_interval(values)
     assert a == bootstrap_interval(values)  # fixed seed: reproducible
+    assert a == bootstrap_interval(values[::-1])  # whatever order the episodes finished in
     assert a is not None and a[0] < float(np.mean(values)) < a[1]
     wide = bootstrap_interval(values[:8])
     assert wide is not None and wide[1] - wide[0] > a[1] - a[0]

@@ -59,9 +59,10 @@ def bootstrap_interval(
     seed: int = BOOTSTRAP_SEED,
     level: float = 0.95,
 ) -> tuple[float, float] | None:
-    """Percentile-bootstrap interval of the mean of ``values``; None when empty, the value
-    itself (twice) for a single value."""
-    a = np.asarray(values, dtype=np.float64)
+    """Percentile-bootstrap interval of the mean of ``values`` (independent of their order);
+    None when empty, the value itself (twice) for a single value."""
+    # sorted: the interval must not depend on the order episodes finished in
+    a = np.sort(np.asarray(values, dtype=np.float64))
     if a.size == 0:
         return None
     if a.size == 1 or np.all(a == a[0]):
