@@ -672,3 +672,13 @@ def test_a_row_on_fewer_episodes_is_compared_on_its_own_episodes(tmp_path: Path)
     # every row ran the same episodes: no † and no extra table
     full = load_results(make_results_dir(tmp_path / "full", frames=False, summary=False))
     assert "†" not in comparison_table(full).note and subset_comparison_tables(full) == []
+
+
+def test_llm_labels_name_the_model() -> None:
+    from cognav.report.tables import _llm_label
+
+    assert _llm_label("llm", {}, None, None) == "llm: llamacpp:Gemma 3 270M (embedded)"
+    assert _llm_label("llm", {"cache_path": "a.jsonl"}, None, None).endswith("(embedded)")
+    both = _llm_label("llm", {"backend": "openai", "model": "m"}, {"model": "v"}, "prior")
+    assert both == "llm: openai:m; VLM openai:v; scorer prior"
+    assert _llm_label("evidence", {}, None, None) == "evidence engine (no LLM)"

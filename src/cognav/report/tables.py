@@ -310,10 +310,12 @@ def _states_of(value: Any) -> tuple[str, ...] | None:
 
 
 def _llm_label(engine: str | None, llm: Any, vlm: Any, scorer: str | None) -> str:
-    def describe(cfg: Any) -> str:
+    def describe(cfg: Any, default_backend: str) -> str:
         if isinstance(cfg, Mapping):
             model = cfg.get("model") or cfg.get("model_path")
-            backend = cfg.get("backend")
+            backend = cfg.get("backend", default_backend)
+            if backend == "llamacpp" and not model:
+                model = "Gemma 3 270M (embedded)"
             parts = [str(p) for p in (backend, model) if p]
             return ":".join(parts) if parts else "default"
         return str(cfg)
@@ -321,9 +323,9 @@ def _llm_label(engine: str | None, llm: Any, vlm: Any, scorer: str | None) -> st
     if engine in (None, "evidence"):
         label = "evidence engine (no LLM)"
     else:
-        label = f"{engine}: {describe(llm) if llm else 'default'}"
+        label = f"{engine}: {describe(llm or {}, 'llamacpp')}"
     if vlm:
-        label += f"; VLM {describe(vlm)}"
+        label += f"; VLM {describe(vlm, 'openai')}"
     if scorer and scorer != "embedded":
         label += f"; scorer {scorer}"
     return label
