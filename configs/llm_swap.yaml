@@ -8,8 +8,8 @@
 #   cognav eval --config configs/llm_swap.yaml --workers 2 --out runs/llm_swap
 #
 # Every answer is recorded in the row's replay cache, so the table re-runs offline (no model,
-# no llama.cpp) with, for each row,
-#   --set variants.<name>.llm.backend=replay --set variants.<name>.llm.model=<its model>
+# no llama.cpp) with
+#   cognav eval --config configs/llm_swap.yaml --replay --out runs/llm_swap-offline
 #
 # A model behind an OpenAI-compatible server (vLLM, llama.cpp server, Ollama, a hosted API
 # whose key is read from the environment variable named by api_key_env) is one more row:

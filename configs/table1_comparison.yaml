@@ -7,9 +7,9 @@
 #   cognav eval --config configs/table1_comparison.yaml --workers 2 --out runs/table1
 #
 # The llm row records every answer into configs/cache/gemma3-270m.jsonl while the local model
-# runs (the [local-llm] extra); once recorded, the row re-runs offline, bit for bit, with
-#   --set variants.cognav-llm.llm.backend=replay \
-#   --set variants.cognav-llm.llm.model=<model name recorded in the cache>
+# runs (the [local-llm] extra); once recorded, the suite re-runs offline (no model, no
+# llama.cpp) with the same results:
+#   cognav eval --config configs/table1_comparison.yaml --replay --workers 2 --out runs/table1-offline
 # Table 2 (per-category success) is read from the same results (summary.json per_category).
 name: table1_comparison
 scenes: semexp:../shared/data/gibson_semexp/train_info.pbz2

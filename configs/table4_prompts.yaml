@@ -5,7 +5,7 @@
 # All rows share one replay cache (answers are keyed by prompt, so rows never mix). The
 # embedded model is slow on a CPU: each row runs the first of Table 1's episodes, with a
 # decision every 50 steps (and on arrival). Offline re-run from the recorded answers:
-#   --set variants.<name>.llm.backend=replay for each row, or edit the anchor below.
+#   cognav eval --config configs/table4_prompts.yaml --replay --out runs/table4-offline
 name: table4_prompts
 scenes: semexp:../shared/data/gibson_semexp/train_info.pbz2
 episodes: sample:2

@@ -267,3 +267,25 @@ def test_suite_config_is_frozen() -> None:
     with pytest.raises(Exception):  # noqa: B017 - pydantic's frozen-instance error
         suite.name = "other"  # type: ignore[misc]
     assert isinstance(suite, SuiteConfig)
+
+
+@pytest.mark.parametrize("name", ["table1_comparison", "table4_prompts", "llm_swap"])
+def test_the_shipped_llm_rows_replay_from_their_committed_caches(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every LLM row of the shipped configs has a committed, non-empty answer cache and
+    turns into an offline replay row (``cognav eval --replay``) with a model name."""
+    from cognav.eval.suite import offline_suite
+
+    monkeypatch.chdir(CONFIGS.parent)  # the configs' paths are relative to the repository
+    suite = load_suite(CONFIGS / f"{name}.yaml")
+    llm_rows = [v for v in suite.variants if v.uses_llm]
+    assert llm_rows
+    offline = offline_suite(suite)
+    for v in offline.variants:
+        if v.uses_llm:
+            assert v.llm["backend"] == "replay" and v.llm["model"]
+            assert v.llm["replay_backend"] == "llamacpp"
+            assert (CONFIGS.parent / v.llm["cache_path"]).stat().st_size > 0
+    # rows without an LLM are left as they were
+    assert [v.label for v in offline.variants] == [v.label for v in suite.variants]
