@@ -666,10 +666,12 @@ def episode_sets(results: Results) -> dict[str, frozenset[tuple[str, str]]]:
     }
 
 
-def _partial_variants(results: Results, names: Sequence[str]) -> set[str]:
+def _partial_variants(
+    sets: Mapping[str, frozenset[tuple[str, str]]], names: Sequence[str]
+) -> set[str]:
     """The variants of ``names`` that ran other episodes than the one with the most (a slow
-    LLM row cut with ``max_episodes``): their numbers are not comparable with the rest."""
-    sets = episode_sets(results)
+    LLM row cut with ``max_episodes``): their numbers are not comparable with the rest.
+    ``sets``: :func:`episode_sets` of the results."""
     if not names:
         return set()
     full = max((sets[n] for n in names), key=len)
@@ -694,7 +696,7 @@ def comparison_table(
     is marked † and left out of the best-in-bold comparison."""
     names = list(variants) if variants is not None else [v.name for v in results.variants]
     ms = [variant_metrics(results, v) for v in names]
-    partial = _partial_variants(results, names)
+    partial = _partial_variants(episode_sets(results), names)
     compared = [n not in partial for n in names]
     rows = []
     for m, cells in zip(ms, _metric_cells(ms, ci=True, compared=compared), strict=True):
@@ -735,10 +737,11 @@ def subset_comparison_tables(results: Results) -> list[Table]:
     every variant on exactly those episodes (the rows that ran them all)."""
     names = [v.name for v in results.variants]
     sets = episode_sets(results)
+    partial = _partial_variants(sets, names)
     seen: list[frozenset[tuple[str, str]]] = []
     tables = []
     for name in names:
-        if name not in _partial_variants(results, names) or sets[name] in seen or not sets[name]:
+        if name not in partial or sets[name] in seen or not sets[name]:
             continue
         subset = sets[name]
         seen.append(subset)
