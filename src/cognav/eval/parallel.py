@@ -34,6 +34,7 @@ import os
 import signal
 import socket
 import sys
+import threading
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -193,6 +194,8 @@ _worker: EpisodeWorker | None = None  # one per worker process (set by the initi
 def _init_worker(spec: WorkerSpec) -> None:
     global _worker
     _die_with_parent()
+    # Ctrl-C reaches the whole process group; the parent alone answers it (and kills us)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     limit_threads(1)
     _worker = EpisodeWorker(spec)
 
@@ -201,6 +204,38 @@ def _run_in_worker(task: Task) -> Outcome:
     if _worker is None:
         raise RuntimeError("worker process not initialised")
     return _worker.run(task)
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while worker processes are started, so that they inherit the
+    ignoring from their first instruction (a Ctrl-C during their start-up must not print
+    their tracebacks); the parent's handler is back when the block ends. A no-op outside
+    the main thread, where Python cannot change signal handlers."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _kill_workers(executor: ProcessPoolExecutor, processes: Sequence[Any]) -> None:
+    """Stop the pool now: cancel what is queued and SIGKILL our own worker processes (by
+    their handles), then reap them so that none is left behind."""
+    executor.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        try:
+            proc.kill()
+        except (OSError, ValueError):  # already gone, or its handle closed
+            continue
+    for proc in processes:
+        try:
+            proc.join(timeout=5)
+        except (OSError, ValueError, AssertionError):
+            continue
 
 
 @contextmanager
@@ -235,6 +270,7 @@ def _run_pool(
     ctx = multiprocessing.get_context("spawn")
     queue = iter(tasks)
     pending: dict[Future[Outcome], Task] = {}
+    processes: list[Any] = []
     with _thread_env():
         executor = ProcessPoolExecutor(
             max_workers=workers, mp_context=ctx, initializer=_init_worker, initargs=(spec,)
@@ -244,8 +280,12 @@ def _run_pool(
         def submit_next() -> None:
             task = next(queue, None)
             if task is not None:
-                with _thread_env():
+                with _thread_env(), _sigint_ignored():
                     pending[executor.submit(_run_in_worker, task)] = task
+                # the handles, while the executor still has them (shutdown forgets them)
+                for proc in list((getattr(executor, "_processes", None) or {}).values()):
+                    if proc not in processes:
+                        processes.append(proc)
 
         for _ in range(workers * QUEUE_PER_WORKER):
             submit_next()
@@ -263,10 +303,8 @@ def _run_pool(
                     ) from None
                 on_outcome(outcome)
                 submit_next()
-    except BaseException:
-        executor.shutdown(wait=False, cancel_futures=True)
-        for proc in list(getattr(executor, "_processes", {}).values()):
-            proc.kill()  # our own workers, by their handle
+    except BaseException:  # Ctrl-C (KeyboardInterrupt), a dead worker, an error
+        _kill_workers(executor, processes)
         raise
     executor.shutdown(wait=True)
 

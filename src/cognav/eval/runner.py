@@ -49,6 +49,7 @@ from rich.progress import (
 
 from cognav.agents.base import Agent
 from cognav.core.errors import CognavError
+from cognav.core.redact import redact, redact_text
 from cognav.core.types import EpisodeInfo, Observation, Pose
 from cognav.eval.failures import FailureRules, TargetWatch, classify_failure
 from cognav.scenes.scene import Scene
@@ -213,20 +214,127 @@ def match_episodes(
     return pairs
 
 
-def read_results(path: Path) -> list[dict[str, Any]]:
-    """The records in a results.jsonl; a torn last line (from a crash) is skipped."""
-    if not path.exists():
-        return []
+#: Fields every results line must carry, with the JSON types they may have (the
+#: :class:`EpisodeRecord` fields that resume, progress and the summaries read).
+RESULT_FIELDS: Mapping[str, tuple[type, ...]] = {
+    "episode_id": (str, int),
+    "scene": (str,),
+    "object_category": (str,),
+    "success": (bool, int),
+    "spl": (int, float),
+    "soft_spl": (int, float),
+    "steps": (int,),
+}
+#: Numeric fields a results line may carry (0 when absent).
+_OPTIONAL_NUMBERS = (
+    "llm_calls",
+    "llm_prompt_tokens",
+    "llm_completion_tokens",
+    "wall_time_s",
+    "path_length",
+    "collisions",
+)
+
+
+def check_result_line(value: Any, where: str) -> dict[str, Any]:
+    """``value`` (one parsed results line) if it is a usable record, else a CognavError
+    whose one line starts with ``where`` (``results.jsonl:7``) and names the problem.
+
+    A record is a JSON object with the :data:`RESULT_FIELDS` (``success`` a boolean,
+    ``spl``/``soft_spl`` finite numbers, ``steps`` an integer), a ``variant`` or ``agent``
+    string, and ``distance_to_goal`` a number or null when present."""
+    if not isinstance(value, dict):
+        raise CognavError(f"{where}: expected a JSON object, got {type(value).__name__}")
+    for key, kinds in RESULT_FIELDS.items():
+        if key not in value:
+            raise CognavError(f"{where}: field {key!r} missing")
+        v = value[key]
+        if not isinstance(v, kinds) or (kinds != (bool, int) and isinstance(v, bool)):
+            raise CognavError(f"{where}: field {key!r}: bad value {_short(v)}")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise CognavError(f"{where}: field {key!r}: bad value {_short(v)}")
+    name = value.get("variant") or value.get("agent")
+    if not isinstance(name, str) or not name:
+        raise CognavError(f"{where}: field 'variant' (or 'agent') missing or not a string")
+    dtg = value.get("distance_to_goal")
+    if dtg is not None and (not isinstance(dtg, int | float) or isinstance(dtg, bool)):
+        raise CognavError(f"{where}: field 'distance_to_goal': bad value {_short(dtg)}")
+    for key in _OPTIONAL_NUMBERS:
+        v = value.get(key, 0)
+        if not isinstance(v, int | float) or isinstance(v, bool):
+            raise CognavError(f"{where}: field {key!r}: bad value {_short(v)}")
+    for key in ("timings", "timing_calls"):
+        t = value.get(key)
+        if t is None:
+            continue
+        if not isinstance(t, dict) or not all(
+            v is None or (isinstance(v, int | float) and not isinstance(v, bool))
+            for v in t.values()
+        ):
+            raise CognavError(f"{where}: field {key!r}: expected an object of numbers")
+    return value
+
+
+def _short(value: Any, limit: int = 40) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _parse_results(data: bytes, path: Path) -> tuple[list[dict[str, Any]], bool]:
+    """The records of a results.jsonl's bytes, and whether its last line is torn.
+
+    A last line without its newline that does not parse as JSON is torn (a crash mid-write):
+    it is left out. Every other line must be a record (:func:`check_result_line`), else a
+    CognavError naming ``path`` and the line number. A last line that parses is kept."""
     out: list[dict[str, Any]] = []
-    with path.open() as f:
-        for n, line in enumerate(f, 1):
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                out.append(json.loads(line))
-            except json.JSONDecodeError:
-                log.warning("%s:%d: skipping a torn line", path, n)
+    lines = data.split(b"\n")
+    tail = lines.pop()  # b"" when the file ends with its newline
+    for n, raw in enumerate(lines, 1):
+        record = _parse_line(raw, f"{path}:{n}")
+        if record is not None:
+            out.append(record)
+    if not tail.strip():
+        return out, False
+    try:
+        parsed = json.loads(tail.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+        return out, True
+    out.append(check_result_line(parsed, f"{path}:{len(lines) + 1}"))
+    return out, False
+
+
+def _parse_line(raw: bytes, where: str) -> dict[str, Any] | None:
+    if not raw.strip():
+        return None
+    try:
+        parsed = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise CognavError(f"{where}: not UTF-8 text; fix or remove this line") from None
+    except (json.JSONDecodeError, RecursionError) as e:
+        problem = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise CognavError(
+            f"{where}: not a JSON line ({problem}); fix or remove this line"
+        ) from None
+    return check_result_line(parsed, where)
+
+
+def read_results(path: Path) -> list[dict[str, Any]]:
+    """The records in a results.jsonl; a torn last line (from a crash) is skipped.
+
+    Raises:
+        CognavError: a line that is not a record (not JSON, not an object, a field missing
+            or of the wrong type), naming the file and the line number; or an unreadable
+            file. Nothing is changed in the file.
+    """
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        return []
+    except OSError as e:
+        raise CognavError(f"{path}: cannot read ({e.strerror or e})") from None
+    out, torn = _parse_results(data, path)
+    if torn:
+        log.warning("%s: skipping a torn last line", path)
     return out
 
 
@@ -616,15 +724,18 @@ def execute_episode(
             variant=variant.label,
         )
         files.extend((f"{tdir}/{f}", b) for f, _, b in frames + maps)
-        text = json.dumps(doc, default=_json_default, separators=(",", ":")) + "\n"
+        safe = redact(json.loads(json.dumps(doc, default=_json_default)))
+        text = json.dumps(safe, separators=(",", ":")) + "\n"
         files.append((f"{tdir}/trace.json", text.encode()))
     return EpisodeOutput(line=line, files=files)
 
 
 class ResultsStore:
     """``DIR/results.jsonl``, written by one process: one JSON line per finished episode,
-    flushed and fsynced before :meth:`append` returns. Opening repairs a torn last line
-    (from a crash mid-write) by cutting it off, so that the next line starts cleanly."""
+    flushed and fsynced before :meth:`append` returns. Opening repairs the end of the file
+    so that the next line starts cleanly: a torn last line (from a crash mid-write, not
+    JSON) is cut off; a last line that parses but lost its newline gets the newline (it is
+    a finished episode, and :meth:`read` counted it)."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
@@ -638,12 +749,19 @@ class ResultsStore:
         if self.path.exists():
             data = self.path.read_bytes()
             if data and not data.endswith(b"\n"):
-                keep = data.rfind(b"\n") + 1
-                log.warning(
-                    "%s: cutting off a torn last line (%d bytes)", self.path, len(data) - keep
-                )
+                _, torn = _parse_results(data, self.path)
                 with self.path.open("r+b") as f:
-                    f.truncate(keep)
+                    if torn:
+                        keep = data.rfind(b"\n") + 1
+                        log.warning(
+                            "%s: cutting off a torn last line (%d bytes)",
+                            self.path,
+                            len(data) - keep,
+                        )
+                        f.truncate(keep)
+                    else:
+                        f.seek(0, os.SEEK_END)
+                        f.write(b"\n")
                     f.flush()
                     os.fsync(f.fileno())
         self._fh = self.path.open("a", encoding="utf-8")
@@ -660,6 +778,15 @@ class ResultsStore:
         self._fh.write(json.dumps(line, sort_keys=True, default=_json_default) + "\n")
         self._fh.flush()
         os.fsync(self._fh.fileno())
+
+
+def suite_yaml(suite: SuiteConfig) -> str:
+    """``DIR/suite.yaml``: the resolved suite as YAML, with every secret (URL credentials,
+    key-like query values) replaced by ``***`` (:func:`cognav.core.redact.redact`)."""
+    import yaml
+
+    data = redact(suite.model_dump(mode="json"))
+    return str(yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
@@ -801,13 +928,45 @@ def run_suite(
     n_workers = suite.workers if workers is None else workers
     if n_workers < 0:
         raise CognavError(f"--workers {n_workers}: must be >= 0")
+    check_suite_setup(suite)  # a missing backend or key: once, not once per episode
     if pairs is None:
         pairs = suite.load_pairs()  # every input error surfaces before anything runs
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_output_dir(out_dir)
     with _exclusive(out_dir):
         return _run_suite_locked(
             suite, out_dir, pairs, n_workers, backend, address, quiet, console, rules
         )
+
+
+def check_suite_setup(suite: SuiteConfig) -> None:
+    """Check, before any episode runs, that every variant's LLM/VLM can work here
+    (:func:`cognav.reasoning.llm.preflight.check_options_setup`; no server is contacted).
+
+    Raises:
+        CognavError: one line naming the suite, the variant and the field.
+    """
+    from cognav.reasoning.llm.preflight import check_options_setup
+
+    for i, v in enumerate(suite.variants):
+        if v.agent != "cognav":
+            continue
+        try:
+            check_options_setup(v.engine, v.scorer, v.llm, v.vlm, where=f"variants[{i}].")
+        except CognavError as e:
+            raise CognavError(f"suite {suite.name}: variant {v.label!r}: {e}") from None
+
+
+def make_output_dir(path: Path, flag: str = "--out") -> None:
+    """Create the results folder ``path`` (and its parents), or raise a CognavError naming
+    it: a file in the way, a parent that is a file, no permission."""
+    if path.exists() and not path.is_dir():
+        raise CognavError(f"{flag} {path}: exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise CognavError(f"{flag} {path}: cannot create the folder ({e.strerror or e})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise CognavError(f"{flag} {path}: the folder is not writable")
 
 
 @contextmanager
@@ -846,7 +1005,6 @@ def _run_suite_locked(
     from cognav.eval.aggregate import summarize_suite
     from cognav.eval.parallel import Task, WorkerSpec, run_tasks
 
-    _write_atomic(out_dir / SUITE_FILE, suite.to_yaml().encode())
     prints = suite.fingerprints()
     store = ResultsStore(out_dir / RESULTS_FILE)
     existing = store.read()
@@ -857,10 +1015,12 @@ def _run_suite_locked(
         if key[0] in prints and fp is not None and fp != prints[key[0]]:
             raise CognavError(
                 f"{store.path}: variant {key[0]!r} was recorded with other settings "
-                f"(fingerprint {fp}, now {prints[key[0]]}); write to another --out, rename the "
-                "variant, or remove its lines to re-run it"
+                f"(fingerprint {_short(fp)}, now {prints[key[0]]}); write to another --out, "
+                "rename the variant, or remove its lines to re-run it"
             )
         done.add(key)
+    # only now that the recorded lines are known to belong to this suite
+    _write_atomic(out_dir / SUITE_FILE, suite_yaml(suite).encode())
     names = [v.label for v in suite.variants]
     tasks: list[Task] = []
     totals = dict.fromkeys(names, 0)
@@ -882,6 +1042,7 @@ def _run_suite_locked(
         def on_outcome(outcome: Any) -> None:
             if outcome.error is not None:
                 errors.append(f"{outcome.variant} {outcome.scene} {outcome.episode_id}")
+                error = redact_text(outcome.error)
                 with errors_path.open("a", encoding="utf-8") as f:
                     f.write(
                         json.dumps(
@@ -889,14 +1050,14 @@ def _run_suite_locked(
                                 "variant": outcome.variant,
                                 "scene": outcome.scene,
                                 "episode_id": outcome.episode_id,
-                                "error": outcome.error,
+                                "error": error,
                             }
                         )
                         + "\n"
                     )
-                progress.failed(outcome.variant, outcome.scene, outcome.episode_id, outcome.error)
+                progress.failed(outcome.variant, outcome.scene, outcome.episode_id, error)
                 return
-            output = EpisodeOutput(outcome.line, outcome.files)
+            output = EpisodeOutput(redact(outcome.line), outcome.files)
             write_episode_files(out_dir, output)
             store.append(output.line)
             progress.finished(output.line)
@@ -914,7 +1075,7 @@ def _run_suite_locked(
         }
     _write_atomic(
         out_dir / SUMMARY_FILE,
-        (json.dumps(summary, indent=2, default=_json_default) + "\n").encode(),
+        (json.dumps(redact(summary), indent=2, default=_json_default) + "\n").encode(),
     )
     if errors:
         raise CognavError(
