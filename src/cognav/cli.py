@@ -8,14 +8,16 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from rich.console import Console
 
 from cognav.core.errors import CognavError, SpecError
+from cognav.core.redact import redact_text
 from cognav.scenes.scene import Scene
 from cognav.scenes.spec import SCENE_SPEC_HELP, load_scenes
 
@@ -26,6 +28,108 @@ if TYPE_CHECKING:
 console = Console(stderr=True)
 
 DEMO_EPISODES = 3
+#: The picture format ``cognav scene show`` writes.
+PNG_SUFFIX = ".png"
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {redact_text(message)} (see {self.prog} --help)\n")
+
+
+def _int_at_least(low: int) -> Callable[[str], int]:
+    """An argparse ``type``: an integer >= ``low``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
+        return value
+
+    parse.__name__ = f"integer >= {low}"
+    return parse
+
+
+def _positive_float(text: str) -> float:
+    """An argparse ``type``: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text}")
+    return value
+
+
+def _nearest_existing(path: Path) -> Path:
+    """``path`` itself or its nearest ancestor that exists (absolute)."""
+    here = Path(os.path.abspath(path))
+    for candidate in (here, *here.parents):
+        if candidate.exists():
+            return candidate
+    return here.parents[-1] if here.parents else here
+
+
+def _check_parent_writable(path: Path, flag: str) -> None:
+    """The folder that will hold ``path`` exists or can be created, and is writable."""
+    base = _nearest_existing(path.parent)
+    if not base.is_dir():
+        raise CognavError(f"{flag} {path}: {base} is a file, not a folder")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise CognavError(f"{flag} {path}: {base} is not writable")
+
+
+def check_out_dir(path: Path, flag: str = "--out") -> None:
+    """Check, before any work, that the output folder ``path`` can be written: it is a
+    writable folder, or it does not exist and its nearest existing ancestor is a writable
+    folder. Nothing is created.
+
+    Raises:
+        CognavError: one line naming ``flag`` and the path.
+    """
+    if path.exists():
+        if not path.is_dir():
+            raise CognavError(f"{flag} {path}: exists and is not a folder")
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise CognavError(f"{flag} {path}: the folder is not writable")
+        return
+    _check_parent_writable(path, flag)
+
+
+def check_out_file(path: Path, flag: str = "--out") -> None:
+    """Check, before any work, that the output file ``path`` can be written: not a folder,
+    not read-only, and its folder exists (or can be created) and is writable.
+
+    Raises:
+        CognavError: one line naming ``flag`` and the path.
+    """
+    if path.is_dir():
+        raise CognavError(f"{flag} {path}: is a folder; give a file name")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise CognavError(f"{flag} {path}: the file is not writable")
+    _check_parent_writable(path, flag)
+
+
+def scene_map_path(out: Path, scene_name: str) -> Path:
+    """Where ``cognav scene show --out OUT`` writes: ``OUT`` when it names a ``.png`` file,
+    ``OUT/<scene>.png`` when ``OUT`` is an existing folder.
+
+    Raises:
+        CognavError: any other file name (the map is a PNG).
+    """
+    if out.is_dir():
+        return out / f"{scene_name}{PNG_SUFFIX}"
+    if out.suffix.lower() != PNG_SUFFIX:
+        raise CognavError(
+            f"--out {out}: scene show writes a PNG picture; name the file *.png "
+            "(or give an existing folder)"
+        )
+    return out
 
 
 def load_episodes(spec: str, scenes: Sequence[Scene], seed: int) -> list[Episode]:
@@ -46,6 +150,12 @@ def load_episodes(spec: str, scenes: Sequence[Scene], seed: int) -> list[Episode
 def _cmd_scene_show(args: argparse.Namespace) -> int:
     from cognav.report.maps import save_scene_map
 
+    out_arg = Path(args.out)
+    if not out_arg.is_dir():
+        scene_map_path(out_arg, "")  # a wrong file name fails before the scenes load
+        check_out_file(out_arg)
+    else:
+        check_out_dir(out_arg)
     scenes = load_scenes(args.spec)
     if args.name is not None:
         chosen = [s for s in scenes if s.name == args.name]
@@ -61,7 +171,7 @@ def _cmd_scene_show(args: argparse.Namespace) -> int:
                 f"{args.spec}: --index {args.index} out of range 0..{len(scenes) - 1}"
             )
         scene = scenes[args.index]
-    out = save_scene_map(scene, args.out)
+    out = save_scene_map(scene, scene_map_path(out_arg, scene.name))
     cats = sorted(scene.categories())
     print(
         f"{scene.name}: {len(scene.instances)} objects ({', '.join(cats)}), "
@@ -74,6 +184,7 @@ def _cmd_scene_show(args: argparse.Namespace) -> int:
 def _cmd_episodes_sample(args: argparse.Namespace) -> int:
     from cognav.sim.episodes import sample_episodes, write_episodes
 
+    check_out_file(Path(args.out))
     scenes = load_scenes(args.scenes)
     episodes: list[Episode] = []
     for i, scene in enumerate(scenes):
@@ -145,7 +256,9 @@ def _add_agent_flags(p: argparse.ArgumentParser) -> None:
         help="commonsense scores (default: embedded Gemma 3 270M PMI scores)",
     )
     g.add_argument("--states", default=None, help="enabled states, e.g. BS,OT (ablation)")
-    g.add_argument("--decide-every", type=int, default=None, help="steps between decisions")
+    g.add_argument(
+        "--decide-every", type=_int_at_least(1), default=None, help="steps between decisions"
+    )
     g.add_argument(
         "--prompt-ablation",
         default=None,
@@ -214,10 +327,11 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     from cognav.eval.runner import RESULTS_FILE, SUMMARY_FILE, run_suite
     from cognav.eval.suite import load_suite, offline_suite
 
+    out = Path(args.out)
+    check_out_dir(out)
     suite = load_suite(args.config, args.set or ())
     if args.replay:
         suite = offline_suite(suite)
-    out = Path(args.out)
     summary = run_suite(
         suite,
         out,
@@ -245,6 +359,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    check_out_dir(Path(args.out))
     summary = _run(
         args.agent,
         args.scenes,
@@ -270,7 +385,7 @@ def _add_worker_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("workers")
     g.add_argument(
         "--workers",
-        type=int,
+        type=_int_at_least(0),
         default=None,
         help="parallel workers (default: the suite's, 1 for run; 0 = one per CPU)",
     )
@@ -287,6 +402,7 @@ def _add_worker_flags(p: argparse.ArgumentParser) -> None:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from cognav.demo import run_demo
 
+    check_out_dir(Path(args.out))
     outputs = run_demo(
         Path(args.out), agent=args.agent, episodes=args.episodes, options=_agent_options(args)
     )
@@ -297,8 +413,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from cognav.report.html import build_report
+    from cognav.report.html import REPORT_DIR, build_report
 
+    if args.out:
+        check_out_dir(Path(args.out))
+    elif Path(args.dir).is_dir():
+        check_out_dir(Path(args.dir) / REPORT_DIR, flag="report folder")
     index = build_report(Path(args.dir), Path(args.out) if args.out else None)
     print(f"report -> {index} (open it in a browser; no server needed)")
     return 0
@@ -307,6 +427,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _cmd_video(args: argparse.Namespace) -> int:
     from cognav.report.video import episode_video, find_episode_dir
 
+    check_out_file(Path(args.out))
     episode_dir = find_episode_dir(Path(args.dir), args.episode, args.variant)
     out = episode_video(episode_dir, Path(args.out), fps=args.fps, every=args.every)
     print(f"video of {episode_dir} -> {out}")
@@ -314,7 +435,7 @@ def _cmd_video(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="cognav", description="Zero-shot ObjectNav (CogNav).")
+    p = _Parser(prog="cognav", description="Zero-shot ObjectNav (CogNav).")
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -323,7 +444,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     d.add_argument("--out", default="cognav-demo", help="output folder (default: cognav-demo)")
     d.add_argument("--agent", default="cognav")
-    d.add_argument("--episodes", type=int, default=DEMO_EPISODES)
+    d.add_argument("--episodes", type=_int_at_least(1), default=DEMO_EPISODES)
     _add_agent_flags(d)
     d.set_defaults(func=_cmd_demo)
 
@@ -331,8 +452,10 @@ def build_parser() -> argparse.ArgumentParser:
     scs = sc.add_subparsers(dest="scene_command", required=True)
     show = scs.add_parser("show", help="draw a scene's top-down map")
     show.add_argument("spec", help=SCENE_SPEC_HELP)
-    show.add_argument("--out", required=True, help="PNG file")
-    show.add_argument("--index", type=int, default=0, help="which scene of the spec (default 0)")
+    show.add_argument("--out", required=True, help="PNG file, or a folder (gets SCENE.png)")
+    show.add_argument(
+        "--index", type=_int_at_least(0), default=0, help="which scene of the spec (default 0)"
+    )
     show.add_argument("--name", default=None, help="pick the scene by name instead")
     show.set_defaults(func=_cmd_scene_show)
 
@@ -340,8 +463,8 @@ def build_parser() -> argparse.ArgumentParser:
     eps = ep.add_subparsers(dest="episodes_command", required=True)
     sample = eps.add_parser("sample", help="sample episodes into a Habitat .json.gz")
     sample.add_argument("--scenes", required=True, help=SCENE_SPEC_HELP)
-    sample.add_argument("--per-scene", type=int, required=True)
-    sample.add_argument("--seed", type=int, default=0)
+    sample.add_argument("--per-scene", type=_int_at_least(1), required=True)
+    sample.add_argument("--seed", type=_int_at_least(0), default=0)
     sample.add_argument("--out", required=True)
     sample.set_defaults(func=_cmd_episodes_sample)
 
@@ -349,8 +472,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--agent", required=True)
     r.add_argument("--scenes", required=True, help=SCENE_SPEC_HELP)
     r.add_argument("--episodes", required=True, help="sample:N, or a path/glob of .json.gz")
-    r.add_argument("--max-episodes", type=int, default=None)
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--max-episodes", type=_int_at_least(1), default=None)
+    r.add_argument("--seed", type=_int_at_least(0), default=0)
     r.add_argument("--out", required=True)
     _add_agent_flags(r)
     _add_worker_flags(r)
@@ -386,8 +509,8 @@ def build_parser() -> argparse.ArgumentParser:
     vid.add_argument("--episode", default=None, help="episode id (in DIR/episodes/<variant>/)")
     vid.add_argument("--variant", default=None, help="variant, when several have the episode")
     vid.add_argument("--out", required=True, help="FILE.gif, or FILE.mp4 (needs imageio-ffmpeg)")
-    vid.add_argument("--fps", type=float, default=8.0)
-    vid.add_argument("--every", type=int, default=1, help="keep every N-th step")
+    vid.add_argument("--fps", type=_positive_float, default=8.0)
+    vid.add_argument("--every", type=_int_at_least(1), default=1, help="keep every N-th step")
     vid.set_defaults(func=_cmd_video)
     return p
 
@@ -399,14 +522,38 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    for handler in logging.getLogger().handlers:
+        handler.setFormatter(_RedactingFormatter(handler.formatter))
     try:
         return int(args.func(args))
     except CognavError as e:
-        print(f"cognav: error: {e}", file=sys.stderr)
+        print(f"cognav: error: {_one_line(str(e))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("cognav: interrupted", file=sys.stderr)
         return 130
+    except OSError as e:
+        if e.filename is None:  # not about a path the user gave: a real failure
+            raise
+        problem = e.strerror or type(e).__name__
+        print(f"cognav: error: {_one_line(f'{e.filename}: {problem}')}", file=sys.stderr)
+        return 2
+
+
+def _one_line(message: str) -> str:
+    """``message`` redacted (no URL credentials or keys) and on one line."""
+    return " ".join(redact_text(message).split()) or "error"
+
+
+class _RedactingFormatter(logging.Formatter):
+    """Log lines with URL credentials and key-like query values hidden."""
+
+    def __init__(self, inner: logging.Formatter | None) -> None:
+        super().__init__()
+        self.inner = inner or logging.Formatter()
+
+    def format(self, record: logging.LogRecord) -> str:
+        return redact_text(self.inner.format(record))
 
 
 if __name__ == "__main__":

@@ -14,8 +14,17 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from cognav.agents.registry import AgentOptions, make_agent
-from cognav.eval.runner import RESULTS_FILE, SUMMARY_FILE, run_episode, summarize
+from cognav.agents.registry import AgentOptions, check_agent, make_agent
+from cognav.core.errors import CognavError
+from cognav.core.redact import redact
+from cognav.eval.runner import (
+    RESULTS_FILE,
+    SUMMARY_FILE,
+    make_output_dir,
+    run_episode,
+    summarize,
+)
+from cognav.reasoning.llm.preflight import check_options_setup
 from cognav.report.maps import save_frame, save_scene_map
 from cognav.scenes.procedural import generate_house
 from cognav.sim.env import Simulator
@@ -32,8 +41,20 @@ def run_demo(
     seed: int = 0,
     options: AgentOptions | None = None,
 ) -> dict[str, Path]:
-    """Run the demo into ``out`` and return the paths it wrote, by name."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Run the demo into ``out`` and return the paths it wrote, by name.
+
+    Raises:
+        CognavError: an unknown agent, ``episodes`` < 1, an LLM/VLM that cannot work here
+            (:mod:`cognav.reasoning.llm.preflight`), or an ``out`` that cannot be written —
+            all before any episode runs.
+    """
+    check_agent(agent)
+    if episodes < 1:
+        raise CognavError(f"--episodes {episodes}: must be >= 1")
+    opts = options or AgentOptions()
+    if agent == "cognav":
+        check_options_setup(opts.engine, opts.scorer, opts.llm, opts.vlm)
+    make_output_dir(out)
     scene = generate_house(DEMO_HOUSE_SEED)
     eps = sample_episodes(scene, episodes, seed=seed)
     write_episodes(out / "episodes.json.gz", eps, {scene.name: scene})
@@ -72,7 +93,8 @@ def run_demo(
         trace = getattr(the_agent, "trace", None)
         if callable(trace):
             path = out / f"{tag}_trace.json"
-            path.write_text(json.dumps(trace(), indent=1, default=str) + "\n")
+            doc = redact(json.loads(json.dumps(trace(), default=str)))
+            path.write_text(json.dumps(doc, indent=1) + "\n")
             outputs[f"{tag}_trace"] = path
         cog_map = getattr(the_agent, "map", None)
         if cog_map is not None and hasattr(cog_map, "save_png"):

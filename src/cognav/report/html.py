@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from cognav.core.errors import CognavError
+from cognav.core.redact import redact
 from cognav.report.plots import (
     FAILURE_COLOURS,
     STATE_COLOURS,
@@ -226,7 +227,7 @@ def _write_viewer(results: Results, folder: Path) -> list[dict[str, Any]]:
             **payload_images,
         }
         folder.mkdir(parents=True, exist_ok=True)
-        body = json.dumps(payload, ensure_ascii=False, separators=(",", ":"))
+        body = json.dumps(redact(payload), ensure_ascii=False, separators=(",", ":"))
         (folder / f"{k}.js").write_text(f"cognavEpisodeLoaded({k},{body});\n", encoding="utf-8")
         index.append({**entry, "frames": len(frames), "maps": len(maps)})
     return index

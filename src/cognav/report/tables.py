@@ -44,6 +44,7 @@ import numpy as np
 from scipy import stats
 
 from cognav.core.errors import InputFileError
+from cognav.core.redact import redact
 
 log = logging.getLogger(__name__)
 
@@ -191,9 +192,10 @@ def load_results(root: str | Path) -> Results:
     root = Path(root)
     if not root.is_dir():
         raise InputFileError(root, "no such results folder")
-    records = _read_records(root / RESULTS_FILE)
-    summary = _read_json_optional(root / SUMMARY_FILE)
-    suite = _read_suite(root / SUITE_FILE)
+    # secrets (URL credentials, keys) never reach a table, a plot or the page
+    records = [redact(r) for r in _read_records(root / RESULTS_FILE)]
+    summary = redact(_read_json_optional(root / SUMMARY_FILE))
+    suite = redact(_read_suite(root / SUITE_FILE))
     entries = _suite_variants(suite, root / SUITE_FILE)
     order: list[str] = [str(e["name"]) for e in entries]
     for r in records:
