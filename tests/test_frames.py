@@ -66,7 +66,7 @@ def test_quaternion_rejects_bad_input(bad: list[float]) -> None:
 
 @given(finite, finite)
 def test_grid_cell_round_trip(x: float, y: float) -> None:
-    g = GridFrame(x0=-101.0, y0=-102.0, resolution=0.05, shape=(5000, 5000))
+    g = GridFrame(x0=-101.0, y0=-102.0, resolution=0.05, shape=(2000, 2000))
     r, c = g.to_cell(x, y)
     cx, cy = g.to_world(r, c)
     assert abs(cx - x) <= 0.025 + 1e-9

@@ -169,18 +169,20 @@ def test_errors_name_the_file(tmp_path: Path) -> None:
 def test_errors_name_the_field(tmp_path: Path) -> None:
     sem = _semexp_map()
     no_origin = _write(tmp_path / "a.pbz2", {"S": {0: {"floor_height": 0.0, "sem_map": sem}}})
-    with pytest.raises(InputFileError, match=r"a.pbz2: scene 'S' floor 0: missing field 'origin'"):
+    with pytest.raises(InputFileError, match=r"a.pbz2: S\[0\]: missing field 'origin'"):
         load_semexp(no_origin)
     bad_shape = _write(
         tmp_path / "b.pbz2",
         {"S": {0: {"floor_height": 0.0, "origin": ORIGIN, "sem_map": sem[:15]}}},
     )
-    with pytest.raises(InputFileError, match=r"b.pbz2: .*'sem_map' has shape \(15, 40, 50\)"):
+    with pytest.raises(
+        InputFileError, match=r"b.pbz2: S\[0\].sem_map: expected \(16, H, W\), got \(15, 40, 50\)"
+    ):
         load_semexp(bad_shape)
     bad_origin = _write(
         tmp_path / "c.pbz2", {"S": {0: {"floor_height": 0.0, "origin": [1, 2, 3], "sem_map": sem}}}
     )
-    with pytest.raises(InputFileError, match="c.pbz2: .*'origin'"):
+    with pytest.raises(InputFileError, match=r"c.pbz2: S\[0\].origin: expected 2 finite numbers"):
         load_semexp(bad_origin)
     not_dict = _write(tmp_path / "d.pbz2", [1, 2, 3])
     with pytest.raises(InputFileError, match="d.pbz2: expected a non-empty dict"):
@@ -192,3 +194,188 @@ def test_unknown_scene_lists_available(pbz2: Path) -> None:
         load_semexp_scene(pbz2, "Nowhere")
     with pytest.raises(CognavError, match="has no floor 3; floors: 0"):
         load_semexp_scene(pbz2, "Tiny", floor=3)
+
+
+# --------------------------------------------------------------------------- hostile files
+
+
+class _RunsShell:
+    """Pickles to ``os.system(command)``: loading it with plain pickle runs the command."""
+
+    def __init__(self, command: str) -> None:
+        self.command = command
+
+    def __reduce__(self) -> tuple[Any, tuple[str]]:
+        return (os.system, (self.command,))
+
+
+def _sem_entry(sem: np.ndarray | None = None) -> dict[str, Any]:
+    return {"floor_height": 0.0, "origin": ORIGIN, "sem_map": _semexp_map() if sem is None else sem}
+
+
+def test_reduce_to_os_system_does_not_run(tmp_path: Path) -> None:
+    marker = tmp_path / "pwned"
+    payload = {"S": {0: _sem_entry()}, "x": _RunsShell(f"touch {marker}")}
+    evil = _write(tmp_path / "evil.pbz2", payload)
+    with pytest.raises(InputFileError, match=r"evil.pbz2: not a SemExp pickle .*refusing"):
+        load_semexp(evil)
+    assert not marker.exists()
+    # the same bytes through plain pickle do run it: the test would notice a leak
+    pickle.loads(bz2.decompress(evil.read_bytes()))
+    assert marker.exists()
+
+
+def _s(text: str) -> bytes:
+    raw = text.encode()
+    return b"\x8c" + bytes([len(raw)]) + raw  # SHORT_BINUNICODE
+
+
+def _stack_global_pickle(module: str, name: str, *args: str) -> bytes:
+    """Protocol-4 bytes of ``module.name(args[0])(args[1])...``, the global looked up with
+    STACK_GLOBAL (which plain pickle follows through a dotted ``name``)."""
+    out = b"\x80\x04" + _s(module) + _s(name) + b"\x93"
+    for arg in args:
+        out += _s(arg) + b"\x85R"  # TUPLE1, REDUCE
+    return out + b"."
+
+
+def test_dotted_name_route_to_eval_is_refused(tmp_path: Path) -> None:
+    marker = tmp_path / "pwned"
+    code = f"__import__('pathlib').Path({str(marker)!r}).touch()"
+    raw = _stack_global_pickle("numpy.dtypes", "__builtins__.get", "eval", code)
+    evil = tmp_path / "dotted.pbz2"
+    evil.write_bytes(bz2.compress(raw))
+    with pytest.raises(InputFileError, match=r"dotted.pbz2: not a SemExp pickle .*refusing"):
+        load_semexp(evil)
+    assert not marker.exists()
+    pickle.loads(raw)  # plain pickle follows the dotted name to eval and runs the code
+    assert marker.exists()
+
+
+@pytest.mark.parametrize(
+    ("module", "name"),
+    [
+        ("numpy.dtypes", "np.core.multiarray.__builtins__.get"),
+        ("numpy", "dtype.__class__"),
+        ("numpy.core.multiarray", "_reconstruct.__globals__"),
+        ("numpy.dtypes", "Float64DType"),
+        ("numpy", "load"),
+        ("builtins", "eval"),
+        ("os", "system"),
+    ],
+)
+def test_dotted_and_unlisted_globals_are_refused(tmp_path: Path, module: str, name: str) -> None:
+    evil = tmp_path / "global.pbz2"
+    evil.write_bytes(bz2.compress(_stack_global_pickle(module, name, "x")))
+    with pytest.raises(InputFileError, match=rf"global.pbz2: .*refusing to load global {module}"):
+        load_semexp(evil)
+
+
+def test_ndarray_cannot_be_called_to_allocate(tmp_path: Path) -> None:
+    # ndarray((10**6, 10**6)) would ask for 8 TB; _reconstruct of a huge empty shape too
+    shape = b"J\x40\x42\x0f\x00J\x40\x42\x0f\x00\x86"  # BININT x2, TUPLE2: (10**6, 10**6)
+    call = b"\x80\x04" + _s("numpy") + _s("ndarray") + b"\x93" + shape + b"\x85R."
+    rebuild = (
+        b"\x80\x04"
+        + _s("numpy._core.multiarray")
+        + _s("_reconstruct")
+        + b"\x93"
+        + _s("numpy")
+        + _s("ndarray")
+        + b"\x93"
+        + shape
+        + _s("b")
+        + b"\x87R."  # TUPLE3
+    )
+    for i, raw in enumerate([call, rebuild]):
+        f = tmp_path / f"alloc{i}.pbz2"
+        f.write_bytes(bz2.compress(raw))
+        with pytest.raises(InputFileError, match=rf"alloc{i}.pbz2: not a SemExp pickle"):
+            load_semexp(f)
+
+
+@pytest.mark.parametrize("protocol", range(pickle.HIGHEST_PROTOCOL + 1))
+@pytest.mark.parametrize("dtype", [np.uint8, np.bool_, np.float32, np.float64, np.int64])
+def test_numpy_pickles_of_every_protocol_load(tmp_path: Path, protocol: int, dtype: Any) -> None:
+    sem = _semexp_map().astype(dtype)
+    entry = {"floor_height": np.float64(0.25), "origin": ORIGIN.astype(np.int64), "sem_map": sem}
+    path = tmp_path / "p.pbz2"
+    path.write_bytes(bz2.compress(pickle.dumps({"Tiny": {0: entry}}, protocol=protocol)))
+    scene = load_semexp_scene(path, "Tiny")
+    assert scene.floor_height == 0.25
+    assert sorted(i.category for i in scene.instances) == ["bed", "book", "chair", "cup"]
+
+
+def test_map_shape_dtype_and_extent_are_checked(tmp_path: Path) -> None:
+    cases: list[tuple[Any, str]] = [
+        (np.zeros(3), r"S\[0\].sem_map: expected \(16, H, W\), got \(3,\)"),
+        (np.zeros((16, 0, 4)), r"S\[0\].sem_map: expected \(16, H, W\), got \(16, 0, 4\)"),
+        (np.zeros((16, 4, 4), dtype=object), r"S\[0\].sem_map: expected a bool/int/float"),
+        (np.zeros((16, 4, 4), dtype=complex), r"S\[0\].sem_map: expected a bool/int/float"),
+        ([[0]], r"S\[0\].sem_map: expected a numpy array, got list"),
+        # 2001 cells at 5 cm is over the 100 m bound; the bool array is small in memory
+        (np.zeros((16, 2001, 1), dtype=np.bool_), r"S\[0\].sem_map: \(16, 2001, 1\): .*100 m"),
+    ]
+    for i, (sem, needle) in enumerate(cases):
+        path = _write(tmp_path / f"m{i}.pbz2", {"S": {0: _sem_entry(sem)}})
+        with pytest.raises(InputFileError, match=rf"m{i}.pbz2: {needle}"):
+            load_semexp(path)
+
+
+def test_extent_bound_is_configurable(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    path = _write(tmp_path / "tiny.pbz2", {"S": {0: _sem_entry()}})  # 2.5 m x 2.0 m
+    monkeypatch.setenv("COGNAV_MAX_EXTENT_M", "2")
+    with pytest.raises(InputFileError, match=r"tiny.pbz2: S\[0\].sem_map: .*COGNAV_MAX_EXTENT_M"):
+        load_semexp(path)
+    monkeypatch.setenv("COGNAV_MAX_EXTENT_M", "3")
+    assert load_semexp(path)[0].frame.shape == (H, W)
+    monkeypatch.setenv("COGNAV_MAX_EXTENT_M", "lots")
+    with pytest.raises(CognavError, match="COGNAV_MAX_EXTENT_M: expected a positive number"):
+        load_semexp(path)
+
+
+def test_origin_height_and_floor_keys_are_checked(tmp_path: Path) -> None:
+    sem = _semexp_map()
+    cases: list[tuple[Any, str]] = [
+        ({0: {"floor_height": float("nan"), "origin": ORIGIN, "sem_map": sem}}, "floor_height"),
+        ({0: {"floor_height": 10**400, "origin": ORIGIN, "sem_map": sem}}, "floor_height"),
+        ({0: {"floor_height": "0", "origin": ORIGIN, "sem_map": sem}}, "floor_height"),
+        ({0: {"floor_height": 0.0, "origin": [np.inf, 0], "sem_map": sem}}, "origin"),
+        ({0: {"floor_height": 0.0, "origin": [1e300, 0], "sem_map": sem}}, "origin"),
+        ({0: _sem_entry(), "0": _sem_entry()}, "floor 0 is given twice"),
+        ({float("inf"): _sem_entry()}, "floor key inf is not an integer"),
+        ({"2²": _sem_entry()}, "floor key '2²' is not an integer"),
+    ]
+    for i, (floors, needle) in enumerate(cases):
+        path = _write(tmp_path / f"o{i}.pbz2", {"S": floors})
+        with pytest.raises(InputFileError, match=rf"o{i}.pbz2: .*{needle}"):
+            load_semexp(path)
+
+
+def test_decompression_and_total_area_are_bounded(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    bomb = tmp_path / "bomb.pbz2"
+    bomb.write_bytes(bz2.compress(b"\0" * (3 * 1024 * 1024)))  # 3 MiB of zeros, tiny on disk
+    monkeypatch.setenv("COGNAV_MAX_DECOMPRESSED_MB", "2")
+    with pytest.raises(InputFileError, match="bomb.pbz2: decompresses to more than 2 MiB"):
+        load_semexp(bomb)
+    monkeypatch.delenv("COGNAV_MAX_DECOMPRESSED_MB")
+    # 6 maps at the per-map bound hold more than 5 times its area
+    monkeypatch.setenv("COGNAV_MAX_EXTENT_M", "1")  # 20 x 20 cells a side, 2000 in all
+    small = np.zeros((16, 20, 20), dtype=np.bool_)
+    many = {f"S{k}": {0: _sem_entry(small)} for k in range(6)}
+    path = _write(tmp_path / "many.pbz2", many)
+    with pytest.raises(InputFileError, match=r"many.pbz2: S5\[0\]: the maps hold more than 2000"):
+        load_semexp(path)
+    assert len(load_semexp(_write(tmp_path / "five.pbz2", dict(list(many.items())[:5])))) == 5
+
+
+def test_multi_stream_bz2_still_reads(pbz2: Path, tmp_path: Path) -> None:
+    raw = bz2.decompress(pbz2.read_bytes())
+    split = tmp_path / "split.pbz2"
+    split.write_bytes(bz2.compress(raw[:1000]) + bz2.compress(raw[1000:]))
+    assert [s.name for s in load_semexp(split)] == ["Tiny", "Two", "Two_1"]
+    split.write_bytes(bz2.compress(raw)[:-10])
+    with pytest.raises(InputFileError, match="split.pbz2: not a bz2 file"):
+        load_semexp(split)

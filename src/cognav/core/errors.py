@@ -25,3 +25,8 @@ class SpecError(CognavError):
 
 class UnknownCategoryError(CognavError):
     """An object category that cognav does not know."""
+
+
+class ExtentError(CognavError):
+    """A grid or scene larger than the configured bound (see :mod:`cognav.core.frames`),
+    or with non-finite coordinates; refused before any array is allocated."""

@@ -34,8 +34,11 @@ Layers built from the map:
 from __future__ import annotations
 
 import bz2
+import collections
+import importlib
 import io
 import math
+import numbers
 import pickle
 from collections.abc import Mapping
 from pathlib import Path
@@ -45,8 +48,16 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
-from cognav.core.errors import CognavError, InputFileError
-from cognav.core.frames import GridFrame
+from cognav.core.errors import CognavError, ExtentError, InputFileError
+from cognav.core.frames import (
+    MAX_COORDINATE_M,
+    MAX_DECOMPRESSED_ENV,
+    MAX_EXTENT_ENV,
+    GridFrame,
+    check_extent,
+    max_cells_per_side,
+    max_decompressed_bytes,
+)
 from cognav.scenes.categories import canonical_category
 from cognav.scenes.scene import (
     STRUCTURE_ID,
@@ -113,39 +124,140 @@ DEFAULT_WALL_GAP = 0.10
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
-#: The only globals a SemExp pickle may reference (numpy arrays); anything else is refused,
-#: so a hostile file cannot run code when loaded.
-_ALLOWED_GLOBALS: frozenset[tuple[str, str]] = frozenset(
-    {
-        ("numpy.core.multiarray", "_reconstruct"),
-        ("numpy._core.multiarray", "_reconstruct"),
-        ("numpy.core.multiarray", "scalar"),
-        ("numpy._core.multiarray", "scalar"),
-        ("numpy.core.numeric", "_frombuffer"),
-        ("numpy._core.numeric", "_frombuffer"),
-        ("numpy", "ndarray"),
-        ("numpy", "dtype"),
-        ("collections", "OrderedDict"),
-    }
-)
+#: Of all the maps in one file together, at most this many times the area of the largest
+#: grid (:func:`cognav.core.frames.max_cells_per_side` squared; 20 M cells by default, 8 times
+#: the 25 Gibson training houses), since every map becomes a scene in memory.
+MAX_FILE_AREA_FACTOR = 5
+#: Bound on the bytes of one array that a pickle may create before filling it (numpy's own
+#: pickles create an empty array and fill it from data in the stream).
+_MAX_RECONSTRUCT_BYTES = 1 << 20
+
+
+class _Marker:
+    """Stands in for ``numpy.ndarray`` in a pickle: only :func:`_reconstruct` accepts it, so a
+    pickle cannot call ``ndarray(shape)`` to allocate an array of any size."""
+
+    def __repr__(self) -> str:
+        return "numpy.ndarray"
+
+
+_NDARRAY = _Marker()
+
+
+def _numpy_module(name: str) -> Any:
+    """``numpy._core.<name>`` (numpy 2) or ``numpy.core.<name>`` (numpy 1)."""
+    try:
+        return importlib.import_module(f"numpy._core.{name}")
+    except ImportError:  # numpy 1.x
+        return importlib.import_module(f"numpy.core.{name}")
+
+
+_multiarray = _numpy_module("multiarray")
+_numeric = _numpy_module("numeric")
+
+
+def _reconstruct(subtype: object, shape: object, dtype: object) -> Any:
+    """numpy's ``_reconstruct(ndarray, shape, dtype)``, for plain arrays of bounded size."""
+    if subtype is not _NDARRAY:
+        raise pickle.UnpicklingError(f"_reconstruct of {subtype!r}: only numpy.ndarray")
+    dims = shape if isinstance(shape, tuple) else (shape,)
+    if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in dims):
+        raise pickle.UnpicklingError(f"_reconstruct: bad shape {shape!r}")
+    dt = np.dtype(dtype)  # type: ignore[call-overload]
+    if math.prod(dims) * dt.itemsize > _MAX_RECONSTRUCT_BYTES:
+        raise pickle.UnpicklingError(f"_reconstruct: array of shape {shape!r} is too large")
+    return _multiarray._reconstruct(np.ndarray, dims, dt)
+
+
+def _codecs_encode(obj: object, encoding: object = "utf-8", errors: object = "strict") -> bytes:
+    """``_codecs.encode`` as protocol-2 pickles use it for bytes: latin-1 text only."""
+    if not isinstance(obj, str) or encoding not in ("latin1", "latin-1") or errors != "strict":
+        raise pickle.UnpicklingError("_codecs.encode: only latin-1 text")
+    return obj.encode("latin-1")
+
+
+#: The only globals a SemExp pickle may reference, exact ``(module, name)`` pairs, as numpy
+#: 1.x (``numpy.core``) and 2.x (``numpy._core``) write arrays, dtypes and scalars with any
+#: protocol (0-5; protocols 0-2 add ``_codecs.encode`` for the bytes). Each maps to a fixed
+#: object, nothing is imported or looked up by name, and dotted names are refused, so a
+#: hostile file cannot reach anything else when loaded.
+_ALLOWED_GLOBALS: dict[tuple[str, str], Any] = {
+    ("numpy.core.multiarray", "_reconstruct"): _reconstruct,
+    ("numpy._core.multiarray", "_reconstruct"): _reconstruct,
+    ("numpy.core.multiarray", "scalar"): _multiarray.scalar,
+    ("numpy._core.multiarray", "scalar"): _multiarray.scalar,
+    ("numpy.core.numeric", "_frombuffer"): _numeric._frombuffer,
+    ("numpy._core.numeric", "_frombuffer"): _numeric._frombuffer,
+    ("numpy", "ndarray"): _NDARRAY,
+    ("numpy", "dtype"): np.dtype,
+    ("collections", "OrderedDict"): collections.OrderedDict,
+    ("_codecs", "encode"): _codecs_encode,
+}
 
 
 class _NumpyOnlyUnpickler(pickle.Unpickler):
     def find_class(self, module: str, name: str) -> Any:
-        if (module, name) in _ALLOWED_GLOBALS or module.startswith("numpy.dtypes"):
-            return super().find_class(module, name)
+        if "." not in name:
+            found = _ALLOWED_GLOBALS.get((module, name))
+            if found is not None:
+                return found
         raise pickle.UnpicklingError(f"refusing to load global {module}.{name}")
+
+
+def _short(value: object, limit: int = 60) -> str:
+    """A one-line ``repr`` of ``value`` cut to ``limit`` characters, for error messages."""
+    try:
+        text = repr(value)
+    except Exception:  # a repr that fails (too deep, broken object) is still an answer
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _label(name: str) -> str:
+    """A scene name as it appears in messages: as is when printable, else its repr."""
+    return name if name and name.isprintable() and len(name) <= 80 else _short(name, 80)
+
+
+def _bz2_decompress(p: Path, data: bytes, limit: int) -> bytes:
+    """Every bz2 stream in ``data``, refusing more than ``limit`` bytes of output."""
+    chunks: list[bytes] = []
+    total = 0
+    dec = bz2.BZ2Decompressor()
+    chunk = dec.decompress(data, max_length=limit + 1)
+    while True:
+        chunks.append(chunk)
+        total += len(chunk)
+        if total > limit:
+            raise InputFileError(
+                p,
+                f"decompresses to more than {limit // (1024 * 1024)} MiB "
+                f"(set {MAX_DECOMPRESSED_ENV} to change the bound)",
+            )
+        if dec.eof:
+            rest = dec.unused_data
+            if not rest:
+                return b"".join(chunks)
+            dec = bz2.BZ2Decompressor()
+            chunk = dec.decompress(rest, max_length=limit + 1 - total)
+        elif dec.needs_input:
+            raise EOFError("compressed data ended before the end-of-stream marker")
+        else:
+            chunk = dec.decompress(b"", max_length=limit + 1 - total)
 
 
 def read_semexp_file(path: str | Path) -> dict[str, dict[int, dict[str, Any]]]:
     """Read and validate a SemExp ``*.pbz2``: ``{scene: {floor: entry}}``.
 
     Each entry is a dict with ``floor_height`` (float, m), ``origin`` ((2,) float64, cm) and
-    ``sem_map`` ((16, H, W) bool).
+    ``sem_map`` ((16, H, W) bool). The file may decompress to at most
+    :func:`~cognav.core.frames.max_decompressed_bytes`; each map may be at most the grid bound
+    (:func:`~cognav.core.frames.check_extent`, 2000 x 2000 cells by default) and all maps
+    together :data:`MAX_FILE_AREA_FACTOR` times that area.
 
     Raises:
-        InputFileError: the file is missing, not bz2, not a (numpy-only) pickle, or a field is
-            missing or malformed; the message names the file and the field.
+        InputFileError: the file is missing, not bz2, too large, not a (numpy-only) pickle, or
+            a field is missing or malformed; the message names the file and the field, e.g.
+            ``"houses.pbz2: Allensville[0].sem_map: expected (16, H, W), got (3,)"``.
     """
     p = Path(path)
     if not p.is_file():
@@ -156,32 +268,52 @@ def read_semexp_file(path: str | Path) -> dict[str, dict[int, dict[str, Any]]]:
         raise InputFileError(p, f"cannot read ({exc.strerror or exc})") from None
     if not compressed:
         raise InputFileError(p, "empty file")
+    limit = max_decompressed_bytes()
     try:
-        raw = bz2.decompress(compressed)
+        raw = _bz2_decompress(p, compressed, limit)
     except (OSError, ValueError, EOFError) as exc:
         raise InputFileError(p, f"not a bz2 file ({exc})") from None
+    del compressed
     try:
         data = _NumpyOnlyUnpickler(io.BytesIO(raw)).load()
     except Exception as exc:  # any unpickling failure is a malformed file
-        raise InputFileError(p, f"not a SemExp pickle ({type(exc).__name__}: {exc})") from None
+        msg = _short(str(exc), 120)
+        raise InputFileError(p, f"not a SemExp pickle ({type(exc).__name__}: {msg})") from None
+    del raw
     if not isinstance(data, Mapping) or not data:
         raise InputFileError(p, "expected a non-empty dict {scene_name: {floor: {...}}}")
     out: dict[str, dict[int, dict[str, Any]]] = {}
+    budget = MAX_FILE_AREA_FACTOR * max_cells_per_side() ** 2
+    cells = 0
     for scene_name, floors in data.items():
         if not isinstance(scene_name, str):
-            raise InputFileError(p, f"scene key {scene_name!r} is not a string")
+            raise InputFileError(p, f"scene key {_short(scene_name)} is not a string")
+        label = _label(scene_name)
         if not isinstance(floors, Mapping) or not floors:
-            raise InputFileError(p, f"scene {scene_name!r}: expected a non-empty dict of floors")
+            raise InputFileError(p, f"{label}: expected a non-empty dict of floors")
         out[scene_name] = {}
         for floor, entry in floors.items():
+            if isinstance(floor, bool) or not isinstance(floor, int | np.integer | str):
+                raise InputFileError(p, f"{label}: floor key {_short(floor)} is not an integer")
             try:
                 floor_idx = int(floor)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise InputFileError(
-                    p, f"scene {scene_name!r}: floor key {floor!r} is not an integer"
+                    p, f"{label}: floor key {_short(floor)} is not an integer"
                 ) from None
-            where = f"scene {scene_name!r} floor {floor_idx}"
-            out[scene_name][floor_idx] = _validate_entry(p, where, entry)
+            where = f"{label}[{floor_idx}]"
+            if floor_idx in out[scene_name]:
+                raise InputFileError(p, f"{where}: floor {floor_idx} is given twice")
+            checked = _validate_entry(p, where, entry)
+            cells += int(checked["sem_map"].shape[1] * checked["sem_map"].shape[2])
+            if cells > budget:
+                raise InputFileError(
+                    p,
+                    f"{where}: the maps hold more than {budget} cells in all "
+                    f"({MAX_FILE_AREA_FACTOR} times the grid bound; set {MAX_EXTENT_ENV} "
+                    "to change it)",
+                )
+            out[scene_name][floor_idx] = checked
     return out
 
 
@@ -191,31 +323,60 @@ def _validate_entry(p: Path, where: str, entry: object) -> dict[str, Any]:
     for key in ("floor_height", "origin", "sem_map"):
         if key not in entry:
             raise InputFileError(p, f"{where}: missing field '{key}'")
+    height_raw = entry["floor_height"]
+    if (
+        isinstance(height_raw, np.ndarray)
+        and height_raw.size == 1
+        and height_raw.dtype.kind in "iuf"
+    ):
+        height_raw = height_raw.reshape(-1)[0]
+    if isinstance(height_raw, bool) or not isinstance(height_raw, numbers.Real):
+        raise InputFileError(
+            p, f"{where}.floor_height: expected a number (m), got {_short(height_raw)}"
+        )
     try:
-        floor_height = float(entry["floor_height"])
-    except (TypeError, ValueError):
-        raise InputFileError(p, f"{where}: field 'floor_height' is not a number") from None
-    if not math.isfinite(floor_height):
-        raise InputFileError(p, f"{where}: field 'floor_height' is not finite")
+        floor_height = float(height_raw)
+    except (TypeError, ValueError, OverflowError):
+        floor_height = math.nan
+    if not (math.isfinite(floor_height) and abs(floor_height) <= MAX_COORDINATE_M):
+        raise InputFileError(
+            p, f"{where}.floor_height: expected a finite height (m), got {_short(height_raw)}"
+        )
+    origin_raw = entry["origin"]
+    if not isinstance(origin_raw, np.ndarray | list | tuple):
+        raise InputFileError(
+            p, f"{where}.origin: expected 2 finite numbers (cm), got {_short(origin_raw)}"
+        )
     try:
-        origin = np.asarray(entry["origin"], dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputFileError(p, f"{where}: field 'origin' is not numeric") from None
+        origin = np.asarray(origin_raw, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError, OverflowError, RecursionError):
+        origin = np.zeros(0)
     if origin.shape != (2,) or not np.isfinite(origin).all():
         raise InputFileError(
-            p, f"{where}: field 'origin' must be 2 finite numbers (cm), got {entry['origin']!r}"
+            p, f"{where}.origin: expected 2 finite numbers (cm), got {_short(origin_raw)}"
         )
     sem = entry["sem_map"]
     if not isinstance(sem, np.ndarray):
-        raise InputFileError(p, f"{where}: field 'sem_map' is not a numpy array")
+        raise InputFileError(
+            p, f"{where}.sem_map: expected a numpy array, got {type(sem).__name__}"
+        )
     if sem.ndim != 3 or sem.shape[0] != SEMEXP_NUM_CHANNELS or min(sem.shape[1:]) < 1:
         raise InputFileError(
-            p,
-            f"{where}: field 'sem_map' has shape {sem.shape}, "
-            f"expected ({SEMEXP_NUM_CHANNELS}, H, W)",
+            p, f"{where}.sem_map: expected ({SEMEXP_NUM_CHANNELS}, H, W), got {sem.shape}"
         )
     if sem.dtype.kind not in "biuf":
-        raise InputFileError(p, f"{where}: field 'sem_map' has non-numeric dtype {sem.dtype}")
+        raise InputFileError(
+            p, f"{where}.sem_map: expected a bool/int/float array, got dtype {sem.dtype}"
+        )
+    h, w = int(sem.shape[1]), int(sem.shape[2])
+    try:
+        check_extent(w * SEMEXP_RESOLUTION, h * SEMEXP_RESOLUTION, SEMEXP_RESOLUTION)
+    except ExtentError as exc:
+        raise InputFileError(p, f"{where}.sem_map: {sem.shape}: {exc}") from None
+    try:
+        semexp_frame(origin, (h, w))
+    except ExtentError as exc:
+        raise InputFileError(p, f"{where}.origin: {exc}") from None
     return {"floor_height": floor_height, "origin": origin, "sem_map": sem > 0}
 
 
@@ -249,13 +410,18 @@ def semexp_scene_from_map(
         origin_cm: the file's ``origin`` (cm).
         floor_height: Habitat y of the floor (m), kept in ``Scene.floor_height``.
         wall_gap: width (m) of the empty band left between the closed floor and structure.
+
+    Raises:
+        ValueError: ``sem_map`` is not (16, H, W).
+        ExtentError: the map is larger than the grid bound or its origin is not finite.
     """
-    sem = np.asarray(sem_map) > 0
-    if sem.ndim != 3 or sem.shape[0] != SEMEXP_NUM_CHANNELS:
-        raise ValueError(f"sem_map must be ({SEMEXP_NUM_CHANNELS}, H, W), got {sem.shape}")
+    raw = np.asarray(sem_map)
+    if raw.ndim != 3 or raw.shape[0] != SEMEXP_NUM_CHANNELS:
+        raise ValueError(f"sem_map must be ({SEMEXP_NUM_CHANNELS}, H, W), got {raw.shape}")
+    h, w = int(raw.shape[1]), int(raw.shape[2])
+    frame = semexp_frame(origin_cm, (h, w))  # refuses a grid over the bound, before allocating
+    sem = raw > 0
     ours = np.ascontiguousarray(sem[:, ::-1, ::-1])
-    h, w = ours.shape[1:]
-    frame = semexp_frame(origin_cm, (h, w))
     res = frame.resolution
 
     pad = 3
