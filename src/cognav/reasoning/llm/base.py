@@ -12,6 +12,11 @@ Every backend (OpenAI-compatible HTTP, llama.cpp, replay) implements :class:`LLM
 
 A call that fails after its bounded retries raises :class:`LLMError`, whose message names the
 endpoint (URL, model file or cache file).
+
+What a :class:`CallLog` keeps is bounded and free of secrets: ``prompt``, ``answer`` and
+``error`` are cut to :data:`MAX_LOGGED_CHARS` (with a ``...[cut: N more characters]``
+marker, :func:`clip_text`) and every URL in them, and in ``params``, loses its credentials
+and key-like query values (:func:`cognav.core.redact.redact_text`).
 """
 
 from __future__ import annotations
@@ -22,24 +27,46 @@ import hashlib
 import json
 import threading
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 from cognav.core.errors import CognavError, InputFileError
+from cognav.core.redact import redact, redact_text
 
 __all__ = [
     "CallLog",
     "LLMCall",
     "LLMClient",
     "LLMError",
+    "MAX_LOGGED_CHARS",
     "check_kind",
+    "clip_text",
     "estimate_tokens",
     "render_messages",
 ]
 
 #: The kinds of call: free text, schema-validated JSON, log-prob scoring.
 _KINDS = ("chat", "json", "score")
+#: The most characters of a prompt, answer or error kept in a logged call.
+MAX_LOGGED_CHARS = 100_000
+
+
+def clip_text(text: str, limit: int = MAX_LOGGED_CHARS) -> str:
+    """``text`` if it has at most ``limit`` characters, else its first ``limit`` characters
+    followed by ``...[cut: N more characters]``."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}...[cut: {len(text) - limit} more characters]"
+
+
+def _bounded(call: LLMCall) -> LLMCall:
+    """``call`` with its texts clipped (:func:`clip_text`) and its URLs redacted."""
+    prompt = redact_text(clip_text(call.prompt))
+    answer = redact_text(clip_text(call.answer))
+    error = None if call.error is None else redact_text(clip_text(call.error))
+    params = redact(call.params)
+    return replace(call, prompt=prompt, answer=answer, error=error, params=params)
 
 
 class LLMError(CognavError):
@@ -154,7 +181,9 @@ class CallLog:
                 ) from exc
 
     def append(self, call: LLMCall) -> None:
-        """Record ``call`` (and write it to the sink, one line, flushed)."""
+        """Record ``call`` -- its texts clipped and its URLs redacted (see the module
+        docstring) -- and write it to the sink, one line, flushed."""
+        call = _bounded(call)
         with self._lock:
             self._calls.append(call)
             if self.sink is not None:

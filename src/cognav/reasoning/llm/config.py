@@ -17,11 +17,16 @@ from urllib.parse import urlsplit
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from cognav.core.errors import CognavError
+from cognav.core.redact import redact, url_has_credentials
 
 __all__ = ["DUMMY_API_KEY", "Backend", "LLMConfig", "LLMConfigError"]
 
 Backend = Literal["openai", "llamacpp", "replay"]
 _ENV_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: What a variable holding a key is called: ``..._KEY`` or ``..._TOKEN`` (``OPENAI_API_KEY``).
+_KEY_ENV_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*_(KEY|TOKEN)$", re.IGNORECASE)
+#: Fields whose rejected value is never echoed in an error line (it may be a secret).
+_NOT_ECHOED = frozenset({"api_key_env", "base_url"})
 #: The key passed to servers that need none (vLLM, llama.cpp server, Ollama accept anything).
 DUMMY_API_KEY = "EMPTY"
 
@@ -41,7 +46,9 @@ class LLMConfig(BaseModel):
             (``llamacpp``; empty = the file's name), or the recorded model (``replay``).
         base_url: the server's API root, e.g. ``http://127.0.0.1:8000/v1``; None = the
             ``openai`` package default (``$OPENAI_BASE_URL`` or the hosted OpenAI API).
-        api_key_env: NAME of the environment variable holding the API key (never the key).
+            ``user:password@`` in it is refused (the key belongs in ``api_key_env``).
+        api_key_env: NAME of the environment variable holding the API key (never the key);
+            it must end in ``_KEY`` or ``_TOKEN`` (``HOME`` or ``PATH`` are refused).
             A missing variable is an error only for the hosted API (no ``base_url``); local
             servers get the dummy key ``"EMPTY"``.
         timeout_s: per-request timeout in seconds (> 0).
@@ -62,6 +69,12 @@ class LLMConfig(BaseModel):
             for base models) or ``model`` (the GGUF's own chat template, instruct models).
         n_ctx: llama.cpp context length in tokens (8192: a landmark prompt is ~2000 Gemma tokens).
         n_threads: llama.cpp CPU threads (None: llama.cpp's default).
+        breaker_failures: consecutive failed attempts (transport errors, timeouts, HTTP 5xx,
+            unusable bodies) after which the server is skipped for ``breaker_cooldown_s``:
+            calls fail at once and the caller falls back (0: never skip).
+        breaker_cooldown_s: seconds a failing server is skipped before one trial attempt (> 0).
+        max_answer_bytes: the most bytes read of one HTTP answer (decoded body); a larger
+            answer is a failed attempt, cut off after this many bytes.
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -82,6 +95,9 @@ class LLMConfig(BaseModel):
     chat_template: Literal["plain", "model"] = "plain"
     n_ctx: int = Field(default=8192, ge=64)
     n_threads: int | None = Field(default=None, ge=1)
+    breaker_failures: int = Field(default=3, ge=0, le=1000)
+    breaker_cooldown_s: float = Field(default=60.0, gt=0.0, le=86_400.0)
+    max_answer_bytes: int = Field(default=1_000_000, ge=1024, le=1_000_000_000)
 
     @field_validator("api_key_env")
     @classmethod
@@ -90,6 +106,11 @@ class LLMConfig(BaseModel):
             raise ValueError(
                 "must be the NAME of an environment variable (letters, digits, _), not the key"
             )
+        if not _KEY_ENV_NAME.match(value):
+            raise ValueError(
+                "must name the variable that holds the key: a name ending in _KEY or _TOKEN "
+                "(e.g. OPENAI_API_KEY)"
+            )
         return value
 
     @field_validator("base_url")
@@ -97,9 +118,17 @@ class LLMConfig(BaseModel):
     def _url(cls, value: str | None) -> str | None:
         if value is None:
             return None
-        parts = urlsplit(value)
+        if url_has_credentials(value):
+            raise ValueError(
+                "credentials in the URL are not allowed; put the key in the variable named "
+                "by api_key_env"
+            )
+        try:
+            parts = urlsplit(value)
+        except ValueError:
+            raise ValueError(f"not an http(s) URL: {redact(value)!r}") from None
         if parts.scheme not in ("http", "https") or not parts.netloc:
-            raise ValueError(f"not an http(s) URL: {value!r}")
+            raise ValueError(f"not an http(s) URL: {redact(value)!r}")
         return value.rstrip("/")
 
     @model_validator(mode="after")
@@ -157,8 +186,9 @@ def _one_line(exc: ValidationError, where: str) -> str:
         text = str(first.get("msg", "invalid value"))
         text = text.removeprefix("Value error, ")
         msg = f"{name}: {text}"
-        if "input" in first and first.get("type") != "missing" and loc:
-            msg += f" (got {first['input']!r})"
+        field = str(first.get("loc", ("",))[0]) if loc else ""
+        if "input" in first and first.get("type") != "missing" and field not in _NOT_ECHOED:
+            msg += f" (got {redact(first['input'])!r})"
     if len(errors) > 1:
         msg += f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})"
     return msg

@@ -17,30 +17,53 @@
   at once);
 * **a call log**: every request (failed attempts included) is an
   :class:`~cognav.reasoning.llm.base.LLMCall` with the server's token usage (or an estimate of
-  about four characters per token) and its latency.
+  about four characters per token) and its latency. An attempt that never reached a server
+  (connection refused, circuit open) is logged ``ok=False`` with its error and 0 tokens;
+* **a circuit breaker** (:class:`~cognav.reasoning.llm.breaker.CircuitBreaker`): after
+  ``breaker_failures`` consecutive failed attempts the server is skipped for
+  ``breaker_cooldown_s`` -- calls raise
+  :class:`~cognav.reasoning.llm.breaker.CircuitOpenError` at once, so a dead or hung server
+  costs one call's retries, not ``(retries + 1) x timeout`` at every decision;
+* **bounded answers**: at most ``max_answer_bytes`` of a body are read (an HTTP client that
+  stops reading there; the body must also arrive within ``timeout_s`` once its headers have);
+  a body that is larger, slower, not JSON, not UTF-8 or not a completion object is a failed
+  attempt (retried, then LLMError), never an exception of another type. An invalid answer is
+  quoted back in the corrective re-ask cut to :data:`REASK_QUOTE_CHARS` characters.
 
 The API key comes only from the environment variable named by ``LLMConfig.api_key_env``;
-it is never logged.
+it is never logged, and URLs are logged only redacted (:func:`cognav.core.redact.redact_url`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import logging
+import math
 import os
 import re
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+import httpx2
 import openai
 
-from cognav.reasoning.llm.base import CallLog, LLMCall, LLMError, estimate_tokens, render_messages
-from cognav.reasoning.llm.config import LLMConfig
+from cognav.core.redact import redact_text, redact_url, url_has_credentials
+from cognav.reasoning.llm.base import (
+    CallLog,
+    LLMCall,
+    LLMError,
+    clip_text,
+    estimate_tokens,
+    render_messages,
+)
+from cognav.reasoning.llm.breaker import CircuitBreaker
+from cognav.reasoning.llm.config import LLMConfig, LLMConfigError
 from cognav.reasoning.llm.jsonparse import AnswerError, parse_answer
 
-__all__ = ["JSON_MODES", "OpenAIClient"]
+__all__ = ["JSON_MODES", "REASK_QUOTE_CHARS", "OpenAIClient"]
 
 logger = logging.getLogger(__name__)
 
@@ -49,6 +72,112 @@ JSON_MODES: tuple[str, ...] = ("json_schema", "json_object", "text")
 _RETRYABLE = frozenset({408, 409, 425, 429})
 _REJECTED = frozenset({400, 404, 405, 415, 422, 501})
 _MAX_DELAY_S = 30.0
+#: The most characters of an invalid answer quoted back in a corrective re-ask.
+REASK_QUOTE_CHARS = 2000
+#: Transport failures that happen before the request reaches a server.
+_UNREACHED = (httpx2.ConnectError, httpx2.ConnectTimeout, httpx2.PoolTimeout, httpx2.ProxyError)
+#: Headers that describe the raw body, dropped once the body is read and decoded.
+_BODY_HEADERS = frozenset({"content-encoding", "content-length", "transfer-encoding"})
+
+
+class _AnswerLimitError(Exception):
+    """An HTTP body over ``max_answer_bytes``, or slower than the body deadline."""
+
+
+class _BadResponse(Exception):
+    """A body that parsed but is not the object the endpoint returns (e.g. no ``choices``)."""
+
+
+#: What a misbehaving server's body can raise inside the ``openai`` package (JSON that is not
+#: JSON or not UTF-8, absurd nesting, the wrong shapes) or in the capped reader.
+_BAD_BODY: tuple[type[BaseException], ...] = (
+    _AnswerLimitError,
+    _BadResponse,
+    ValueError,  # json.JSONDecodeError, UnicodeDecodeError, pydantic errors
+    RecursionError,
+    TypeError,
+    AttributeError,
+    KeyError,
+    IndexError,
+    OverflowError,
+    httpx2.HTTPError,
+    openai.APIResponseValidationError,
+)
+
+
+def _read_capped(
+    response: httpx2.Response,
+    max_bytes: int,
+    timeout_s: float,
+    clock: Callable[[], float] = time.monotonic,
+) -> bytes:
+    """The decoded body of a streamed ``response``, reading at most ``max_bytes`` of it.
+
+    Raises:
+        _AnswerLimitError: the declared or decoded length exceeds ``max_bytes`` (reading
+            stops there), or the body took longer than ``timeout_s`` seconds to arrive.
+    """
+    declared = response.headers.get("content-length", "").strip()
+    if declared.isdigit() and int(declared) > max_bytes:
+        raise _AnswerLimitError(
+            f"the answer is {int(declared)} bytes, over the limit of {max_bytes} bytes "
+            "(llm.max_answer_bytes)"
+        )
+    deadline = clock() + timeout_s
+    chunks: list[bytes] = []
+    total = 0
+    for chunk in response.iter_bytes():
+        total += len(chunk)
+        if total > max_bytes:
+            raise _AnswerLimitError(
+                f"the answer exceeds the limit of {max_bytes} bytes (llm.max_answer_bytes); cut off"
+            )
+        if clock() > deadline:
+            raise _AnswerLimitError(f"the answer body took over {timeout_s:g} s to arrive; cut off")
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+class _CappedHttpClient(openai.DefaultHttpxClient):
+    """The ``openai`` package's HTTP client, reading at most ``max_bytes`` of each answer.
+
+    Every non-streamed answer is read by :func:`_read_capped` (decoded chunk by chunk, so an
+    oversized body is dropped after ``max_bytes``, not held whole in memory) and handed to
+    the ``openai`` package as a read response.
+    """
+
+    def __init__(self, *, max_bytes: int, body_timeout_s: float, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.max_bytes = int(max_bytes)
+        self.body_timeout_s = float(body_timeout_s)
+
+    def send(self, request: httpx2.Request, *, stream: bool = False, **kwargs: Any) -> Any:
+        response = super().send(request, stream=True, **kwargs)
+        if stream:
+            return response
+        try:
+            body = _read_capped(response, self.max_bytes, self.body_timeout_s)
+        finally:
+            response.close()
+        headers = [
+            (k, v) for k, v in response.headers.multi_items() if k.lower() not in _BODY_HEADERS
+        ]
+        capped = httpx2.Response(
+            response.status_code,
+            headers=headers,
+            content=body,
+            request=request,
+            extensions=response.extensions,
+        )
+        capped.elapsed = response.elapsed
+        return capped
+
+
+def _check_choices(resp: Any) -> None:
+    """Raise :class:`_BadResponse` unless ``resp`` is a completion object with a ``choices``
+    list (a text body, a JSON list, an object without ``choices``)."""
+    if isinstance(resp, str | bytes) or not isinstance(getattr(resp, "choices", None), list):
+        raise _BadResponse("the answer is not a completion object (no 'choices' list)")
 
 
 class _Rejected(LLMError):
@@ -77,12 +206,19 @@ def _content(resp: Any) -> str:
 def _usage(resp: Any, prompt: str, answer: str) -> tuple[int, int]:
     """(prompt_tokens, completion_tokens) from the response's usage, else estimated."""
     usage = getattr(resp, "usage", None)
-    p = getattr(usage, "prompt_tokens", None)
-    c = getattr(usage, "completion_tokens", None)
+    p = _count(getattr(usage, "prompt_tokens", None))
+    c = _count(getattr(usage, "completion_tokens", None))
     return (
-        int(p) if isinstance(p, int) else estimate_tokens(prompt),
-        int(c) if isinstance(c, int) else estimate_tokens(answer),
+        p if p is not None else estimate_tokens(prompt),
+        c if c is not None else estimate_tokens(answer),
     )
+
+
+def _count(value: Any) -> int | None:
+    """A usage field as a token count (a non-negative int, not a bool); None otherwise."""
+    if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
+        return int(value)
+    return None
 
 
 def _with_schema_hint(
@@ -120,8 +256,18 @@ def _continuation_logprob(lp: Any, start: int, end: int) -> float | None:
     ``lp`` is a completions ``logprobs`` object (``tokens``, ``token_logprobs``,
     ``text_offset``). A token counts when it starts inside the range; if none does (one token
     straddles the boundary), the token that overlaps the range's start counts. None when the
-    echo is missing (the first token does not start at offset 0) or has no log-probs.
+    echo is missing (the first token does not start at offset 0), has no log-probs, is
+    malformed (wrong types) or sums to a non-finite value.
     """
+    try:
+        value = _logprob_sum(lp, start, end)
+    except (TypeError, ValueError, OverflowError, AttributeError):
+        return None  # a malformed logprobs object: no usable log-probs
+    return value if value is not None and math.isfinite(value) else None
+
+
+def _logprob_sum(lp: Any, start: int, end: int) -> float | None:
+    """:func:`_continuation_logprob` without the guard against malformed objects."""
     tokens = list(getattr(lp, "tokens", None) or [])
     logprobs = list(getattr(lp, "token_logprobs", None) or [])
     offsets = getattr(lp, "text_offset", None)
@@ -153,8 +299,15 @@ class OpenAIClient:
 
     Args:
         config: the settings (``base_url``, ``model``, ``api_key_env``, ``timeout_s``,
-            ``max_retries``, ``backoff_s``, ``temperature``, ``seed``, ``log_path``).
+            ``max_retries``, ``backoff_s``, ``temperature``, ``seed``, ``log_path``,
+            ``breaker_failures``, ``breaker_cooldown_s``, ``max_answer_bytes``).
         log: the call log to append to (default: a new one with ``config.log_path`` as sink).
+        clock: monotonic seconds for the circuit breaker (tests inject a fake one).
+        what: what the server is, in the breaker's log line (``"VLM server"``).
+
+    Raises:
+        LLMConfigError: no API key for the hosted API, or ``$OPENAI_BASE_URL`` carries
+            credentials.
 
     Messages may carry OpenAI image parts (``{"type": "image_url", ...}``) in their content,
     as :class:`~cognav.reasoning.vlm.VLMClient` sends.
@@ -162,18 +315,46 @@ class OpenAIClient:
 
     backend = "openai"
 
-    def __init__(self, config: LLMConfig, *, log: CallLog | None = None) -> None:
+    def __init__(
+        self,
+        config: LLMConfig,
+        *,
+        log: CallLog | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        what: str = "LLM server",
+    ) -> None:
         self.config = config
         self.model = config.model
         self._log = log if log is not None else CallLog(config.log_path)
+        http_client = _CappedHttpClient(
+            max_bytes=config.max_answer_bytes,
+            body_timeout_s=config.timeout_s,
+            timeout=config.timeout_s,
+        )
         self._client: Any = openai.OpenAI(
             api_key=config.api_key(),
             base_url=config.base_url,
             timeout=config.timeout_s,
             max_retries=0,
+            http_client=http_client,
         )
-        #: The API root the requests go to (named in every error).
-        self.endpoint = str(self._client.base_url).rstrip("/")
+        raw_endpoint = str(self._client.base_url).rstrip("/")
+        if url_has_credentials(raw_endpoint):
+            self._client.close()
+            raise LLMConfigError(
+                "OPENAI_BASE_URL: credentials in the URL are not allowed; put the key in the "
+                "variable named by api_key_env"
+            )
+        #: The API root the requests go to, redacted (named in every error and log line).
+        self.endpoint = redact_url(raw_endpoint)
+        #: Skips the server after ``breaker_failures`` consecutive failed attempts.
+        self.breaker = CircuitBreaker(
+            self.endpoint,
+            failure_threshold=config.breaker_failures,
+            cooldown_s=config.breaker_cooldown_s,
+            clock=clock,
+            what=what,
+        )
         self._json_mode = 0
         self._scoring_ok: bool | None = None
         self._score_max_tokens = 0
@@ -222,7 +403,9 @@ class OpenAIClient:
         msgs = [dict(m) for m in messages]
         params = self._params(temperature, max_tokens)
         prompt = render_messages(msgs)
-        resp, latency = self._send("chat", params, prompt, lambda: self._create(msgs, params))
+        resp, latency = self._send(
+            "chat", params, prompt, lambda: self._create(msgs, params), check=_check_choices
+        )
         answer = _content(resp)
         self._log_ok("chat", params, prompt, answer, resp, latency)
         return answer
@@ -258,7 +441,11 @@ class OpenAIClient:
             fmt = self._response_format(mode, schema)
             try:
                 resp, latency = self._send(
-                    "json", params, prompt, functools.partial(self._create, sent, params, fmt)
+                    "json",
+                    params,
+                    prompt,
+                    functools.partial(self._create, sent, params, fmt),
+                    check=_check_choices,
                 )
             except _Rejected as exc:
                 if mode == "text" or exc.status not in _REJECTED:
@@ -281,7 +468,7 @@ class OpenAIClient:
                 self._log_fail("json", params, prompt, answer, resp, latency, problem)
                 convo = [
                     *convo,
-                    {"role": "assistant", "content": answer},
+                    {"role": "assistant", "content": clip_text(answer, REASK_QUOTE_CHARS)},
                     {"role": "user", "content": _corrective(problem, schema)},
                 ]
                 attempt += 1
@@ -406,7 +593,7 @@ class OpenAIClient:
             )
 
         try:
-            resp, latency = self._send("score", params, prompt, send)
+            resp, latency = self._send("score", params, prompt, send, check=_check_choices)
         except _Rejected as exc:
             if (
                 self._score_max_tokens == 0
@@ -420,7 +607,8 @@ class OpenAIClient:
                 raise self._no_scoring(f"HTTP {exc.status}: {exc.detail[:160]}") from None
             raise
         choices = list(getattr(resp, "choices", None) or [])
-        choices.sort(key=lambda c: int(getattr(c, "index", 0) or 0))
+        with contextlib.suppress(TypeError, ValueError, OverflowError):  # malformed indices:
+            choices.sort(key=lambda c: int(getattr(c, "index", 0) or 0))  # the server's order
         if len(choices) != len(texts):
             self._log_fail("score", params, prompt, "", resp, latency, "wrong number of choices")
             return None
@@ -449,24 +637,45 @@ class OpenAIClient:
         request: Callable[[], Any],
         *,
         log: bool = True,
+        check: Callable[[Any], None] | None = None,
     ) -> tuple[Any, float]:
         """``request()`` with the bounded retries; returns (response, latency_s).
 
-        Failed attempts are logged. Raises :class:`_Rejected` (an LLMError) for a
-        non-retryable HTTP status, LLMError when the retries are spent.
+        ``check(response)`` raises :class:`_BadResponse` for a body of the wrong shape (a
+        failed attempt, like a transport failure). Every failed attempt is logged and counted
+        by the circuit breaker; once it is open no further attempt is made.
+
+        Raises:
+            _Rejected: a non-retryable HTTP status (an LLMError).
+            CircuitOpenError: the circuit was open before the first attempt (an LLMError).
+            LLMError: authentication failed, or the retries are spent (or the circuit opened).
         """
         attempts = self.config.max_retries + 1
+        why = ""
+        made = 0
         for attempt in range(attempts):
+            if not self.breaker.allow():
+                refusal = self.breaker.refusal()
+                if made:
+                    break  # opened by another thread's failures: stop with the last reason
+                if log:
+                    self._log_error(kind, params, prompt, 0.0, str(refusal), reached=False)
+                raise refusal
+            made += 1
             t0 = time.perf_counter()
+            reached = True
             try:
                 resp = request()
+                if check is not None:
+                    check(resp)
             except openai.APIStatusError as exc:
                 latency = time.perf_counter() - t0
                 status = int(exc.status_code)
-                detail = _detail(exc)
+                detail = redact_text(_detail(exc))
                 if log:
                     self._log_error(kind, params, prompt, latency, f"HTTP {status}: {detail}")
                 if status in (401, 403):
+                    self.breaker.record_success()  # the server answers; the key is wrong
                     present = "set" if os.environ.get(self.config.api_key_env) else "not set"
                     raise LLMError(
                         f"{self.endpoint}: authentication failed (HTTP {status}); the API key "
@@ -474,30 +683,42 @@ class OpenAIClient:
                         f"({present})"
                     ) from None
                 if status not in _RETRYABLE and status < 500:
+                    self.breaker.record_success()
                     raise _Rejected(
                         f"{self.endpoint}: HTTP {status} from model {self.model!r}: {detail}",
                         status,
                         detail,
                     ) from None
                 why = f"HTTP {status}: {detail}"
-            except openai.APITimeoutError:
+            except openai.APITimeoutError as exc:
                 latency = time.perf_counter() - t0
+                reached = not isinstance(exc.__cause__, _UNREACHED)
                 why = f"timed out after {self.config.timeout_s:g} s"
                 if log:
-                    self._log_error(kind, params, prompt, latency, why)
+                    self._log_error(kind, params, prompt, latency, why, reached=reached)
             except openai.APIConnectionError as exc:
                 latency = time.perf_counter() - t0
-                why = f"connection failed ({exc.__cause__ or exc})"
+                reached = not isinstance(exc.__cause__, _UNREACHED)
+                why = redact_text(f"connection failed ({exc.__cause__ or exc})")
+                if log:
+                    self._log_error(kind, params, prompt, latency, why, reached=reached)
+            except _BAD_BODY as exc:
+                latency = time.perf_counter() - t0
+                why = redact_text(f"unusable answer ({type(exc).__name__}: {exc})"[:500])
                 if log:
                     self._log_error(kind, params, prompt, latency, why)
             except openai.OpenAIError as exc:
                 latency = time.perf_counter() - t0
-                why = f"{type(exc).__name__}: {exc}"
+                why = redact_text(f"{type(exc).__name__}: {exc}")
                 if log:
                     self._log_error(kind, params, prompt, latency, why)
                 raise LLMError(f"{self.endpoint}: {kind} request failed: {why}") from None
             else:
+                self.breaker.record_success()
                 return resp, time.perf_counter() - t0
+            self.breaker.record_failure(why)
+            if self.breaker.state == "open":
+                break  # fail fast: the caller falls back at once
             if attempt + 1 < attempts:
                 delay = min(_MAX_DELAY_S, self.config.backoff_s * 2.0**attempt)
                 logger.warning(
@@ -510,9 +731,10 @@ class OpenAIClient:
                     delay,
                 )
                 time.sleep(delay)
+        opened = "; circuit open, skipping the server" if self.breaker.state == "open" else ""
         raise LLMError(
             f"{self.endpoint}: {kind} request to model {self.model!r} failed after "
-            f"{attempts} attempt{'s' if attempts > 1 else ''}: {why[:200]}"
+            f"{made} attempt{'s' if made > 1 else ''}: {why[:200]}{opened}"
         )
 
     def _log_ok(
@@ -559,8 +781,16 @@ class OpenAIClient:
         )
 
     def _log_error(
-        self, kind: str, params: Mapping[str, Any], prompt: str, latency: float, error: str
+        self,
+        kind: str,
+        params: Mapping[str, Any],
+        prompt: str,
+        latency: float,
+        error: str,
+        *,
+        reached: bool = True,
     ) -> None:
+        """A failed attempt; ``reached`` False (connection refused, circuit open): 0 tokens."""
         self._log.append(
             LLMCall(
                 self.backend,
@@ -569,7 +799,7 @@ class OpenAIClient:
                 dict(params),
                 prompt,
                 "",
-                estimate_tokens(prompt),
+                estimate_tokens(prompt) if reached else 0,
                 0,
                 latency,
                 False,
