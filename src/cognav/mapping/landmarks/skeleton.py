@@ -1,0 +1,233 @@
+"""Steps 1-2 of the build: the traversable crop to a Generalized Voronoi Diagram (cleaning
+and Zhang-Suen skeletonization), then to the Reduced Voronoi Diagram in a
+:class:`~cognav.mapping.landmarks.workgraph.WorkGraph` (node pixel clusters, traced branches,
+loops kept as loops, degree-2 nodes dissolved). Rasters are (h, w) crops; lengths in metres.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import cast
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+from skimage.morphology import skeletonize
+
+from cognav.core.types import BoolArray
+from cognav.mapping.landmarks.config import LandmarkConfig
+from cognav.mapping.landmarks.kernels import trace_edges
+from cognav.mapping.landmarks.workgraph import WorkGraph, step_lengths
+
+__all__ = [
+    "add_skeleton_edge",
+    "bridges",
+    "build_skeleton_graph",
+    "clean",
+    "skeleton_of",
+]
+
+#: :func:`skimage.morphology.skeletonize` (Zhang-Suen thinning), typed: (H, W) bool -> bool.
+_skeletonize = cast(Callable[[BoolArray], BoolArray], skeletonize)
+
+
+# --------------------------------------------------------------------------- 1: the GVD
+
+
+def clean(trav: BoolArray, cfg: LandmarkConfig, res: float) -> BoolArray:
+    """Opening (that keeps thin passages which join two opened parts), small-hole filling and
+    small-island removal of an (h, w) traversable crop at ``res`` m per cell; (h, w) bool."""
+    t = trav
+    if cfg.open_radius_cells > 0:
+        t = ndimage.binary_opening(
+            t, structure=ndimage.generate_binary_structure(2, 1), iterations=cfg.open_radius_cells
+        )
+        t = t | bridges(trav, t)
+    k4 = ndimage.generate_binary_structure(2, 1)
+    max_hole = cfg.hole_area_m2 / (res * res)
+    if max_hole >= 1:
+        holes, nh = ndimage.label(~t, structure=k4)
+        if nh:
+            size = np.bincount(holes.ravel())
+            border = np.unique(np.concatenate([holes[0], holes[-1], holes[:, 0], holes[:, -1]]))
+            small = size <= max_hole
+            small[0] = False
+            small[border] = False
+            t = t | small[holes]
+    min_comp = cfg.min_component_m2 / (res * res)
+    if min_comp >= 1:
+        comp, nc = ndimage.label(t, structure=np.ones((3, 3), np.int32))
+        if nc:
+            size = np.bincount(comp.ravel())
+            keep = size > min_comp
+            keep[0] = False
+            t = keep[comp]
+    return np.asarray(t, dtype=np.bool_)
+
+
+def bridges(orig: BoolArray, opened: BoolArray) -> BoolArray:
+    """Cells the opening removed that belong to a removed piece touching two or more parts of
+    the opened set (a doorway narrower than the opening), so that adding them back keeps the
+    traversable area's connectivity; removed bumps touching one part stay removed. Both
+    inputs and the result are (h, w) bool."""
+    k8 = np.ones((3, 3), np.int32)
+    none = np.zeros_like(orig)
+    removed = orig & ~opened
+    if not removed.any():
+        return none
+    parts, n_parts = ndimage.label(opened, structure=k8)
+    if n_parts < 2:
+        return none
+    comps, _ = ndimage.label(orig, structure=k8)
+    # Parts per original component: nothing was cut if every component holds at most one.
+    pairs = np.unique(comps[opened] * (n_parts + 1) + parts[opened])
+    if len(np.unique(pairs // (n_parts + 1))) == len(pairs):
+        return none
+    pieces, n_pieces = ndimage.label(removed, structure=k8)
+    big = n_parts + 1
+    hi = ndimage.maximum_filter(parts, size=3, mode="constant", cval=0)
+    lo = ndimage.minimum_filter(np.where(parts > 0, parts, big), size=3, mode="constant", cval=big)
+    pid = pieces[removed]
+    order = np.argsort(pid, kind="stable")
+    pid = pid[order]
+    starts = np.flatnonzero(np.r_[True, pid[1:] != pid[:-1]])
+    piece_hi = np.maximum.reduceat(hi[removed][order], starts)
+    piece_lo = np.minimum.reduceat(lo[removed][order], starts)
+    bridge = np.zeros(n_pieces + 1, np.bool_)
+    bridge[pid[starts]] = (piece_lo < big) & (piece_lo < piece_hi)
+    return np.asarray(bridge[pieces], dtype=np.bool_)
+
+
+def skeleton_of(trav: BoolArray, cfg: LandmarkConfig, res: float) -> BoolArray:
+    """(h, w) bool skeleton (Generalized Voronoi Diagram) of the cleaned (h, w) traversable
+    crop at ``res`` m per cell; all False when nothing is left after cleaning."""
+    cleaned = clean(trav, cfg, res)
+    skel = _skeletonize(cleaned) if cleaned.any() else np.zeros_like(cleaned)
+    return np.asarray(skel, dtype=np.bool_)
+
+
+# --------------------------------------------------------------------------- 2: the RVD
+
+
+def _node_pixels(skel: BoolArray) -> BoolArray:
+    """(h, w) bool node pixels of an (h, w) skeleton: pixels with a number of skeleton
+    neighbours other than two, plus one pixel of each skeleton component that has none (a
+    pure loop)."""
+    k8 = np.ones((3, 3), np.int32)
+    s = skel.astype(np.int32)
+    deg = ndimage.convolve(s, k8, mode="constant") - s
+    node_mask = skel & (deg != 2)
+    comp, n_comp = ndimage.label(skel, structure=k8)
+    if n_comp:
+        has = np.zeros(n_comp + 1, np.bool_)
+        has[comp[node_mask]] = True
+        missing = np.flatnonzero(~has[1:]) + 1
+        if len(missing):
+            flat = comp.ravel()
+            order = np.argsort(flat, kind="stable")
+            firsts = np.searchsorted(flat[order], missing)
+            idx = order[firsts]
+            node_mask.ravel()[idx] = True
+    return np.asarray(node_mask, dtype=np.bool_)
+
+
+def _cluster_representatives(
+    lab: npt.NDArray[np.int32], n_lab: int, nr: npt.NDArray[np.intp], nc: npt.NDArray[np.intp]
+) -> npt.NDArray[np.intp]:
+    """Per node-pixel cluster ``1..n_lab`` of the (h, w) label image ``lab``, the index into
+    the (P,) node pixels ``nr/nc`` of its pixel nearest to the cluster's mean; (n_lab,)."""
+    ids = lab[nr, nc]
+    cnt = np.bincount(ids, minlength=n_lab + 1).astype(np.float64)
+    mr = np.bincount(ids, weights=nr, minlength=n_lab + 1) / np.maximum(cnt, 1)
+    mc = np.bincount(ids, weights=nc, minlength=n_lab + 1) / np.maximum(cnt, 1)
+    dd = (nr - mr[ids]) ** 2 + (nc - mc[ids]) ** 2
+    order = np.lexsort((dd, ids))
+    return np.asarray(order[np.searchsorted(ids[order], np.arange(1, n_lab + 1))], np.intp)
+
+
+def build_skeleton_graph(wg: WorkGraph, skel: BoolArray) -> None:
+    """Turn an (h, w) bool skeleton into ``wg``'s reduced graph: one ``junction`` per
+    8-connected node-pixel cluster (at its most central pixel), one edge per traced branch
+    (length in m from representative to representative), then degree-2 nodes dissolved and
+    kinds set (``leaf`` / ``junction``)."""
+    wg.reset_index()
+    k8 = np.ones((3, 3), np.int32)
+    node_mask = _node_pixels(skel)
+    lab, n_lab = ndimage.label(node_mask, structure=k8)
+    lab = lab.astype(np.int32)
+    nr, nc = np.nonzero(node_mask)
+    if n_lab == 0:
+        return
+    first = _cluster_representatives(lab, n_lab, nr, nc)
+    node_of = np.zeros(n_lab + 1, np.int64)
+    for lbl in range(1, n_lab + 1):
+        j = first[lbl - 1]
+        node_of[lbl] = wg.new_node((int(nr[j]), int(nc[j])), "junction")
+    ea, eb, elen, ps, pe, pr, pc, ends = trace_edges(
+        skel.astype(np.uint8), lab, nr.astype(np.int64), nc.astype(np.int64)
+    )
+    paths = np.stack([pr, pc], axis=1).astype(np.int64)
+    # Lengths run from cluster representative to cluster representative.
+    rep_r, rep_c = nr[first], nc[first]
+    ia, ib = ea.astype(np.int64) - 1, eb.astype(np.int64) - 1
+    extra = np.hypot(ends[:, 0] - rep_r[ia], ends[:, 1] - rep_c[ia]) + np.hypot(
+        ends[:, 2] - rep_r[ib], ends[:, 3] - rep_c[ib]
+    )
+    for i in range(len(ea)):
+        add_skeleton_edge(
+            wg,
+            int(node_of[ea[i]]),
+            int(node_of[eb[i]]),
+            float(elen[i] + extra[i]) * wg.res,
+            paths[ps[i] : pe[i]],
+        )
+    wg.dissolve_all()
+    wg.classify()
+
+
+def _add_loop(wg: WorkGraph, a: int, length: float, path: npt.NDArray[np.int64]) -> None:
+    """A branch from node ``a`` back to itself, ``length`` m with (K, 2) interior ``path``
+    cells: two waypoint junctions at a third and two thirds of the path make it a triangle
+    (dropped when K < 3)."""
+    if len(path) < 3:
+        return
+    i1, i2 = len(path) // 3, (2 * len(path)) // 3
+    seq = np.concatenate([[wg.cell(a)], path, [wg.cell(a)]], axis=0)
+    cum = step_lengths(seq)
+    scale = length / cum[-1] if cum[-1] > 0 else 0.0
+    n1 = wg.new_node((int(path[i1, 0]), int(path[i1, 1])), "junction")
+    n2 = wg.new_node((int(path[i2, 0]), int(path[i2, 1])), "junction")
+    wg.set_edge(a, n1, cum[i1 + 1] * scale, path[:i1])
+    wg.set_edge(n1, n2, (cum[i2 + 1] - cum[i1 + 1]) * scale, path[i1 + 1 : i2])
+    wg.set_edge(n2, a, (cum[-1] - cum[i2 + 1]) * scale, path[i2 + 1 :])
+
+
+def add_skeleton_edge(
+    wg: WorkGraph, a: int, b: int, length: float, path: npt.NDArray[np.int64]
+) -> None:
+    """Add a traced branch from node ``a`` to ``b`` (``length`` m, (K, 2) interior ``path``
+    cells ordered from ``a``), keeping loops and parallel branches as waypoint nodes: of two
+    branches between the same nodes the shorter is the edge and the longer gets a junction
+    at its middle cell."""
+    if a == b:
+        _add_loop(wg, a, length, path)
+        return
+    if not wg.g.has_edge(a, b):
+        wg.set_edge(a, b, length, path)
+        return
+    old = wg.g.edges[a, b]
+    old_len = float(old["length"])
+    if length < old_len:
+        old_path = wg.path_from(a, b)
+        wg.g.remove_edge(a, b)
+        wg.set_edge(a, b, length, path)
+        length, path = old_len, old_path
+    if len(path) == 0:
+        return
+    k = len(path) // 2
+    seq = np.concatenate([[wg.cell(a)], path, [wg.cell(b)]], axis=0)
+    cum = step_lengths(seq)
+    scale = length / cum[-1] if cum[-1] > 0 else 0.0
+    m = wg.new_node((int(path[k, 0]), int(path[k, 1])), "junction")
+    wg.set_edge(a, m, cum[k + 1] * scale, path[:k])
+    wg.set_edge(m, b, (cum[-1] - cum[k + 1]) * scale, path[k + 1 :])

@@ -1,0 +1,156 @@
+"""Step 5 of the build: two views per instance. An instance seen from fewer than
+``min_views`` landmarks gets ``instance_view`` nodes at skeleton points (splitting their
+branch) or, failing those, at traversable cells (attached like the agent), ``view_min_m`` to
+``view_max_m`` from its footprint, with line of sight, and seeing it from a different angle
+than its other landmarks. Cells are crop cells; distances in metres unless named cells.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial import cKDTree
+
+from cognav.mapping.landmarks.graph import IntPairs
+from cognav.mapping.landmarks.kernels import sees_many
+from cognav.mapping.landmarks.workgraph import EMPTY_PATH, WorkGraph
+
+__all__ = ["FREE_VIEW_STRIDE", "ensure_views"]
+
+#: Stride (cells) of the traversable cells tried as instance viewpoints off the skeleton.
+FREE_VIEW_STRIDE = 3
+
+
+def ensure_views(wg: WorkGraph, instance_cells: Mapping[int, IntPairs]) -> None:
+    """Give every instance ``min_views`` landmarks where possible: ``instance_view`` nodes
+    on the skeleton first, then on traversable cells (see :mod:`cognav.mapping.landmarks`,
+    step 5). ``instance_cells``: instance id -> (K, 2) int64 crop cells of its footprint."""
+    cfg = wg.cfg
+    if cfg.min_views == 0:
+        return
+    by_target: dict[int, list[int]] = {}
+    for n in wg.g.nodes:
+        t = wg.g.nodes[n]["target"]
+        if t is not None:
+            by_target.setdefault(int(t), []).append(n)
+    for iid in sorted(instance_cells):
+        fp = instance_cells[iid]
+        views = by_target.get(iid, [])
+        if len(fp) == 0 or len(views) >= cfg.min_views:
+            continue
+        for on_skeleton in (True, False):
+            cells, dist = _view_candidates(wg, iid, fp, on_skeleton)
+            alive = np.ones(len(cells), np.bool_)
+            while len(views) < cfg.min_views and alive.any():
+                j = _pick_view(wg, cells, dist, alive, fp.mean(axis=0), views)
+                if j is None:
+                    break
+                alive[j] = False
+                node = _place_view(wg, iid, cells[j], float(dist[j]), on_skeleton)
+                if node is not None:
+                    views.append(node)
+            if len(views) >= cfg.min_views:
+                break
+
+
+def _view_candidates(
+    wg: WorkGraph, iid: int, fp: IntPairs, on_skeleton: bool
+) -> tuple[IntPairs, npt.NDArray[np.float64]]:
+    """Traversable skeleton points (or traversable cells) from ``view_min_m`` to
+    ``view_max_m`` of the footprint that see it; their distances in cells."""
+    cfg = wg.cfg
+    h, w = wg.trav.shape
+    vmax = cfg.view_max_m / wg.res
+    vmin = cfg.view_min_m / wg.res
+    lo = np.maximum(fp.min(axis=0) - int(vmax) - 1, 0)
+    hi = np.minimum(fp.max(axis=0) + int(vmax) + 2, (h, w))
+    empty = (EMPTY_PATH, np.zeros(0, np.float64))
+    if on_skeleton:
+        pts = wg.edge_points()[0]
+        if wg.view_pool is None or wg.view_pool[0] is not pts:
+            wg.view_pool = (pts, wg.trav[pts[:, 0], pts[:, 1]])
+        pr, pc = pts[:, 0], pts[:, 1]
+        keep = wg.view_pool[1] & (pr >= lo[0]) & (pr < hi[0]) & (pc >= lo[1]) & (pc < hi[1])
+        pts = pts[keep]
+    else:
+        # Every third cell (15 cm at 5 cm cells) is plenty for a viewpoint.
+        k = FREE_VIEW_STRIDE
+        rr, cc = np.nonzero(wg.trav[lo[0] : hi[0] : k, lo[1] : hi[1] : k])
+        pts = np.stack([rr * k + lo[0], cc * k + lo[1]], axis=1).astype(np.int64)
+    if len(pts) == 0:
+        return empty
+    dist, near = cKDTree(fp).query(pts, distance_upper_bound=vmax)
+    ok = np.isfinite(dist) & (dist >= vmin)
+    pts, dist, near = pts[ok], dist[ok], near[ok]
+    if len(pts) == 0:
+        return empty
+    tgt = fp[near]
+    sees = sees_many(
+        wg.lab,
+        wg.trav_u8,
+        wg.obst,
+        pts[:, 0],
+        pts[:, 1],
+        tgt[:, 0],
+        tgt[:, 1],
+        iid,
+        cfg.los_gap_m / wg.res,
+    )
+    return pts[sees], dist[sees].astype(np.float64)
+
+
+def _pick_view(
+    wg: WorkGraph,
+    cells: IntPairs,
+    dist: npt.NDArray[np.float64],
+    alive: npt.NDArray[np.bool_],
+    centre: npt.NDArray[np.float64],
+    views: list[int],
+) -> int | None:
+    """The nearest candidate at least ``view_sep_deg`` (around the footprint centroid)
+    from every existing view; else the one of most different angle that is at least
+    ``view_min_sep_m`` from them; None if there is none."""
+    cfg = wg.cfg
+    idx = np.flatnonzero(alive)
+    pts = cells[idx].astype(np.float64)
+    ang = np.arctan2(pts[:, 0] - centre[0], pts[:, 1] - centre[1])
+    sep = np.full(len(idx), math.pi)
+    far = np.full(len(idx), np.inf)
+    for v in views:
+        rv, cv = wg.cell(v)
+        av = math.atan2(rv - centre[0], cv - centre[1])
+        sep = np.minimum(sep, np.abs((ang - av + math.pi) % (2.0 * math.pi) - math.pi))
+        far = np.minimum(far, np.hypot(pts[:, 0] - rv, pts[:, 1] - cv))
+    d = dist[idx]
+    good = np.flatnonzero(sep >= math.radians(cfg.view_sep_deg) - 1e-9)
+    if len(good):
+        return int(idx[good[np.argmin(d[good])]])
+    spaced = np.flatnonzero(far * wg.res >= cfg.view_min_sep_m)
+    if len(spaced) == 0:
+        return None
+    return int(idx[spaced[np.lexsort((d[spaced], -sep[spaced]))[0]]])
+
+
+def _place_view(
+    wg: WorkGraph, iid: int, cell: npt.NDArray[np.int64], dist: float, on_skeleton: bool
+) -> int | None:
+    """Add an ``instance_view`` node at a skeleton point (splitting its edge) or at a
+    traversable cell (attached like the agent)."""
+    attrs = {"target": iid, "target_dist": dist * wg.res, "cast": True}
+    r, c = int(cell[0]), int(cell[1])
+    if on_skeleton:
+        pts, elist, own = wg.edge_points()
+        hit = np.flatnonzero((pts[:, 0] == r) & (pts[:, 1] == c))
+        if len(hit) == 0:
+            return None  # the point became a node for another instance
+        e, i = own[hit[0]]
+        u, v = elist[int(e)]
+        return wg.split_edge(u, v, int(i), "instance_view", **attrs)
+    n, ok = wg.attach((r, c), "instance_view", **attrs)
+    if not ok:
+        wg.g.remove_node(n)
+        return None
+    return n

@@ -1,0 +1,336 @@
+"""The builder's working graph, in crop cells: :class:`WorkGraph` holds the crop's rasters,
+the networkx graph under construction and its editing primitives (new nodes, edge splits,
+dissolving degree-2 nodes, attaching a point to the graph); :class:`EdgeIndex` keeps the
+interior path cells of all edges searchable across edge splits.
+
+Builder node attributes: ``kind``, ``cell`` (crop row, col), ``target``, ``frontier_id``,
+``target_dist`` (m), ``cast`` (the target fan was cast); edge attributes: ``length`` (m),
+``path`` ((K, 2) int64 interior cells) and ``u0`` (the end ``path`` is ordered from).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, cast
+
+import networkx as nx
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+from skimage.graph import MCP_Geometric
+
+from cognav.core.frames import GridFrame
+from cognav.core.types import BoolArray
+from cognav.mapping.landmarks.config import LandmarkConfig
+from cognav.mapping.landmarks.graph import IntPairs, LandmarkKind
+from cognav.mapping.landmarks.kernels import first_free_line
+
+__all__ = ["EMPTY_PATH", "EdgeIndex", "WorkGraph", "step_lengths"]
+
+
+def step_lengths(seq: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
+    """Cumulative Euclidean length (cells) along a (K, 2) cell sequence, starting at 0."""
+    if len(seq) < 2:
+        return np.zeros(len(seq), np.float64)
+    d = np.hypot(*np.diff(seq.astype(np.float64), axis=0).T)
+    return np.concatenate([[0.0], np.cumsum(d)])
+
+
+#: An empty (0, 2) int64 cell path.
+EMPTY_PATH = np.zeros((0, 2), np.int64)
+
+
+class EdgeIndex:
+    """Interior path cells of the graph's edges, kept in step with edge splits."""
+
+    def __init__(self) -> None:
+        self.elist: list[tuple[int, int]] = []
+        self.key: dict[frozenset[int], int] = {}
+        self._flat: tuple[IntPairs, npt.NDArray[np.int64], npt.NDArray[np.int64]] | None = None
+        self.valid: npt.NDArray[np.bool_] = np.zeros(0, np.bool_)
+        self._points: tuple[IntPairs, npt.NDArray[np.int64]] | None = None
+
+    @classmethod
+    def from_graph(cls, g: Any) -> EdgeIndex:
+        """The index of all edges of a builder graph (edge attributes ``path``, ``u0``)."""
+        ix = cls()
+        cells, eids, kids = [], [], []
+        for u, v, d in g.edges(data=True):
+            u0 = d["u0"]
+            e = len(ix.elist)
+            ix.elist.append((u0, v if u0 == u else u))
+            ix.key[frozenset((u, v))] = e
+            p = d["path"]
+            cells.append(p)
+            eids.append(np.full(len(p), e, np.int64))
+            kids.append(np.arange(len(p), dtype=np.int64))
+        if cells:
+            ix._flat = (np.concatenate(cells), np.concatenate(eids), np.concatenate(kids))
+            ix.valid = np.ones(len(ix._flat[1]), np.bool_)
+        return ix
+
+    def add(self, u: int, v: int, path: IntPairs) -> None:
+        """Register edge (u, v) whose interior ``path`` is ordered from u."""
+        self._flatten()
+        self._points = None
+        e = len(self.elist)
+        self.elist.append((u, v))
+        self.key[frozenset((u, v))] = e
+        if len(path) == 0:
+            return
+        assert self._flat is not None
+        cells, eid, kid = self._flat
+        self._flat = (
+            np.concatenate([cells, path]),
+            np.concatenate([eid, np.full(len(path), e, np.int64)]),
+            np.concatenate([kid, np.arange(len(path), dtype=np.int64)]),
+        )
+        self.valid = np.concatenate([self.valid, np.ones(len(path), np.bool_)])
+
+    def split(self, u: int, v: int, k: int, n: int, n_path: int) -> None:
+        """Edge (u, v) was split at its path cell ``k`` (from u) into (u, n) and (n, v)."""
+        self._flatten()
+        self._points = None
+        assert self._flat is not None
+        e = self.key.pop(frozenset((u, v)))
+        e1, e2 = len(self.elist), len(self.elist) + 1
+        self.elist += [(u, n), (n, v)]
+        self.key[frozenset((u, n))] = e1
+        self.key[frozenset((n, v))] = e2
+        _, eid, kid = self._flat
+        sel = np.flatnonzero(eid == e)
+        ku = kid[sel] if self.elist[e][0] == u else n_path - 1 - kid[sel]
+        eid[sel] = np.where(ku < k, e1, e2)
+        kid[sel] = np.where(ku < k, ku, ku - k - 1)
+        self.valid[sel[ku == k]] = False
+
+    def _flatten(self) -> None:
+        if self._flat is None:
+            self._flat = (
+                np.zeros((0, 2), np.int64),
+                np.zeros(0, np.int64),
+                np.zeros(0, np.int64),
+            )
+
+    def points(self) -> tuple[IntPairs, list[tuple[int, int]], npt.NDArray[np.int64]]:
+        self._flatten()
+        assert self._flat is not None
+        if self._points is None:
+            cells, eid, kid = self._flat
+            m = self.valid
+            self._points = (cells[m], np.stack([eid[m], kid[m]], axis=1))
+        return self._points[0], self.elist, self._points[1]
+
+
+class WorkGraph:
+    """State of one build, in crop cells. Internal nodes are ints from a counter.
+
+    ``trav`` (h, w) bool traversable crop; ``frame`` the map's frame (its resolution, m per
+    cell, converts cells to metres); ``lab`` (h, w) int32 target labels (instance id > 0,
+    frontier ``-(index + 1)``, 0 none); ``obst`` (h, w) uint8 cells that block target rays;
+    ``cfg`` the build parameters. ``g`` is the networkx graph under construction;
+    ``view_pool`` caches which skeleton points are traversable for the view search.
+    """
+
+    def __init__(
+        self,
+        trav: BoolArray,
+        frame: GridFrame,
+        lab: npt.NDArray[np.int32],
+        obst: npt.NDArray[np.uint8],
+        cfg: LandmarkConfig,
+    ) -> None:
+        self.trav = trav
+        self.trav_u8 = trav.astype(np.uint8)
+        self.frame = frame
+        self.res = frame.resolution
+        self.lab = lab
+        self.obst = obst
+        self.cfg = cfg
+        self.g: Any = nx.Graph()
+        self._next = 1
+        self._index: EdgeIndex | None = None
+        self.view_pool: tuple[IntPairs, BoolArray] | None = None
+
+    # ---- graph primitives
+
+    def new_node(self, cell: tuple[int, int], kind: LandmarkKind, **attrs: Any) -> int:
+        """Add a node of ``kind`` at crop ``cell`` (row, col), default attributes overridden
+        by ``attrs``; returns its id."""
+        n = self._next
+        self._next += 1
+        base: dict[str, Any] = {
+            "kind": kind,
+            "cell": (int(cell[0]), int(cell[1])),
+            "target": None,
+            "frontier_id": None,
+            "target_dist": None,
+            "cast": False,
+        }
+        base.update(attrs)
+        self.g.add_node(n, **base)
+        return n
+
+    def cell(self, n: int) -> tuple[int, int]:
+        """Crop cell (row, col) of node ``n``."""
+        return cast(tuple[int, int], self.g.nodes[n]["cell"])
+
+    def path_from(self, u: int, v: int) -> npt.NDArray[np.int64]:
+        """Interior path cells of edge (u, v), ordered from u."""
+        d = self.g.edges[u, v]
+        p: npt.NDArray[np.int64] = d["path"]
+        return p if d["u0"] == u else p[::-1]
+
+    def seq(self, u: int, v: int) -> npt.NDArray[np.int64]:
+        """Cells from u to v, both ends included."""
+        return np.concatenate(
+            [np.array([self.cell(u)], np.int64), self.path_from(u, v), [self.cell(v)]], axis=0
+        )
+
+    def set_edge(self, u: int, v: int, length: float, path: npt.NDArray[np.int64]) -> None:
+        """Add (or replace) edge (u, v) of ``length`` m with (K, 2) interior ``path`` cells
+        ordered from u."""
+        self.g.add_edge(u, v, length=float(length), path=path, u0=u)
+
+    def split_edge(self, u: int, v: int, k: int, kind: LandmarkKind, **attrs: Any) -> int:
+        """Insert a node at interior path cell ``k`` (from u) of edge (u, v)."""
+        length = float(self.g.edges[u, v]["length"])
+        path = self.path_from(u, v)
+        seq = self.seq(u, v)
+        cum = step_lengths(seq)
+        scale = length / cum[-1] if cum[-1] > 0 else 0.0
+        l1 = cum[k + 1] * scale
+        n = self.new_node((int(path[k, 0]), int(path[k, 1])), kind, **attrs)
+        self.g.remove_edge(u, v)
+        self.set_edge(u, n, l1, path[:k])
+        self.set_edge(n, v, max(length - l1, 0.0), path[k + 1 :])
+        if self._index is not None:
+            self._index.split(u, v, k, n, len(path))
+        return n
+
+    def reset_index(self) -> None:
+        """Drop the edge-cell index; stages that rewire the graph wholesale call this, and
+        :meth:`edge_points` rebuilds it on demand."""
+        self._index = None
+
+    def dissolvable(self, n: int) -> bool:
+        """Whether ``n`` is a degree-2 skeleton node without a target whose two neighbours
+        are not already joined (merging it leaves no parallel edge)."""
+        a = self.g.nodes[n]
+        if a["kind"] not in ("junction", "leaf") or a["target"] is not None:
+            return False
+        if a["frontier_id"] is not None or self.g.degree(n) != 2:
+            return False
+        u, v = list(self.g.neighbors(n))
+        return not self.g.has_edge(u, v)
+
+    def dissolve_all(self) -> None:
+        """Merge degree-2 skeleton nodes into their edges."""
+        for n in list(self.g.nodes):
+            if self.g.has_node(n) and self.dissolvable(n):
+                u, v = list(self.g.neighbors(n))
+                length = self.g.edges[u, n]["length"] + self.g.edges[n, v]["length"]
+                path = np.concatenate(
+                    [self.path_from(u, n), np.array([self.cell(n)], np.int64), self.path_from(n, v)]
+                )
+                self.g.remove_node(n)
+                self.set_edge(u, v, length, path)
+
+    def classify(self) -> None:
+        """Set skeleton nodes' kind from their degree: ``leaf`` at most 1, else ``junction``."""
+        for n in self.g.nodes:
+            a = self.g.nodes[n]
+            if a["kind"] in ("junction", "leaf"):
+                a["kind"] = "leaf" if self.g.degree(n) <= 1 else "junction"
+
+    # ---- attaching points to the graph
+
+    def edge_points(self) -> tuple[IntPairs, list[tuple[int, int]], npt.NDArray[np.int64]]:
+        """Interior path cells of all edges: (N, 2) cells, the edges ``(u, v)`` and per cell
+        ``(edge index, index along the path from u)`` as an (N, 2) array. The index is built
+        once and then kept up to date by :meth:`split_edge` and :meth:`attach`; the stages
+        that change the graph otherwise reset it."""
+        if self._index is None:
+            self._index = EdgeIndex.from_graph(self.g)
+        return self._index.points()
+
+    def attach(self, cell: tuple[int, int], kind: LandmarkKind, **attrs: Any) -> tuple[int, bool]:
+        """Add a node at ``cell`` joined to the nearest skeleton point or node it sees along a
+        straight traversable segment, else along the shortest traversable path. Returns the
+        node and whether it got connected."""
+        n = self.new_node(cell, kind, **attrs)
+        others = [m for m in self.g.nodes if m != n]
+        pts, elist, own = self.edge_points()
+        node_cells = np.array([self.cell(m) for m in others], np.int64).reshape(-1, 2)
+        cand = np.concatenate([node_cells, pts], axis=0)
+        if len(cand) == 0:
+            return n, False
+        r0, c0 = cell
+        d2 = (cand[:, 0] - r0) ** 2 + (cand[:, 1] - c0) ** 2
+        k = min(self.cfg.attach_candidates, len(cand))
+        near = np.argpartition(d2, k - 1)[:k]
+        near = near[np.argsort(d2[near], kind="stable")]
+        hit = -1
+        length = 0.0
+        if self.trav[r0, c0]:
+            j = first_free_line(self.trav_u8, r0, c0, cand[near, 0], cand[near, 1])
+            if j >= 0:
+                hit = int(near[j])
+                length = math.sqrt(float(d2[hit])) * self.res
+        path = EMPTY_PATH
+        if hit < 0:
+            hit, length, path = self._geodesic(cell, cand)
+            if hit < 0:
+                return n, False
+        if hit < len(others):
+            m = others[hit]
+        else:
+            e, i = own[hit - len(others)]
+            u, v = elist[int(e)]
+            if d2[hit] == 0 and kind != "agent":
+                # The cell is on the skeleton: the new node splits that branch itself (the
+                # agent stays a pendant node, so that no path runs through it).
+                self.g.remove_node(n)
+                return self.split_edge(u, v, int(i), kind, **attrs), True
+            m = self.split_edge(u, v, int(i), "junction")
+        self.set_edge(n, m, length, path)
+        if self._index is not None:
+            self._index.add(n, m, path)
+        return n, True
+
+    def _geodesic(
+        self, cell: tuple[int, int], cand: IntPairs
+    ) -> tuple[int, float, npt.NDArray[np.int64]]:
+        """Shortest 8-connected traversable path from ``cell`` to any of the (N, 2)
+        candidate cells: ``(candidate index, length m, (K, 2) interior path cells)``, or
+        ``(-1, 0.0, EMPTY_PATH)`` when none is reachable."""
+        costs = np.where(self.trav, 1.0, np.inf)
+        costs[cell] = 1.0
+        ok = self.trav[cand[:, 0], cand[:, 1]]
+        if not ok.any():
+            return -1, 0.0, EMPTY_PATH
+        idx = np.flatnonzero(ok)
+        mcp = MCP_Geometric(costs, fully_connected=True)
+        cum, _ = mcp.find_costs([cell], ends=[tuple(c) for c in cand[idx]], find_all_ends=False)
+        vals = cum[cand[idx, 0], cand[idx, 1]]
+        j = int(np.argmin(vals))
+        if not np.isfinite(vals[j]):
+            return -1, 0.0, EMPTY_PATH
+        hit = int(idx[j])
+        tb = np.array(mcp.traceback(tuple(cand[hit])), np.int64).reshape(-1, 2)
+        return hit, float(vals[j]) * self.res, tb[1:-1]
+
+    def snap_to_traversable(self) -> None:
+        """Move every non-agent node off the traversable area to the nearest traversable
+        cell (step 8 of the build)."""
+        bad = [
+            n
+            for n in self.g.nodes
+            if self.g.nodes[n]["kind"] != "agent" and not self.trav[self.cell(n)]
+        ]
+        if not bad or not self.trav.any():
+            return
+        _, (ir, ic) = ndimage.distance_transform_edt(~self.trav, return_indices=True)
+        for n in bad:
+            r, c = self.cell(n)
+            self.g.nodes[n]["cell"] = (int(ir[r, c]), int(ic[r, c]))
