@@ -385,3 +385,66 @@ def test_errors(tmp_path: Path) -> None:
     (empty / "asset-database.json").write_text("{}")
     with pytest.raises(InputFileError, match="no house_"):
         load_procthor_dir(empty)
+
+
+def test_one_far_vertex_is_refused_before_allocating(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    d = _write_dir(tmp_path / "pt")
+    db = load_asset_database(d / "asset-database.json")
+    far = _house()
+    far["rooms"][0]["floorPolygon"][1]["z"] = 1e6  # a 1000 km room: ~24 GB of grid before
+    (d / "house_0.json").write_text(json.dumps(far))
+    with pytest.raises(InputFileError, match=r"house_0.json: field 'rooms': .*100 m x 100 m"):
+        load_procthor_house(d / "house_0.json", db)
+    beyond = _house()
+    beyond["rooms"][0]["floorPolygon"][1]["z"] = 1e300
+    (d / "house_0.json").write_text(json.dumps(beyond))
+    with pytest.raises(InputFileError, match=r"rooms\[0\].floorPolygon\[1\].z' must be a finite"):
+        load_procthor_house(d / "house_0.json", db)
+    # the bound is configurable: the 6 m x 4 m house (plus margins) needs more than 5 m
+    (d / "house_0.json").write_text(json.dumps(_house()))
+    monkeypatch.setenv("COGNAV_MAX_EXTENT_M", "5")
+    with pytest.raises(InputFileError, match="house_0.json: .*COGNAV_MAX_EXTENT_M"):
+        load_procthor_house(d / "house_0.json", db)
+    monkeypatch.setenv("COGNAV_MAX_EXTENT_M", "8")
+    assert load_procthor_house(d / "house_0.json", db).frame.shape == (140, 100)
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ('{"rooms": [], "x": ' + "9" * 5000 + "}", "not valid JSON .*digits"),
+        ("[" * 100_000 + "]" * 100_000, r"not valid JSON \(nested too deeply\)"),
+        ('{"rooms": NaN}', "field 'rooms' must be a list"),
+    ],
+)
+def test_json_limits_are_input_errors(tmp_path: Path, text: str, needle: str) -> None:
+    d = _write_dir(tmp_path / "pt")
+    db = load_asset_database(d / "asset-database.json")
+    (d / "house_0.json").write_text(text)
+    with pytest.raises(InputFileError, match=f"house_0.json: {needle}"):
+        load_procthor_house(d / "house_0.json", db)
+
+
+def test_huge_numbers_and_deep_children_name_the_field(tmp_path: Path) -> None:
+    d = _write_dir(tmp_path / "pt")
+    db = load_asset_database(d / "asset-database.json")
+    cases: list[tuple[Any, str]] = []
+    big = _house()
+    big["rooms"][0]["floorPolygon"][0]["x"] = 10**400  # valid JSON, too large for a float
+    cases.append((big, r"rooms\[0\].floorPolygon\[0\].x' must be a finite number"))
+    rot = _house()
+    rot["objects"][0]["rotation"] = {"x": 0, "y": float("inf"), "z": 0}
+    cases.append((rot, r"objects\[0\].rotation.y' must be a finite number"))
+    deep = _house()
+    obj: dict[str, Any] = deep["objects"][0]
+    for _ in range(40):
+        child = {"assetId": "Plant_1", "position": _pt(1.0, 0.2, 1.0), "children": []}
+        obj["children"] = [child]
+        obj = child
+    cases.append((deep, r"objects\[0\](.children\[0\])+.*nested more than 32 levels"))
+    for house, needle in cases:
+        (d / "house_0.json").write_text(json.dumps(house))
+        with pytest.raises(InputFileError, match=f"house_0.json: .*{needle}"):
+            load_procthor_house(d / "house_0.json", db)

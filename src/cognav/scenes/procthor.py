@@ -46,8 +46,14 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
-from cognav.core.errors import InputFileError
-from cognav.core.frames import GridFrame
+from cognav.core.errors import ExtentError, InputFileError
+from cognav.core.frames import (
+    MAX_COORDINATE_M,
+    MAX_DECOMPRESSED_ENV,
+    GridFrame,
+    check_extent,
+    max_decompressed_bytes,
+)
 from cognav.core.types import BoolArray
 from cognav.scenes.categories import ROOM_TYPES
 from cognav.scenes.scene import (
@@ -135,6 +141,8 @@ GRID_MARGIN = 0.5
 MIN_OBSTACLE_VOLUME = 0.001
 #: Collinearity tolerance (m) when matching a hole to the walls it cuts.
 _LINE_TOL = 0.02
+#: Deepest nesting of ``children`` accepted (real houses nest 1-2 levels).
+MAX_OBJECT_DEPTH = 32
 
 #: ``assetId -> (objectType, (size_x, size_y, size_z))``, sizes in metres in the asset frame.
 AssetDatabase = dict[str, tuple[str, tuple[float, float, float]]]
@@ -149,10 +157,26 @@ def procthor_to_world(p: Sequence[float]) -> tuple[float, float, float]:
 # reading
 
 
+def _short(value: object, limit: int = 60) -> str:
+    """A one-line ``repr`` of ``value`` cut to ``limit`` characters, for error messages."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _read_json(path: Path) -> Any:
+    """The JSON in ``path``; every failure (missing, too large, not UTF-8, not JSON, an
+    integer over Python's digit limit, nesting too deep) is an :class:`InputFileError`."""
     if not path.is_file():
         raise InputFileError(path, "file not found")
+    limit = max_decompressed_bytes()
     try:
+        size = path.stat().st_size
+        if size > limit:
+            raise InputFileError(
+                path,
+                f"larger than {limit // (1024 * 1024)} MiB "
+                f"(set {MAX_DECOMPRESSED_ENV} to change the bound)",
+            )
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputFileError(path, f"cannot read ({exc})") from None
@@ -162,12 +186,28 @@ def _read_json(path: Path) -> Any:
         raise InputFileError(
             path, f"not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"
         ) from None
+    except ValueError as exc:  # e.g. an integer literal over sys.get_int_max_str_digits()
+        raise InputFileError(path, f"not valid JSON ({_short(str(exc), 100)})") from None
+    except RecursionError:
+        raise InputFileError(path, "not valid JSON (nested too deeply)") from None
 
 
 def _num(path: Path, where: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise InputFileError(path, f"field '{where}' must be a finite number, got {value!r}")
-    return float(value)
+    """A finite number within +-:data:`~cognav.core.frames.MAX_COORDINATE_M` (1e6)."""
+    ok = not isinstance(value, bool) and isinstance(value, int | float)
+    number = math.nan
+    if ok:
+        try:
+            number = float(value)  # type: ignore[arg-type]
+        except OverflowError:  # an integer too large for a float
+            number = math.nan
+    if not (math.isfinite(number) and abs(number) <= MAX_COORDINATE_M):
+        raise InputFileError(
+            path,
+            f"field '{where}' must be a finite number within +-{MAX_COORDINATE_M:g}, "
+            f"got {_short(value)}",
+        )
+    return number
 
 
 def _xyz(path: Path, where: str, value: object) -> tuple[float, float, float]:
@@ -451,7 +491,12 @@ def _walk_objects(
     where: str,
     parent: int | None,
     out: list[_Placed],
+    depth: int = 0,
 ) -> None:
+    if depth > MAX_OBJECT_DEPTH:
+        raise InputFileError(
+            path, f"field '{where}': objects nested more than {MAX_OBJECT_DEPTH} levels deep"
+        )
     for i, obj in enumerate(objects):
         here = f"{where}[{i}]"
         if not isinstance(obj, Mapping):
@@ -462,7 +507,7 @@ def _walk_objects(
         children = _list(path, f"{here}.children", obj.get("children", []))
         if asset_id not in assets:
             log.warning("%s: %s: unknown assetId %r, object dropped", path, here, asset_id)
-            _walk_objects(path, children, assets, f"{here}.children", None, out)
+            _walk_objects(path, children, assets, f"{here}.children", None, out, depth + 1)
             continue
         obj_type, size = assets[asset_id]
         if obj_type in SKIPPED_TYPES:
@@ -483,7 +528,7 @@ def _walk_objects(
                 parent=parent,
             )
         )
-        _walk_objects(path, children, assets, f"{here}.children", len(out) - 1, out)
+        _walk_objects(path, children, assets, f"{here}.children", len(out) - 1, out, depth + 1)
 
 
 def _move_out_of_walls(
@@ -562,12 +607,18 @@ def _parse_rooms(path: Path, house: Mapping[str, Any]) -> list[Room]:
     return rooms
 
 
-def _house_frame(rooms: list[Room], resolution: float) -> GridFrame:
+def _house_frame(path: Path, rooms: list[Room], resolution: float) -> GridFrame:
+    """The grid over the rooms plus :data:`GRID_MARGIN`; refused (naming the file) before
+    anything is allocated when it is over the grid bound of :mod:`cognav.core.frames`."""
     allpts = np.concatenate([r.polygon for r in rooms])
     lo = np.floor((allpts.min(axis=0) - GRID_MARGIN) / resolution) * resolution
     hi = allpts.max(axis=0) + GRID_MARGIN
-    cols, rows = np.ceil((hi - lo) / resolution).astype(int)
-    return GridFrame(float(lo[0]), float(lo[1]), resolution, (int(rows), int(cols)))
+    try:
+        check_extent(float(hi[0] - lo[0]), float(hi[1] - lo[1]), resolution)
+        cols, rows = np.ceil((hi - lo) / resolution).astype(int)
+        return GridFrame(float(lo[0]), float(lo[1]), resolution, (int(rows), int(cols)))
+    except ExtentError as exc:
+        raise InputFileError(path, f"field 'rooms': the floor plan is too large: {exc}") from None
 
 
 def load_procthor_house(
@@ -583,15 +634,18 @@ def load_procthor_house(
         resolution: grid cell size (m).
 
     Raises:
-        InputFileError: missing/corrupt JSON, no ``rooms``, or a malformed field (named).
-        Objects whose ``assetId`` is not in ``assets`` are logged as warnings and dropped.
+        InputFileError: missing/corrupt JSON, no ``rooms``, a malformed field (named), a
+            coordinate beyond +-1e6 m, or a floor plan over the grid bound (100 m a side by
+            default, ``COGNAV_MAX_EXTENT_M``).
+
+    Objects whose ``assetId`` is not in ``assets`` are logged as warnings and dropped.
     """
     p = Path(path)
     house = _read_json(p)
     if not isinstance(house, Mapping):
         raise InputFileError(p, "expected a JSON object (a ProcTHOR house)")
     rooms = _parse_rooms(p, house)
-    frame = _house_frame(rooms, resolution)
+    frame = _house_frame(p, rooms, resolution)
 
     floor = np.zeros(frame.shape, dtype=np.bool_)
     for room in rooms:
