@@ -362,7 +362,7 @@ def test_a_server_that_times_out_falls_back() -> None:
 
 
 def test_a_server_that_is_down_falls_back(closed_port_url: str) -> None:
-    client = client_for(closed_port_url, max_retries=1, timeout_s=1.0)
+    client = client_for(closed_port_url, max_retries=1, timeout_s=1.0, breaker_failures=0)
     policy = llm_policy(client)
     for view in (EMPTY, CONTEXT, TARGET, VERIFY):
         policy.reset()
@@ -371,6 +371,41 @@ def test_a_server_that_is_down_falls_back(closed_port_url: str) -> None:
         assert "connection failed" in d.reason
     calls = client.log.calls
     assert len(calls) == 8 and not any(c.ok for c in calls)  # (1 + 1 retry) x 4
+    assert all(c.prompt_tokens == 0 and c.completion_tokens == 0 for c in calls)
+
+
+def test_a_down_server_opens_the_circuit_and_later_decisions_fail_fast(
+    closed_port_url: str,
+) -> None:
+    now = [0.0]
+    config = LLMConfig(
+        backend="openai",
+        model=MODEL,
+        base_url=closed_port_url,
+        timeout_s=1.0,
+        max_retries=2,
+        backoff_s=0.0,
+        breaker_failures=3,
+        breaker_cooldown_s=60.0,
+    )
+    client = OpenAIClient(config, clock=lambda: now[0])
+    policy = llm_policy(client)
+    decisions = []
+    for view in (EMPTY, CONTEXT, TARGET, VERIFY):
+        policy.reset()
+        decisions.append(policy.decide(view, "chair", 0))
+        assert_fallback(decisions[-1], view)
+    assert "connection failed" in decisions[0].reason
+    assert all("circuit open" in d.reason for d in decisions[1:])
+    calls = client.log.calls
+    assert len(calls) == 3 + 3  # one call's attempts, then one refused call per decision
+    assert [("circuit open" in (c.error or "")) for c in calls] == [False] * 3 + [True] * 3
+    assert not any(c.ok for c in calls)
+    assert sum(c.prompt_tokens + c.completion_tokens for c in calls) == 0
+    now[0] = 61.0  # the cool-down is over: one trial attempt, which fails and re-opens
+    policy.reset()
+    assert_fallback(policy.decide(EMPTY, "chair", 0), EMPTY)
+    assert len(client.log.calls) == 7 and client.breaker.openings == 2
 
 
 def test_the_fallback_is_deterministic(closed_port_url: str) -> None:
