@@ -53,12 +53,14 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Annotated, ClassVar, Protocol
 
 import numpy as np
 import numpy.typing as npt
+from pydantic import Field, field_validator
 from sklearn.cluster import DBSCAN
 
+from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.frames import GridFrame
 from cognav.core.geometry import backproject, camera_axes, camera_centre
 from cognav.core.types import Camera, Detection, FloatArray, Pose
@@ -457,8 +459,22 @@ class SameInstanceJudge(Protocol):
     def same_instance(self, a: MapInstance, b: MapInstance) -> bool | None: ...
 
 
-@dataclass(frozen=True)
-class InstanceConfig:
+def _label_pairs(value: object) -> object:
+    """``similar_labels`` keys given as ``"a|b"`` strings (YAML) -> ``("a", "b")`` tuples."""
+    if not isinstance(value, Mapping):
+        return value
+    out: dict[object, object] = {}
+    for key, v in value.items():
+        if isinstance(key, str):
+            a, sep, b = key.partition("|")
+            if not sep or not a.strip() or not b.strip() or "|" in b:
+                raise FieldProblem(key_path(key), f"a label pair is written 'a|b' (got {key!r})")
+            key = (a.strip(), b.strip())
+        out[key] = v
+    return out
+
+
+class InstanceConfig(Config):
     """Fusion settings (lengths in metres, counts in voxels unless stated).
 
     ``stride``: back-project every ``stride``-th pixel in u and v; masks with fewer than
@@ -469,54 +485,43 @@ class InstanceConfig:
     viewing ray scaled by ``dbscan_radial_scale`` (so the radius along the ray is
     ``eps / dbscan_radial_scale``, 0.4 m by default); ``dbscan_min_samples`` counts voxels.
     ``min_voxels``: smallest accepted denoised detection.
+
+    ``similar_labels`` maps label pairs to their agreement in [0, 1]: from Python with
+    ``(a, b)`` tuple keys, from YAML with ``"a|b"`` string keys (stored as tuples).
+
+    Raises:
+        ConfigError: naming the field (``instances.<field>``), for a bad value or key.
     """
 
-    voxel_size: float = VOXEL_SIZE
-    stride: int = 4
+    _section: ClassVar[str] = "instances"
+
+    voxel_size: float = Field(default=VOXEL_SIZE, gt=0)
+    stride: int = Field(default=4, ge=1)
     min_points: int = 40
     min_score: float = 0.0
     floor_height: float = 0.03
-    dbscan_eps: float = 0.1
+    dbscan_eps: float = Field(default=0.1, gt=0)
     dbscan_spacing_factor: float = 2.0
-    dbscan_radial_scale: float = 0.25
-    dbscan_min_samples: int = 3
+    dbscan_radial_scale: float = Field(default=0.25, gt=0, le=1)
+    dbscan_min_samples: int = Field(default=3, ge=1)
     min_voxels: int = 3
-    overlap_dilation: int = 1
-    box_weight: float = 1.0
-    semantic_weight: float = 0.45
-    match_threshold: float = 0.75
-    ambiguous_overlap: float = 0.1
+    overlap_dilation: int = Field(default=1, ge=0, le=3)
+    box_weight: float = Field(default=1.0, ge=0, le=1)
+    semantic_weight: float = Field(default=0.45, ge=0)
+    match_threshold: float = Field(default=0.75, gt=0)
+    ambiguous_overlap: float = Field(default=0.1, ge=0, le=1)
     #: Agreeing labels with boxes this close (metres) are ambiguous too (a chair seen from
     #: its front and its back leaves two disjoint parts); only asked when there is a judge.
-    ambiguous_gap_m: float = 0.2
+    ambiguous_gap_m: float = Field(default=0.2, ge=0)
     #: Semantic agreement in [0, 1] of pairs of different labels (either order).
-    similar_labels: Mapping[tuple[str, str], float] = field(default_factory=dict)
-    max_voxels: int = 12000
+    similar_labels: Mapping[tuple[str, str], Annotated[float, Field(ge=0, le=1)]] = Field(
+        default_factory=dict
+    )
+    max_voxels: int = Field(default=12000, ge=1)
     #: Run :meth:`InstanceStore.merge_overlapping` every this many integrations (0 = never).
-    merge_every: int = 5
+    merge_every: int = Field(default=5, ge=0)
 
-    def __post_init__(self) -> None:
-        checks = [
-            ("voxel_size", self.voxel_size > 0),
-            ("stride", self.stride >= 1),
-            ("dbscan_eps", self.dbscan_eps > 0),
-            ("dbscan_min_samples", self.dbscan_min_samples >= 1),
-            ("dbscan_radial_scale", 0 < self.dbscan_radial_scale <= 1),
-            ("overlap_dilation", 0 <= self.overlap_dilation <= 3),
-            ("box_weight", 0 <= self.box_weight <= 1),
-            ("semantic_weight", self.semantic_weight >= 0),
-            ("match_threshold", self.match_threshold > 0),
-            ("ambiguous_overlap", 0 <= self.ambiguous_overlap <= 1),
-            ("ambiguous_gap_m", self.ambiguous_gap_m >= 0),
-            ("max_voxels", self.max_voxels >= 1),
-            ("merge_every", self.merge_every >= 0),
-        ]
-        for name, ok in checks:
-            if not ok:
-                raise ValueError(f"InstanceConfig.{name}: invalid value {getattr(self, name)!r}")
-        for pair, v in self.similar_labels.items():
-            if not 0.0 <= v <= 1.0:
-                raise ValueError(f"InstanceConfig.similar_labels[{pair!r}] must be in [0, 1]")
+    _pairs = field_validator("similar_labels", mode="before")(_label_pairs)
 
     def semantic(self, a: str, b: str) -> float:
         """Semantic agreement of two labels in [0, 1]."""

@@ -57,14 +57,15 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, TypeVar, cast
+from typing import Any, ClassVar, TypeVar, cast
 
 import cv2
 import numba
 import numpy as np
 import numpy.typing as npt
+from pydantic import Field, ValidationInfo, field_validator
 
-from cognav.core.errors import CognavError
+from cognav.core.config import Config
 from cognav.core.frames import GridFrame
 from cognav.core.types import BoolArray, ByteArray, Camera, FloatArray, IntArray, Observation, Pose
 
@@ -84,55 +85,41 @@ def _jit(fn: _F) -> _F:
     return cast(_F, numba.njit(cache=True)(fn))
 
 
-@dataclass(frozen=True)
-class OccupancyConfig:
+class OccupancyConfig(Config):
     """Occupancy map settings; lengths in metres.
 
-    ``size``: cells per side (M); ``resolution``: cell size; ``obstacle_min_height`` /
-    ``obstacle_max_height``: the obstacle height band; ``free_ray_height``: a ray lower than
-    this frees the cells below it; ``max_free_range``: free space ends this far from the
-    camera; ``stride``: use every ``stride``-th pixel in both directions;
-    ``footprint_radius``: the agent's own disk, marked explored and obstacle-free;
-    ``obstacle_dilation``: radius by which :meth:`OccupancyMap.traversable` grows obstacles
-    (the agent radius).
+    ``size``: cells per side (M, >= 8); ``resolution``: cell size (> 0);
+    ``obstacle_min_height`` / ``obstacle_max_height``: the obstacle height band
+    (``0 <= min < max``); ``free_ray_height``: a ray lower than this frees the cells below it;
+    ``max_free_range``: free space ends this far from the camera (> 0); ``stride``: use every
+    ``stride``-th pixel in both directions (>= 1); ``footprint_radius``: the agent's own disk,
+    marked explored and obstacle-free; ``obstacle_dilation``: radius by which
+    :meth:`OccupancyMap.traversable` grows obstacles (the agent radius). Lengths other than
+    ``resolution`` and ``max_free_range`` are >= 0.
+
+    Raises:
+        ConfigError: naming the field (``occupancy.<field>``), for a bad value or key.
     """
 
-    size: int = 960
-    resolution: float = 0.05
-    obstacle_min_height: float = 0.10
-    obstacle_max_height: float = 1.00
-    free_ray_height: float = 0.50
-    max_free_range: float = 5.0
-    stride: int = 1
-    footprint_radius: float = 0.15
-    obstacle_dilation: float = 0.18
+    _section: ClassVar[str] = "occupancy"
 
-    def __post_init__(self) -> None:
-        if self.size < 8:
-            raise CognavError(f"occupancy.size: must be >= 8 cells, got {self.size}")
-        if not self.resolution > 0:
-            raise CognavError(f"occupancy.resolution: must be > 0, got {self.resolution}")
-        if not 0 <= self.obstacle_min_height < self.obstacle_max_height:
-            raise CognavError(
-                "occupancy.obstacle_min_height/obstacle_max_height: need 0 <= min < max, got "
-                f"{self.obstacle_min_height}, {self.obstacle_max_height}"
-            )
-        if not self.free_ray_height >= 0:
-            raise CognavError(
-                f"occupancy.free_ray_height: must be >= 0, got {self.free_ray_height}"
-            )
-        if not self.max_free_range > 0:
-            raise CognavError(f"occupancy.max_free_range: must be > 0, got {self.max_free_range}")
-        if self.stride < 1:
-            raise CognavError(f"occupancy.stride: must be >= 1, got {self.stride}")
-        if not self.footprint_radius >= 0:
-            raise CognavError(
-                f"occupancy.footprint_radius: must be >= 0, got {self.footprint_radius}"
-            )
-        if not self.obstacle_dilation >= 0:
-            raise CognavError(
-                f"occupancy.obstacle_dilation: must be >= 0, got {self.obstacle_dilation}"
-            )
+    size: int = Field(default=960, ge=8)
+    resolution: float = Field(default=0.05, gt=0)
+    obstacle_min_height: float = Field(default=0.10, ge=0)
+    obstacle_max_height: float = 1.00
+    free_ray_height: float = Field(default=0.50, ge=0)
+    max_free_range: float = Field(default=5.0, gt=0)
+    stride: int = Field(default=1, ge=1)
+    footprint_radius: float = Field(default=0.15, ge=0)
+    obstacle_dilation: float = Field(default=0.18, ge=0)
+
+    @field_validator("obstacle_max_height")
+    @classmethod
+    def _band(cls, value: float, info: ValidationInfo) -> float:
+        low = info.data.get("obstacle_min_height")
+        if low is not None and not low < value:
+            raise ValueError(f"must be > obstacle_min_height ({low}), got {value}")
+        return value
 
 
 def dilate_cells(mask: BoolArray, radius_cells: float) -> BoolArray:
