@@ -50,11 +50,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Annotated, ClassVar, Literal, Protocol
 
 import networkx as nx
 import numpy as np
+from pydantic import Field
 
+from cognav.core.config import Config
 from cognav.core.frames import GridFrame
 from cognav.core.types import BoolArray, Camera, Detection, FloatArray, Pose
 from cognav.mapping.instances import Float64Array, InstanceStore, MapInstance
@@ -132,40 +134,38 @@ class Edge:
         return frozenset((self.subject, self.object))
 
 
-@dataclass(frozen=True)
-class RelationConfig:
-    """Thresholds of the geometric relations (metres; fractions in [0, 1])."""
+#: A finite value >= 0 (metres, or a ratio without upper bound).
+_Length = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+#: A finite fraction in [0, 1].
+_Fraction = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
 
-    touch_m: float = 0.1
-    min_support_height: float = 0.1
-    support_fraction: float = 0.5
-    support_margin_m: float = 0.1
-    max_rising_fraction: float = 0.3
-    loose_support_gap_m: float = 0.4
-    inside_fraction: float = 0.8
-    inside_volume_ratio: float = 0.5
-    under_gap_m: float = 0.1
-    hang_min_bottom: float = 0.8
-    hang_max_thickness: float = 0.2
-    hang_contact_m: float = 0.1
-    next_to_m: float = 0.5
-    next_to_vertical_overlap: float = 0.2
-    ambiguity_band: float = 0.2
-    neighbour_radius_m: float = 1.0
 
-    def __post_init__(self) -> None:
-        for name in self.__dataclass_fields__:
-            v = getattr(self, name)
-            if not (isinstance(v, float | int) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"RelationConfig.{name}: invalid value {v!r}")
-        for name in (
-            "support_fraction",
-            "max_rising_fraction",
-            "inside_fraction",
-            "inside_volume_ratio",
-        ):
-            if getattr(self, name) > 1:
-                raise ValueError(f"RelationConfig.{name} must be <= 1")
+class RelationConfig(Config):
+    """Thresholds of the geometric relations (metres; fractions in [0, 1]); every value is
+    finite and >= 0, the ``*_fraction`` / ``*_ratio`` ones also <= 1.
+
+    Raises:
+        ConfigError: naming the field (``relations.<field>``), for a bad value or key.
+    """
+
+    _section: ClassVar[str] = "relations"
+
+    touch_m: _Length = 0.1
+    min_support_height: _Length = 0.1
+    support_fraction: _Fraction = 0.5
+    support_margin_m: _Length = 0.1
+    max_rising_fraction: _Fraction = 0.3
+    loose_support_gap_m: _Length = 0.4
+    inside_fraction: _Fraction = 0.8
+    inside_volume_ratio: _Fraction = 0.5
+    under_gap_m: _Length = 0.1
+    hang_min_bottom: _Length = 0.8
+    hang_max_thickness: _Length = 0.2
+    hang_contact_m: _Length = 0.1
+    next_to_m: _Length = 0.5
+    next_to_vertical_overlap: _Length = 0.2
+    ambiguity_band: _Length = 0.2
+    neighbour_radius_m: _Length = 1.0
 
 
 @dataclass(frozen=True)
