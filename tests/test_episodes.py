@@ -5,6 +5,7 @@ from __future__ import annotations
 import gzip
 import json
 import math
+from dataclasses import replace as dataclass_replace
 from pathlib import Path
 from typing import Any
 
@@ -133,7 +134,7 @@ def test_validate_start(room: Scene) -> None:
     with pytest.raises(CognavError) as err:
         validate_start(room, off)
     assert str(err.value) == (
-        "episode x-1: start (0.020, 0.020) is off the navigable area of scene room"
+        "episode x-1: start (0.02, 0.02) is off the navigable area of scene room"
     )
     validate_start(room, ep)
     # Just off the rim passes with a tolerance.
@@ -401,3 +402,118 @@ def test_corrupt_files(tmp_path: Path) -> None:
         read_episodes(tmp_path / "missing.json.gz")
     (tmp_path / "ok.json").write_text('{"episodes": []}')
     assert read_episodes(tmp_path / "ok.json") == []
+
+
+# ------------------------------------------------------------------------ hostile files
+
+
+def test_duplicate_episode_ids_are_refused(tmp_path: Path) -> None:
+    one, two = good_episode(), good_episode()
+    path = write_json_gz(tmp_path / "dup.json.gz", {"episodes": [one, good_episode(), two]})
+    with pytest.raises(InputFileError) as err:
+        read_episodes(path)
+    assert str(err.value) == (
+        f"{path}: episodes 0 and 1 have the same episode_id s-0 "
+        "(ids must be unique: results are resumed by id)"
+    )
+    # the same id once with and once without the scene prefix is the same episode
+    prefixed = dict(good_episode(), episode_id="s-0")
+    write_json_gz(path, {"episodes": [good_episode(), prefixed]})
+    with pytest.raises(InputFileError, match="episodes 0 and 1 have the same episode_id s-0"):
+        read_episodes(path)
+    # SemExp's Gibson files: [w, x, y, z] rotations, integer ids, floor_id
+    semexp = {
+        "episode_id": 7,
+        "scene_id": "gibson_semantic/Allensville.glb",
+        "start_position": [0.0, 0.0, 0.0],
+        "start_rotation": [1.0, 0.0, 0.0, 0.0],
+        "object_category": "couch",
+        "object_id": 1,
+        "floor_id": 0,
+    }
+    write_json_gz(path, {"episodes": [semexp, dict(semexp, start_position=[1.0, 0.0, 0.0])]})
+    with pytest.raises(InputFileError, match="the same episode_id Allensville-7"):
+        read_episodes(path)
+
+
+def test_off_navigable_start_names_the_file(room: Scene, tmp_path: Path) -> None:
+    eps = sample_episodes(room, 2, seed=3)
+    path = tmp_path / "eps.json.gz"
+    write_episodes(path, eps, {"room": room})
+    data = json.loads(gzip.decompress(path.read_bytes()))
+    data["episodes"][1]["start_position"] = list(world_to_habitat((0.0123456789, 0.02, 0.3)))
+    write_json_gz(path, data)
+    good, off = read_episodes(path)
+    assert good.source == str(path) and off == Episode(**{**off.__dict__, "source": None})
+    validate_start(room, good)
+    with pytest.raises(InputFileError) as err:
+        validate_start(room, off)
+    assert str(err.value) == (
+        f"{path}: episode {off.episode_id}: start (0.01, 0.02) is off the navigable area "
+        "of scene room"
+    )
+    # far away and not finite: off, with no overflow on the way
+    for x in (1e300, math.inf, math.nan):
+        far = Episode("x-3", "room", Pose(x, 1.0, 0.0), "chair")
+        with pytest.raises(CognavError, match="episode x-3: start .* is off the navigable"):
+            validate_start(room, far, tolerance=0.5)
+
+
+@pytest.mark.parametrize(
+    ("payload", "needle"),
+    [
+        (b'{"episodes": [], "n": ' + b"9" * 5000 + b"}", "not JSON .*digits"),
+        (b"[" * 100_000 + b"]" * 100_000, r"not JSON \(nested too deeply\)"),
+    ],
+)
+def test_json_limits_are_input_errors(tmp_path: Path, payload: bytes, needle: str) -> None:
+    path = tmp_path / "e.json.gz"
+    path.write_bytes(gzip.compress(payload))
+    with pytest.raises(InputFileError, match=f"e.json.gz: {needle}"):
+        read_episodes(path)
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        ({"start_position": [10**400, 0.0, 0.0]}, ["start_position", "within +-1e+06"]),
+        ({"start_position": [1e300, 0.0, 0.0]}, ["start_position", "within +-1e+06"]),
+        ({"info": {"geodesic_distance": 10**400}}, ["info.geodesic_distance", "not a distance"]),
+        ({"goals": [{"object_id": "2²"}]}, ["goals[0].object_id", "not an integer: '2²'"]),
+        ({"goals": [{"object_id": "9" * 5000}]}, ["goals[0].object_id", "not an integer"]),
+        ({"object_category": "x" * 10_000}, ["object_category", "unknown object category"]),
+        ({"episode_id": "a\nb"}, []),
+    ],
+)
+def test_huge_and_odd_values_name_the_field(
+    tmp_path: Path, change: dict[str, Any], words: list[str]
+) -> None:
+    bad = dict(good_episode(), **change)
+    path = write_json_gz(tmp_path / "bad.json.gz", {"episodes": [bad]})
+    if change.get("episode_id") == "a\nb":  # an odd id is fine; it is quoted in messages
+        (ep,) = read_episodes(path)
+        with pytest.raises(CognavError) as err:
+            validate_start(make_room(), dataclass_replace(ep, start=Pose(-5.0, -5.0, 0.0)))
+        assert "\n" not in str(err.value) and "'s-a\\nb'" in str(err.value)
+        return
+    with pytest.raises(InputFileError) as err:
+        read_episodes(path)
+    message = str(err.value)
+    assert message.startswith(f"{path}: episode 0: field ") and "\n" not in message
+    assert len(message) < len(str(path)) + 200
+    for word in words:
+        assert word in message
+
+
+def test_decompressed_size_is_bounded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    text = json.dumps({"episodes": [], "pad": " " * (3 * 1024 * 1024)}).encode()
+    bomb = tmp_path / "bomb.json.gz"
+    bomb.write_bytes(gzip.compress(text))
+    plain = tmp_path / "big.json"
+    plain.write_bytes(text)
+    monkeypatch.setenv("COGNAV_MAX_DECOMPRESSED_MB", "2")
+    for path in (bomb, plain):
+        with pytest.raises(InputFileError, match=f"{path.name}: holds more than 2 MiB of JSON"):
+            read_episodes(path)
+    monkeypatch.setenv("COGNAV_MAX_DECOMPRESSED_MB", "4")
+    assert read_episodes(bomb) == [] and read_episodes(plain) == []

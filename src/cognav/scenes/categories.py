@@ -89,8 +89,9 @@ def canonical_category(name: str) -> str:
     key = key.replace(" ", "_").replace("-", "_")
     key = _ALIASES.get(key, key)
     if key not in ALL_CATEGORIES:
+        shown = name if len(name) <= 60 else name[:57] + "..."
         raise UnknownCategoryError(
-            f"unknown object category {name!r}; goal categories are {', '.join(GOAL_CATEGORIES)}"
+            f"unknown object category {shown!r}; goal categories are {', '.join(GOAL_CATEGORIES)}"
         )
     return key
 

@@ -14,6 +14,7 @@ categories, ``[w, x, y, z]`` rotations, ``floor_id``).
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import gzip
 import io
@@ -32,7 +33,10 @@ from scipy import ndimage
 
 from cognav.core.errors import CognavError, InputFileError, UnknownCategoryError
 from cognav.core.frames import (
+    MAX_COORDINATE_M,
+    MAX_DECOMPRESSED_ENV,
     habitat_to_world,
+    max_decompressed_bytes,
     quaternion_to_yaw,
     world_to_habitat,
     yaw_to_quaternion,
@@ -70,7 +74,8 @@ class Episode:
     dict (``geodesic_distance`` and, when read, extras such as SemExp's ``floor_id``).
     ``goal_ids``: the goal instances' object ids where known (for files written by cognav,
     :class:`~cognav.scenes.scene.ObjectInstance` ids). ``start_height``: Habitat y (m) of
-    the start where known.
+    the start where known. ``source``: the file the episode was read from (``None`` for
+    sampled episodes); it is not part of the episode's identity (not compared).
     """
 
     episode_id: str
@@ -81,6 +86,7 @@ class Episode:
     info: dict[str, Any] = field(default_factory=dict)
     goal_ids: tuple[int, ...] = ()
     start_height: float | None = None
+    source: str | None = field(default=None, compare=False, repr=False)
 
     def to_info(self, max_steps: int = 500) -> EpisodeInfo:
         """What the agent is told: ids and the target category only."""
@@ -208,14 +214,27 @@ def validate_start(scene: Scene, episode: Episode, tolerance: float = 0.0) -> No
     (starts imported from other simulators may sit just off a rasterised navmesh).
 
     Raises:
-        CognavError: ``"episode X: start (x, y) is off the navigable area of scene S"``.
+        CognavError: ``"episode X: start (x, y) is off the navigable area of scene S"``, the
+            coordinates in metres to 2 decimals; an :class:`InputFileError` whose message
+            starts with the episode file when the episode was read from one.
     """
     frame = scene.frame
-    x, y = episode.start.x, episode.start.y
-    row, col = frame.to_cell(x, y)
-    if frame.inside(row, col) and scene.navigable[row, col]:
-        return
-    if tolerance > 0.0:
+    x, y = float(episode.start.x), float(episode.start.y)
+    # Cell centres lie inside the grid's extent: a start farther out than the tolerance
+    # (or not finite) is off, and is never turned into cells (no overflow on 1e308).
+    x0, x1, y0, y1 = frame.extent
+    margin = max(tolerance, 0.0) + frame.resolution if math.isfinite(tolerance) else 0.0
+    near = (
+        math.isfinite(x)
+        and math.isfinite(y)
+        and x0 - margin <= x <= x1 + margin
+        and y0 - margin <= y <= y1 + margin
+    )
+    if near:
+        row, col = frame.to_cell(x, y)
+        if frame.inside(row, col) and scene.navigable[row, col]:
+            return
+    if near and 0.0 < tolerance < math.inf:
         reach = int(math.ceil(tolerance / frame.resolution))
         r0, r1 = max(row - reach, 0), min(row + reach + 1, frame.shape[0])
         c0, c1 = max(col - reach, 0), min(col + reach + 1, frame.shape[1])
@@ -225,10 +244,35 @@ def validate_start(scene: Scene, episode: Episode, tolerance: float = 0.0) -> No
                 xs, ys = frame.cells_to_world(rr + r0, cc + c0)
                 if float(np.min(np.hypot(xs - x, ys - y))) <= tolerance:
                     return
-    raise CognavError(
-        f"episode {episode.episode_id}: start ({x:.3f}, {y:.3f}) is off the navigable area "
-        f"of scene {scene.name}"
+    problem = (
+        f"episode {_shown(episode.episode_id)}: start ({x:.2f}, {y:.2f}) is off the navigable "
+        f"area of scene {scene.name}"
     )
+    if episode.source is not None:
+        raise InputFileError(episode.source, problem)
+    raise CognavError(problem)
+
+
+def _short_repr(value: object, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for one-line messages."""
+    try:
+        text = repr(value)
+    except RecursionError:
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _shown(value: object, limit: int = 60) -> str:
+    """A value for a one-line message: a printable string as is, anything else as a
+    ``repr``; cut to ``limit`` characters."""
+    if isinstance(value, str) and value.isprintable():
+        text = value
+    else:
+        try:
+            text = repr(value)
+        except RecursionError:
+            text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 # --------------------------------------------------------------------------- writing
@@ -377,15 +421,26 @@ def _resolve_paths(path_or_glob: str | os.PathLike[str]) -> list[Path]:
 
 
 def _load_json(path: Path) -> Any:
+    limit = max_decompressed_bytes()
+    too_large = InputFileError(
+        path,
+        f"holds more than {limit // (1024 * 1024)} MiB of JSON "
+        f"(set {MAX_DECOMPRESSED_ENV} to change the bound)",
+    )
     try:
+        if path.stat().st_size > limit:
+            raise too_large
         raw = path.read_bytes()
     except OSError as exc:
         raise InputFileError(path, f"cannot read: {exc.strerror or exc}") from exc
     if raw[:2] == b"\x1f\x8b":
         try:
-            raw = gzip.decompress(raw)
+            with gzip.GzipFile(fileobj=io.BytesIO(raw), mode="rb") as gz:
+                raw = gz.read(limit + 1)
         except (OSError, EOFError, zlib.error) as exc:
             raise InputFileError(path, f"corrupt gzip data ({exc})") from exc
+        if len(raw) > limit:
+            raise too_large
     elif path.name.endswith(".gz"):
         raise InputFileError(path, "not a gzip file")
     try:
@@ -398,10 +453,21 @@ def _load_json(path: Path) -> Any:
         raise InputFileError(
             path, f"not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"
         ) from exc
+    except ValueError as exc:  # e.g. an integer literal over sys.get_int_max_str_digits()
+        raise InputFileError(path, f"not JSON ({_shown(str(exc), 100)})") from None
+    except RecursionError:
+        raise InputFileError(path, "not JSON (nested too deeply)") from None
 
 
-def _is_number(v: object) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+def _is_number(v: object, bound: float = math.inf) -> bool:
+    """Whether ``v`` is a JSON number (not a bool) that is finite and within ``+-bound``."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return False
+    try:
+        f = float(v)
+    except OverflowError:  # an integer too large for a float
+        return False
+    return math.isfinite(f) and abs(f) <= bound
 
 
 class _EpisodeParser:
@@ -414,16 +480,21 @@ class _EpisodeParser:
     def fail(self, index: int, field_name: str, problem: str) -> InputFileError:
         return InputFileError(self.path, f"episode {index}: field {field_name!r}: {problem}")
 
-    def numbers(self, index: int, raw: Mapping[str, Any], key: str, count: int) -> list[float]:
+    def numbers(
+        self, index: int, raw: Mapping[str, Any], key: str, count: int, bound: float = math.inf
+    ) -> list[float]:
         if key not in raw:
             raise self.fail(index, key, "missing")
         value = raw[key]
         if not (
             isinstance(value, list | tuple)
             and len(value) == count
-            and all(_is_number(v) for v in value)
+            and all(_is_number(v, bound) for v in value)
         ):
-            raise self.fail(index, key, f"expected {count} finite numbers, got {value!r}")
+            within = "" if math.isinf(bound) else f" within +-{bound:g}"
+            raise self.fail(
+                index, key, f"expected {count} finite numbers{within}, got {_short_repr(value)}"
+            )
         return [float(v) for v in value]
 
     def goal_ids(self, index: int, goals: Any, field_name: str) -> tuple[int, ...]:
@@ -437,9 +508,13 @@ class _EpisodeParser:
                 continue
             oid = goal["object_id"]
             if isinstance(oid, str) and oid.strip().lstrip("-").isdigit():
-                oid = int(oid)
+                # digits that int() does not take ("2²"), or too many of them, stay a string
+                with contextlib.suppress(ValueError):
+                    oid = int(oid)
             if not isinstance(oid, int) or isinstance(oid, bool):
-                raise self.fail(index, f"{field_name}[{j}].object_id", f"not an integer: {oid!r}")
+                raise self.fail(
+                    index, f"{field_name}[{j}].object_id", f"not an integer: {_short_repr(oid)}"
+                )
             ids.append(oid)
         return tuple(ids)
 
@@ -450,12 +525,16 @@ class _EpisodeParser:
             raise self.fail(index, "episode_id", "missing")
         eid = raw["episode_id"]
         if isinstance(eid, bool) or not isinstance(eid, str | int) or str(eid) == "":
-            raise self.fail(index, "episode_id", f"expected a string or integer, got {eid!r}")
+            raise self.fail(
+                index, "episode_id", f"expected a string or integer, got {_short_repr(eid)}"
+            )
         raw_scene = raw.get("scene_id")
         if not isinstance(raw_scene, str) or not scene_name_from_id(raw_scene):
-            raise self.fail(index, "scene_id", f"expected a scene name, got {raw_scene!r}")
+            raise self.fail(
+                index, "scene_id", f"expected a scene name, got {_short_repr(raw_scene)}"
+            )
         scene_id = scene_name_from_id(raw_scene)
-        hx, hy, hz = self.numbers(index, raw, "start_position", 3)
+        hx, hy, hz = self.numbers(index, raw, "start_position", 3, MAX_COORDINATE_M)
         rotation = self.numbers(index, raw, "start_rotation", 4)
         try:
             yaw = wrap_angle(quaternion_to_yaw(rotation))
@@ -463,7 +542,9 @@ class _EpisodeParser:
             raise self.fail(index, "start_rotation", str(exc)) from exc
         raw_cat = raw.get("object_category")
         if not isinstance(raw_cat, str):
-            raise self.fail(index, "object_category", f"expected a category name, got {raw_cat!r}")
+            raise self.fail(
+                index, "object_category", f"expected a category name, got {_short_repr(raw_cat)}"
+            )
         try:
             category = canonical_category(raw_cat)
         except UnknownCategoryError as exc:
@@ -474,10 +555,10 @@ class _EpisodeParser:
         elif isinstance(raw_info, dict):
             info = dict(raw_info)
         else:
-            raise self.fail(index, "info", f"expected an object, got {raw_info!r}")
+            raise self.fail(index, "info", f"expected an object, got {_short_repr(raw_info)}")
         geo = info.get("geodesic_distance")
         if geo is not None and not (_is_number(geo) and geo >= 0.0):
-            raise self.fail(index, "info.geodesic_distance", f"not a distance: {geo!r}")
+            raise self.fail(index, "info.geodesic_distance", f"not a distance: {_short_repr(geo)}")
         for extra in ("floor_id", "object_id"):  # SemExp's Gibson fields
             if extra in raw and extra not in info:
                 info[extra] = raw[extra]
@@ -515,6 +596,7 @@ class _EpisodeParser:
             info=info,
             goal_ids=goal_ids,
             start_height=hy,
+            source=str(self.path),
         )
 
 
@@ -531,7 +613,17 @@ def _read_file(path: Path) -> list[Episode]:
     if not isinstance(goals, dict):
         raise InputFileError(path, "'goals_by_category' is not an object")
     parser = _EpisodeParser(path, goals)
-    return [parser.parse(i, raw) for i, raw in enumerate(raw_episodes)]
+    episodes = [parser.parse(i, raw) for i, raw in enumerate(raw_episodes)]
+    first: dict[str, int] = {}
+    for i, ep in enumerate(episodes):
+        j = first.setdefault(ep.episode_id, i)
+        if j != i:
+            raise InputFileError(
+                path,
+                f"episodes {j} and {i} have the same episode_id {_shown(ep.episode_id)} "
+                "(ids must be unique: results are resumed by id)",
+            )
+    return episodes
 
 
 def read_episodes(path_or_glob: str | os.PathLike[str]) -> list[Episode]:
@@ -548,8 +640,10 @@ def read_episodes(path_or_glob: str | os.PathLike[str]) -> list[Episode]:
     SemExp's ``floor_id`` and ``object_id`` (a category index) go into ``info``.
 
     Raises:
-        InputFileError: a missing, non-gzip, non-JSON file, or a missing or bad field
-            (the message names the file, the episode index and the field).
+        InputFileError: a missing, non-gzip, non-JSON file, a file over
+            :func:`~cognav.core.frames.max_decompressed_bytes`, a missing or bad field
+            (the message names the file, the episode index and the field), a start beyond
+            +-1e6 m, or an ``episode_id`` (after the scene prefix) given twice in one file.
         CognavError: if a glob or folder matches no file.
     """
     episodes: list[Episode] = []
