@@ -107,7 +107,10 @@ def _problem(error: Mapping[str, Any]) -> str:
     }
     if kind in bounds:
         key = {">": "gt", ">=": "ge", "<": "lt", "<=": "le"}[bounds[kind]]
-        return f"must be {bounds[kind]} {ctx.get(key)}"
+        bound = ctx.get(key)
+        if isinstance(bound, float) and bound.is_integer():
+            bound = int(bound)
+        return f"must be {bounds[kind]} {bound}"
     simple = {
         "extra_forbidden": "unknown key",
         "missing": "missing",

@@ -50,15 +50,16 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 import skfmm
+from pydantic import Field
 from scipy import ndimage
 
-from cognav.core.errors import CognavError
+from cognav.core.config import Config
 from cognav.core.frames import GridFrame
 from cognav.core.types import Action, BoolArray, Pose, wrap_angle
 
@@ -68,8 +69,7 @@ Goal = tuple[float, float] | BoolArray
 Window = tuple[int, int, int, int]
 
 
-@dataclass(frozen=True)
-class PlannerConfig:
+class PlannerConfig(Config):
     """Planner settings; lengths in metres, angles in degrees.
 
     ``agent_radius``: obstacle growth; ``forward_step`` / ``turn_angle``: the simulator's
@@ -85,57 +85,34 @@ class PlannerConfig:
     nearest traversable cells may lie to serve as its stop region; ``safety_margin``: extra
     obstacle growth beyond the agent radius (keeps paths off walls); ``forget_radius``: when
     no path exists, collision marks this close to the agent are dropped and planning retried.
+
+    Ranges: ``turn_angle`` in (0, 180); ``forward_step``, ``goal_radius``, ``lookahead``,
+    ``stuck_distance``, ``collision_depth``, ``collision_half_width`` and ``max_goal_offset``
+    > 0; ``agent_radius``, ``crop_margin``, ``safety_margin`` and ``forget_radius`` >= 0;
+    ``stuck_window``, ``max_consecutive_collisions`` and ``recovery_turns`` >= 1.
+
+    Raises:
+        ConfigError: naming the field (``planner.<field>``), for a bad value or key.
     """
 
-    agent_radius: float = 0.18
-    forward_step: float = 0.25
-    turn_angle: float = 30.0
-    goal_radius: float = 0.25
-    crop_margin: float = 3.0
-    lookahead: float = 0.5
-    unknown_traversable: bool = True
-    stuck_window: int = 8
-    stuck_distance: float = 0.1
-    max_consecutive_collisions: int = 3
-    collision_depth: float = 0.1
-    collision_half_width: float = 0.1
-    recovery_turns: int = 3
-    max_goal_offset: float = 1.5
-    safety_margin: float = 0.05
-    forget_radius: float = 1.0
+    _section: ClassVar[str] = "planner"
 
-    def __post_init__(self) -> None:
-        positive = {
-            "forward_step": self.forward_step,
-            "turn_angle": self.turn_angle,
-            "goal_radius": self.goal_radius,
-            "lookahead": self.lookahead,
-            "stuck_distance": self.stuck_distance,
-            "collision_depth": self.collision_depth,
-            "collision_half_width": self.collision_half_width,
-            "max_goal_offset": self.max_goal_offset,
-        }
-        for name, value in positive.items():
-            if not value > 0:
-                raise CognavError(f"planner.{name}: must be > 0, got {value}")
-        non_negative = {
-            "agent_radius": self.agent_radius,
-            "crop_margin": self.crop_margin,
-            "safety_margin": self.safety_margin,
-            "forget_radius": self.forget_radius,
-        }
-        for name, value in non_negative.items():
-            if not value >= 0:
-                raise CognavError(f"planner.{name}: must be >= 0, got {value}")
-        if self.turn_angle >= 180:
-            raise CognavError(f"planner.turn_angle: must be < 180, got {self.turn_angle}")
-        for name, n in (
-            ("stuck_window", self.stuck_window),
-            ("max_consecutive_collisions", self.max_consecutive_collisions),
-            ("recovery_turns", self.recovery_turns),
-        ):
-            if n < 1:
-                raise CognavError(f"planner.{name}: must be >= 1, got {n}")
+    agent_radius: float = Field(default=0.18, ge=0)
+    forward_step: float = Field(default=0.25, gt=0)
+    turn_angle: float = Field(default=30.0, gt=0, lt=180)
+    goal_radius: float = Field(default=0.25, gt=0)
+    crop_margin: float = Field(default=3.0, ge=0)
+    lookahead: float = Field(default=0.5, gt=0)
+    unknown_traversable: bool = True
+    stuck_window: int = Field(default=8, ge=1)
+    stuck_distance: float = Field(default=0.1, gt=0)
+    max_consecutive_collisions: int = Field(default=3, ge=1)
+    collision_depth: float = Field(default=0.1, gt=0)
+    collision_half_width: float = Field(default=0.1, gt=0)
+    recovery_turns: int = Field(default=3, ge=1)
+    max_goal_offset: float = Field(default=1.5, gt=0)
+    safety_margin: float = Field(default=0.05, ge=0)
+    forget_radius: float = Field(default=1.0, ge=0)
 
 
 @dataclass(frozen=True)
