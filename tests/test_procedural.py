@@ -21,6 +21,7 @@ from cognav.scenes.scene import (
     point_in_polygon,
     polygon_mask,
 )
+from cognav.scenes.spec import load_scenes
 
 BATCH_SEEDS = tuple(range(20))
 
@@ -257,3 +258,13 @@ def test_bad_arguments_raise_spec_error(kwargs: dict[str, object], field: str) -
 def test_bad_seed_raises_spec_error() -> None:
     with pytest.raises(SpecError, match="seed"):
         generate_house("7")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    "spec",
+    ["procedural:²:1", "procedural:1:" + "9" * 5000, "procedural:1", "procedural:1:0", "bogus:x"],
+)
+def test_bad_scene_specs_are_spec_errors(spec: str) -> None:
+    with pytest.raises(SpecError) as err:
+        load_scenes(spec)
+    assert len(str(err.value)) < 200 and "\n" not in str(err.value)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from cognav.core.errors import SpecError
@@ -18,15 +19,17 @@ def load_scenes(spec: str) -> list[Scene]:
         InputFileError: for a file that is missing or corrupt.
     """
     kind, _, rest = spec.partition(":")
+    shown = spec if len(spec) <= 80 else spec[:77] + "..."  # messages stay one short line
     if kind == "procedural":
         from cognav.scenes.procedural import generate_house
 
         parts = rest.split(":")
-        if len(parts) != 2 or not all(p.strip().lstrip("-").isdigit() for p in parts):
-            raise SpecError(f"scene spec {spec!r}: expected procedural:SEED:COUNT (integers)")
+        # ASCII digits only ("²" passes str.isdigit but not int()), at most 18 of them
+        if len(parts) != 2 or not all(re.fullmatch(r"\s*-?[0-9]{1,18}\s*", p) for p in parts):
+            raise SpecError(f"scene spec {shown!r}: expected procedural:SEED:COUNT (integers)")
         seed, count = int(parts[0]), int(parts[1])
         if count < 1:
-            raise SpecError(f"scene spec {spec!r}: COUNT must be at least 1")
+            raise SpecError(f"scene spec {shown!r}: COUNT must be at least 1")
         return [generate_house(seed + i) for i in range(count)]
     if kind == "semexp" and rest:
         from cognav.scenes.semexp import load_semexp
@@ -36,4 +39,4 @@ def load_scenes(spec: str) -> list[Scene]:
         from cognav.scenes.procthor import load_procthor_dir
 
         return load_procthor_dir(Path(rest))
-    raise SpecError(f"unknown scene spec {spec!r}; expected {SCENE_SPEC_HELP}")
+    raise SpecError(f"unknown scene spec {shown!r}; expected {SCENE_SPEC_HELP}")
