@@ -32,12 +32,15 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
+from typing import Annotated, ClassVar
 
 import cv2
 import numpy as np
 import numpy.typing as npt
+from pydantic import AfterValidator, Field, field_validator
 from scipy import ndimage
 
+from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.errors import CognavError, UnknownCategoryError
 from cognav.core.types import BoolArray, Detection, FloatArray, IntArray, Observation
 from cognav.scenes.categories import GOAL_CATEGORIES, canonical_category
@@ -78,32 +81,59 @@ def _default_confusions() -> dict[str, dict[str, float]]:
     return {k: dict(v) for k, v in DEFAULT_CONFUSIONS.items()}
 
 
-@dataclass(frozen=True)
-class SimDetectorConfig:
+def _canonical(name: str) -> str:
+    """``name`` if it is a canonical category name (else ValueError naming the right one)."""
+    try:
+        canon = canonical_category(name)
+    except UnknownCategoryError as exc:
+        raise ValueError(str(exc)) from None
+    if canon != name:
+        raise ValueError(f"{name!r} is not a canonical category name (use {canon!r})")
+    return name
+
+
+#: A canonical category name (:func:`~cognav.scenes.categories.canonical_category`).
+_Category = Annotated[str, AfterValidator(_canonical)]
+#: A probability in [0, 1].
+_Probability = Annotated[float, Field(ge=0, le=1)]
+
+
+class SimDetectorConfig(Config):
     """Parameters of :class:`SimDetector`'s noise model; the defaults are the calibrated ones
     documented in ``docs/perception.md``. Pixel quantities (``*_px``) refer to a 640x480
-    image and scale with the image area (radii with its square root)."""
+    image and scale with the image area (radii with its square root).
+
+    Category names (keys and values of ``confusions``, ``false_positive_categories``) must be
+    canonical; each ``confusions`` row sums to at most 1 and never names its own category.
+
+    Raises:
+        ConfigError: naming the field (``detector.<field>``), for a bad value or key.
+    """
+
+    _section: ClassVar[str] = "detector"
 
     #: Detection probability of a large, near object.
-    p_max: float = 0.97
+    p_max: float = Field(default=0.97, gt=0, le=1)
     #: Area (px) at which the area factor ``1 - exp(-A / area_scale_px)`` reaches 63 %.
-    area_scale_px: float = 1500.0
+    area_scale_px: float = Field(default=1500.0, gt=0)
     #: Range (m, median depth) up to which distance does not lower the detection probability.
-    near_range_m: float = 2.5
+    near_range_m: float = Field(default=2.5, ge=0)
     #: Beyond ``near_range_m`` the probability decays as ``exp(-(d - near) / range_decay_m)``.
-    range_decay_m: float = 3.5
+    range_decay_m: float = Field(default=3.5, gt=0)
     #: Instances (before erosion) and masks (after erosion) smaller than this are dropped (px).
-    min_area_px: float = 60.0
+    min_area_px: float = Field(default=60.0, gt=0)
     #: True category -> {reported category: probability} for an easy view.
-    confusions: Mapping[str, Mapping[str, float]] = field(default_factory=_default_confusions)
+    confusions: Mapping[_Category, Mapping[_Category, _Probability]] = Field(
+        default_factory=_default_confusions
+    )
     #: Confusion probabilities are multiplied by ``1 + gain * h``, ``h = 1 - p / p_max``.
-    confusion_hardness_gain: float = 2.0
+    confusion_hardness_gain: float = Field(default=2.0, ge=0)
     #: Probability per frame of one hallucinated detection.
-    false_positive_rate: float = 0.05
+    false_positive_rate: float = Field(default=0.05, ge=0, le=1)
     #: Labels that hallucinations take (uniformly).
-    false_positive_categories: tuple[str, ...] = GOAL_CATEGORIES
+    false_positive_categories: tuple[_Category, ...] = GOAL_CATEGORIES
     #: Fraction of hallucinations placed on another object (the rest on walls/floor).
-    false_positive_on_object: float = 0.5
+    false_positive_on_object: float = Field(default=0.5, ge=0, le=1)
     #: Semi-axes (px) of the hallucinated blob, drawn uniformly in this range.
     false_positive_radius_px: tuple[float, float] = (15.0, 60.0)
     #: Erosion radius 1 px below the first area (px), 2 px below the second, 3 px above.
@@ -114,50 +144,46 @@ class SimDetectorConfig:
     #: Score of a confused label: ``base + gain * q + N(0, score_noise)``.
     score_confused_base: float = 0.35
     score_confused_gain: float = 0.40
-    score_noise: float = 0.12
+    score_noise: float = Field(default=0.12, ge=0)
     #: Score of a hallucination: ``N(mean, sd)``.
     score_false_positive_mean: float = 0.48
-    score_false_positive_sd: float = 0.12
+    score_false_positive_sd: float = Field(default=0.12, ge=0)
 
-    def __post_init__(self) -> None:
-        def bad(name: str, problem: str) -> CognavError:
-            return CognavError(f"SimDetectorConfig.{name}: {problem}")
-
-        if not 0.0 < self.p_max <= 1.0:
-            raise bad("p_max", f"must be in (0, 1], got {self.p_max}")
-        for name in ("area_scale_px", "range_decay_m", "min_area_px"):
-            if not getattr(self, name) > 0.0:
-                raise bad(name, f"must be > 0, got {getattr(self, name)}")
-        for name in ("near_range_m", "confusion_hardness_gain", "score_noise"):
-            if not getattr(self, name) >= 0.0:
-                raise bad(name, f"must be >= 0, got {getattr(self, name)}")
-        if not self.score_false_positive_sd >= 0.0:
-            raise bad("score_false_positive_sd", "must be >= 0")
-        for name in ("false_positive_rate", "false_positive_on_object"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise bad(name, f"must be in [0, 1], got {getattr(self, name)}")
-        lo, hi = self.false_positive_radius_px
-        if not 0.0 < lo <= hi:
-            raise bad("false_positive_radius_px", f"need 0 < min <= max, got {(lo, hi)}")
-        e1, e2 = self.erosion_area_px
-        if not 0.0 <= e1 <= e2:
-            raise bad("erosion_area_px", f"need 0 <= first <= second, got {(e1, e2)}")
-        if not self.false_positive_categories:
-            raise bad("false_positive_categories", "must not be empty")
-        for cat in self.false_positive_categories:
-            _require_canonical(cat, "false_positive_categories")
-        for src, row in self.confusions.items():
-            _require_canonical(src, "confusions")
-            total = 0.0
-            for dst, prob in row.items():
-                _require_canonical(dst, f"confusions[{src!r}]")
-                if dst == src:
-                    raise bad(f"confusions[{src!r}]", "a category cannot be confused with itself")
-                if not 0.0 <= prob <= 1.0:
-                    raise bad(f"confusions[{src!r}][{dst!r}]", f"must be in [0, 1], got {prob}")
-                total += prob
+    @field_validator("confusions")
+    @classmethod
+    def _rows(cls, value: Mapping[str, Mapping[str, float]]) -> Mapping[str, Mapping[str, float]]:
+        for src, row in value.items():
+            if src in row:
+                raise FieldProblem(
+                    key_path(src), f"a category cannot be confused with itself ({src!r})"
+                )
+            total = sum(row.values())
             if total > 1.0 + 1e-9:
-                raise bad(f"confusions[{src!r}]", f"probabilities sum to {total:.3f} > 1")
+                raise FieldProblem(key_path(src), f"probabilities sum to {total:.3f} > 1")
+        return value
+
+    @field_validator("false_positive_categories")
+    @classmethod
+    def _not_empty(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        if not value:
+            raise ValueError("must not be empty")
+        return value
+
+    @field_validator("false_positive_radius_px")
+    @classmethod
+    def _radius_range(cls, value: tuple[float, float]) -> tuple[float, float]:
+        lo, hi = value
+        if not 0.0 < lo <= hi:
+            raise ValueError(f"need 0 < min <= max, got {value}")
+        return value
+
+    @field_validator("erosion_area_px")
+    @classmethod
+    def _erosion_range(cls, value: tuple[float, float]) -> tuple[float, float]:
+        e1, e2 = value
+        if not 0.0 <= e1 <= e2:
+            raise ValueError(f"need 0 <= first <= second, got {value}")
+        return value
 
     def detection_probability(self, area_px: float, distance_m: float) -> float:
         """Probability that an instance covering ``area_px`` pixels (640x480 equivalent) at
@@ -170,17 +196,6 @@ class SimDetectorConfig:
         """Erosion radius in pixels (at 640x480) for an instance of ``area_px`` pixels."""
         e1, e2 = self.erosion_area_px
         return 1 if area_px < e1 else (2 if area_px < e2 else 3)
-
-
-def _require_canonical(name: str, where: str) -> None:
-    try:
-        canon = canonical_category(name)
-    except UnknownCategoryError as exc:
-        raise CognavError(f"SimDetectorConfig.{where}: {exc}") from None
-    if canon != name:
-        raise CognavError(
-            f"SimDetectorConfig.{where}: {name!r} is not a canonical category name (use {canon!r})"
-        )
 
 
 # ------------------------------------------------------------------------ instance regions
