@@ -13,6 +13,14 @@ It serves, on an ephemeral port, in a background thread, until closed:
   answers 404, ``scoring="no_logprobs"`` returns no log-probs.
 * ``GET /v1/models`` -- the one model.
 
+Misbehaving servers, for hardening tests (:class:`Reply` constructors): a 200
+``application/json`` body that is not JSON (:meth:`Reply.not_json`) or not UTF-8
+(:meth:`Reply.not_utf8`), a huge body streamed without being built in memory
+(:meth:`Reply.huge`, with or without a ``Content-Length``), a request that is never answered
+(:meth:`Reply.hang`), a body sent one byte at a time (:meth:`Reply.trickle`) and a
+connection closed without an answer (:meth:`Reply.drop`). :attr:`FakeOpenAIServer.sent_bytes`
+records how many body bytes each chat answer actually got onto the wire.
+
 Every request is recorded (:attr:`FakeOpenAIServer.requests`). Use it as a context manager::
 
     with FakeOpenAIServer(["{\\"state\\": \\"BS\\"}"]) as server:
@@ -43,6 +51,13 @@ class Reply:
     error body with ``error``); ``delay_s``: seconds to wait before answering; ``usage``:
     include a ``usage`` block (False: the client must estimate tokens); ``body``: a raw JSON
     body sent instead of the normal one.
+
+    Misbehaviour (use the constructors below): ``raw``: these exact body bytes, with
+    ``content_type``; ``huge_bytes``: a chat completion whose content pads the body to this
+    many bytes, streamed in 64 KiB pieces (``declare_length`` False: no ``Content-Length``,
+    the body ends when the connection closes); ``never_answer``: never answer (until the
+    server closes); ``byte_delay_s``: send the body one byte at a time with this pause
+    between bytes; ``drop_connection``: close the connection without a response.
     """
 
     content: str = ""
@@ -51,6 +66,43 @@ class Reply:
     error: str = "scripted server error"
     usage: bool = True
     body: Mapping[str, Any] | None = None
+    raw: bytes | None = None
+    content_type: str = "application/json"
+    huge_bytes: int = 0
+    declare_length: bool = True
+    never_answer: bool = False
+    byte_delay_s: float = 0.0
+    drop_connection: bool = False
+
+    @classmethod
+    def not_json(cls, text: str = "<html><body>502 Bad Gateway</body></html>") -> Reply:
+        """HTTP 200 ``application/json`` whose body is ``text`` (not JSON)."""
+        return cls(raw=text.encode("utf-8"))
+
+    @classmethod
+    def not_utf8(cls) -> Reply:
+        """HTTP 200 ``application/json`` whose body is not UTF-8 (Latin-1 bytes in a string)."""
+        return cls(raw=b'{"choices": [{"message": {"content": "caf\xe9 \xff\xfe"}}]}')
+
+    @classmethod
+    def huge(cls, n_bytes: int, *, declare_length: bool = True) -> Reply:
+        """A valid chat completion of about ``n_bytes`` bytes (its content is ``x`` x N)."""
+        return cls(huge_bytes=int(n_bytes), declare_length=declare_length)
+
+    @classmethod
+    def hang(cls) -> Reply:
+        """A request that is never answered (the client must time out)."""
+        return cls(never_answer=True)
+
+    @classmethod
+    def trickle(cls, content: str, byte_delay_s: float = 0.05) -> Reply:
+        """A valid answer sent one byte every ``byte_delay_s`` seconds."""
+        return cls(content=content, byte_delay_s=float(byte_delay_s))
+
+    @classmethod
+    def drop(cls) -> Reply:
+        """The connection is closed without any response."""
+        return cls(drop_connection=True)
 
 
 ReplySpec = Reply | str
@@ -69,6 +121,7 @@ class RecordedRequest:
 
 
 _TOKEN = re.compile(r"\s*\S+|\s+")
+_PIECE = 64 * 1024
 
 
 def tokenize(text: str) -> list[tuple[str, int]]:
@@ -147,6 +200,9 @@ class FakeOpenAIServer:
         self._requests: list[RecordedRequest] = []
         #: Chat requests that found the script exhausted (answered with HTTP 500).
         self.unexpected: list[RecordedRequest] = []
+        #: Body bytes written for each chat answer, in order (a client that stops reading
+        #: makes a huge answer's count stop short of its size).
+        self.sent_bytes: list[int] = []
         self._closing = threading.Event()
         self._server: _Server | None = None
         self._thread: threading.Thread | None = None
@@ -290,8 +346,20 @@ class FakeOpenAIServer:
         reply = self._next_reply(body, record)
         if reply.delay_s > 0 and self._closing.wait(reply.delay_s):
             return
+        if reply.never_answer:
+            self._closing.wait()
+            return
+        if reply.drop_connection:
+            h.close_connection = True
+            return
         if reply.status != 200:
             self._error(h, reply.status, reply.error)
+            return
+        if reply.raw is not None:
+            self._send_body(h, 200, reply.content_type, reply.raw)
+            return
+        if reply.huge_bytes > 0:
+            self._huge(h, reply)
             return
         if reply.body is not None:
             self._json(h, 200, dict(reply.body))
@@ -317,7 +385,70 @@ class FakeOpenAIServer:
                 "completion_tokens": completion_tokens,
                 "total_tokens": prompt_tokens + completion_tokens,
             }
+        if reply.byte_delay_s > 0:
+            self._send_body(
+                h, 200, "application/json", json.dumps(out).encode("utf-8"), reply.byte_delay_s
+            )
+            return
         self._json(h, 200, out)
+
+    def _huge(self, h: _Handler, reply: Reply) -> None:
+        """A chat completion padded to ``reply.huge_bytes``, written in 64 KiB pieces."""
+        head = b'{"id": "chatcmpl-huge", "object": "chat.completion", "created": 0, '
+        head += b'"model": "' + self.model.encode("utf-8") + b'", "choices": [{"index": 0, '
+        head += b'"message": {"role": "assistant", "content": "'
+        tail = b'"}, "finish_reason": "length"}]}'
+        pad = max(0, reply.huge_bytes - len(head) - len(tail))
+        h.send_response(200)
+        h.send_header("Content-Type", "application/json")
+        if reply.declare_length:
+            h.send_header("Content-Length", str(len(head) + pad + len(tail)))
+        else:
+            h.close_connection = True
+        h.end_headers()
+        sent = 0
+        try:
+            h.wfile.write(head)
+            sent += len(head)
+            piece = b"x" * _PIECE
+            left = pad
+            while left > 0 and not self._closing.is_set():
+                chunk = piece if left >= _PIECE else piece[:left]
+                h.wfile.write(chunk)
+                sent += len(chunk)
+                left -= len(chunk)
+            h.wfile.write(tail)
+            sent += len(tail)
+            h.wfile.flush()
+        finally:
+            with self._lock:
+                self.sent_bytes.append(sent)
+
+    def _send_body(
+        self, h: _Handler, status: int, content_type: str, data: bytes, byte_delay_s: float = 0.0
+    ) -> None:
+        """``data`` as the body (one byte per ``byte_delay_s`` seconds when > 0)."""
+        h.send_response(status)
+        h.send_header("Content-Type", content_type)
+        h.send_header("Content-Length", str(len(data)))
+        h.end_headers()
+        sent = 0
+        try:
+            if byte_delay_s <= 0:
+                h.wfile.write(data)
+                sent = len(data)
+            else:
+                h.wfile.flush()
+                for i in range(len(data)):
+                    if self._closing.wait(byte_delay_s):
+                        return
+                    h.wfile.write(data[i : i + 1])
+                    h.wfile.flush()
+                    sent += 1
+            h.wfile.flush()
+        finally:
+            with self._lock:
+                self.sent_bytes.append(sent)
 
     def _completions(self, h: _Handler, body: dict[str, Any]) -> None:
         if self.scoring == "missing":

@@ -16,6 +16,12 @@
   the allowed options (case, spacing, ``_``/``-`` and surrounding punctuation ignored).
 
 Both error types derive from :class:`AnswerError` (a ``ValueError``).
+
+Huge or absurd answers cost bounded work and never raise anything else (no
+``RecursionError``): at most :data:`MAX_TEXT` characters are searched, at most
+:data:`MAX_STARTS` object starts are tried, the repair pass gives up beyond
+:data:`MAX_DEPTH` nested brackets, and a candidate object nested deeper than
+:data:`MAX_DEPTH` levels is skipped (what the prompts ask for is two levels deep).
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
 __all__ = [
@@ -43,6 +49,8 @@ __all__ = [
 MAX_TEXT = 20_000
 #: At most this many ``{`` positions are tried as the start of an object.
 MAX_STARTS = 32
+#: Candidate objects nested deeper than this (objects and arrays) are skipped.
+MAX_DEPTH = 64
 
 
 class AnswerError(ValueError):
@@ -75,6 +83,23 @@ def _loads_object(text: str) -> dict[str, Any] | None:
     return value if isinstance(value, dict) else None
 
 
+def _depth_at_most(value: Any, limit: int) -> bool:
+    """Whether ``value`` nests objects/arrays at most ``limit`` levels deep (iterative)."""
+    stack: list[tuple[Any, int]] = [(value, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            children: Iterable[Any] = item.values()
+        elif isinstance(item, list):
+            children = item
+        else:
+            continue
+        if depth > limit:
+            return False
+        stack.extend((child, depth + 1) for child in children)
+    return True
+
+
 def _raw_object_at(text: str, start: int) -> dict[str, Any] | None:
     """The JSON object that strictly starts at ``text[start] == "{"`` (trailing text ignored)."""
     try:
@@ -90,9 +115,11 @@ def _repair_from(text: str, start: int) -> str | None:
     Walks the characters once, tracking strings (double- or single-quoted) and bracket depth:
     single-quoted strings become JSON strings, bare ``True``/``False``/``None`` become JSON
     literals, bare identifier keys (followed by ``:``) are quoted, commas directly before a
-    closing bracket are dropped. Stops at the bracket that closes the opening ``{``.
+    closing bracket are dropped. Stops at the bracket that closes the opening ``{``; gives up
+    (None) beyond :data:`MAX_DEPTH` nested brackets.
     """
     out: list[str] = []
+    prev = ""  # the last non-space character written to ``out``
     depth = 0
     i = start
     n = len(text)
@@ -121,11 +148,15 @@ def _repair_from(text: str, start: int) -> str | None:
                 except (ValueError, RecursionError):
                     return None
                 out.append(json.dumps(decoded, ensure_ascii=False))
+            prev = '"'
             i = j + 1
             continue
         if ch in "{[":
             depth += 1
+            if depth > MAX_DEPTH:
+                return None
             out.append(ch)
+            prev = ch
         elif ch in "}]":
             # Drop a trailing comma: the last non-space output is ','.
             k = len(out) - 1
@@ -135,6 +166,7 @@ def _repair_from(text: str, start: int) -> str | None:
                 del out[k]
             depth -= 1
             out.append(ch)
+            prev = ch
             if depth == 0:
                 return "".join(out)
         elif _WORD_CHARS.match(ch):
@@ -145,7 +177,6 @@ def _repair_from(text: str, start: int) -> str | None:
             k = j
             while k < n and text[k] in " \t":
                 k += 1
-            prev = next((c for c in reversed(out) if not c.isspace()), "")
             if word in _PY_WORDS:
                 out.append(_PY_WORDS[word])
             elif word[0].isdigit() or word in ("true", "false", "null"):
@@ -154,10 +185,13 @@ def _repair_from(text: str, start: int) -> str | None:
                 out.append(json.dumps(word))  # a bare key, or a bare one-word value
             else:
                 out.append(word)
+            prev = word[-1]
             i = j
             continue
         else:
             out.append(ch)
+            if not ch.isspace():
+                prev = ch
         i += 1
     return None
 
@@ -165,8 +199,16 @@ def _repair_from(text: str, start: int) -> str | None:
 def iter_json_objects(text: str) -> Iterator[dict[str, Any]]:
     """Candidate JSON objects in ``text``, most likely first (see the module docstring).
 
-    Never raises; yields nothing when ``text`` holds no recoverable object.
+    Never raises; yields nothing when ``text`` holds no recoverable object. Objects nested
+    deeper than :data:`MAX_DEPTH` are not yielded.
     """
+    for obj in _candidates(text):
+        if _depth_at_most(obj, MAX_DEPTH):
+            yield obj
+
+
+def _candidates(text: str) -> Iterator[dict[str, Any]]:
+    """Every candidate object of :func:`iter_json_objects`, before the depth check."""
     if not isinstance(text, str):
         return
     text = text[:MAX_TEXT]

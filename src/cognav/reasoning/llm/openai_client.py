@@ -704,7 +704,9 @@ class OpenAIClient:
                     self._log_error(kind, params, prompt, latency, why, reached=reached)
             except _BAD_BODY as exc:
                 latency = time.perf_counter() - t0
-                why = redact_text(f"unusable answer ({type(exc).__name__}: {exc})"[:500])
+                own = isinstance(exc, _AnswerLimitError | _BadResponse)
+                detail = str(exc) if own else f"{type(exc).__name__}: {exc}"
+                why = redact_text(f"unusable answer ({detail[:300]})")
                 if log:
                     self._log_error(kind, params, prompt, latency, why)
             except openai.OpenAIError as exc:
