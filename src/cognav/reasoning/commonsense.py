@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, Literal, Protocol, runtime_checkable
 
 from cognav.core.errors import CognavError, InputFileError, UnknownCategoryError
+from cognav.core.redact import redact_text
 from cognav.scenes.categories import ROOM_TYPES, canonical_category
 
 __all__ = [
@@ -203,8 +204,9 @@ class CommonsenseScorer:
         cache_path: optional JSON file; read if it exists, rewritten (atomically) after
             each batch of new scores. Entries are kept per ``backend/model``.
         fallback: answers a query (room_pmi, room_logprobs, statement relatedness) whose
-            statements are neither cached nor scorable because ``client`` is None or
-            unavailable (:class:`ScoringUnavailable`); e.g. a :class:`PriorScorer`.
+            statements are neither cached nor scorable because ``client`` is None,
+            unavailable or failing (a dead server, an open circuit, bad scores: all
+            :class:`ScoringUnavailable`; logged once); e.g. a :class:`PriorScorer`.
         model_key: the ``backend/model`` key of the cache entries (default: the client's).
         temperature: softmax temperature (nats) for the room distributions.
         room_templates: room statement prompts (default :data:`ROOM_TEMPLATES`).
@@ -260,6 +262,8 @@ class CommonsenseScorer:
         self.hits = 0
         self.misses = 0
         self.client_calls = 0
+        #: Client calls that failed (server down, circuit open, bad scores).
+        self.client_failures = 0
         self.fallback_queries = 0
         self._warned = False
 
@@ -303,6 +307,11 @@ class CommonsenseScorer:
         """Cached ``client.score``: log P(continuation | prompt) for each continuation (nats).
 
         Only the continuations not yet cached go to the client, in one call.
+
+        Raises:
+            ScoringUnavailable: not cached and no client, or the client failed (an
+                ``LLMError`` after its retries, an open circuit) or answered the wrong number
+                of values or a non-finite one; the queries then go to ``fallback``.
         """
         known = self._cache.get(prompt, {})
         missing = list(dict.fromkeys(c for c in continuations if c not in known))
@@ -313,12 +322,28 @@ class CommonsenseScorer:
                     f"commonsense: {prompt!r} is not in the {self._key} table and no "
                     "scoring client is configured"
                 )
-            values = self.client.score(prompt, missing)
             self.client_calls += 1
+            try:
+                values = self.client.score(prompt, missing)
+            except ScoringUnavailable:
+                self.client_failures += 1
+                raise
+            except CognavError as exc:  # LLMError after the client's retries, circuit open
+                self.client_failures += 1
+                raise ScoringUnavailable(
+                    f"commonsense: {self._key} could not score {prompt!r}: {redact_text(str(exc))}"
+                ) from exc
             if len(values) != len(missing):
-                raise CognavError(
+                self.client_failures += 1
+                raise ScoringUnavailable(
                     f"{self._key}: score() returned {len(values)} values for "
                     f"{len(missing)} continuations"
+                )
+            if not all(isinstance(v, int | float) and math.isfinite(v) for v in values):
+                self.client_failures += 1
+                raise ScoringUnavailable(
+                    f"{self._key}: score() returned a value that is not a finite number for "
+                    f"{prompt!r}"
                 )
             known = self._cache.setdefault(prompt, known)
             for cont, value in zip(missing, values, strict=True):

@@ -46,7 +46,11 @@ def _scorer(kind: str, frozen: tuple[tuple[str, Any], ...]) -> Relatedness:
     if kind == "prior":
         return PriorScorer()
     if kind == "llm":
-        return CommonsenseScorer(_client(frozen))
+        from cognav.reasoning.knowledge import offline_scorer
+
+        # A failing server (down, circuit open, no log-probs) is logged once and its
+        # queries answered by the shipped table / the prior: the episode goes on.
+        return CommonsenseScorer(_client(frozen), fallback=offline_scorer())
     from cognav.reasoning.knowledge import embedded_scorer
 
     return embedded_scorer()
@@ -83,8 +87,11 @@ def build_policy(options: AgentOptions) -> CognitivePolicy:
 def build_refiner(settings: dict[str, Any]) -> Any:
     """A :class:`~cognav.reasoning.vlm.VLMGraphRefiner` over the (shared) client for these
     VLM settings (an OpenAI-compatible server that takes image messages)."""
+    from cognav.reasoning.llm.config import LLMConfig
     from cognav.reasoning.vlm import VLMClient, VLMGraphRefiner
 
     if settings.get("backend", "openai") == "llamacpp":
         raise CognavError("vlm.backend: llamacpp takes no images; use an openai-compatible server")
-    return VLMGraphRefiner(VLMClient(llm_client({"backend": "openai", **settings})))
+    full = {"backend": "openai", **settings}
+    LLMConfig.from_mapping(full, "vlm")  # a bad VLM setting is named as vlm.FIELD
+    return VLMGraphRefiner(VLMClient(llm_client(full)))

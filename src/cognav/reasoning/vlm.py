@@ -13,7 +13,10 @@ around one), asking for schema-validated JSON:
 Every query is logged by the underlying client. A failed query (server down, timeouts,
 answers that stay invalid after the bounded re-asks) is logged as a warning and answers
 None: "no opinion", the deterministic fallback under which the geometric/scored defaults
-stand.
+stand. The OpenAI-compatible client brings the same protections as for the LLM: answers
+capped at ``max_answer_bytes``, unusable bodies retried, and a circuit breaker that skips a
+dead server for ``breaker_cooldown_s`` (its queries then answer None at once, logged once
+per opening).
 
 :class:`VLMGraphRefiner` adapts a VLMClient to the scene graph's refiner hook
 (``refine_relation(a, b, geometric_guess)``, ``same_instance(a, b)``): give it the current
@@ -32,8 +35,10 @@ import cv2
 import numpy as np
 
 from cognav.core.errors import CognavError
+from cognav.core.redact import redact_text
 from cognav.core.types import BoolArray, ByteArray
 from cognav.reasoning.llm.base import LLMCall
+from cognav.reasoning.llm.breaker import CircuitOpenError
 from cognav.reasoning.llm.config import LLMConfig
 from cognav.reasoning.llm.jsonparse import coerce_choice
 from cognav.reasoning.som import render_som
@@ -160,9 +165,13 @@ class VLMClient:
             answer = self.client.chat_json(
                 messages, schema, temperature=self.temperature, max_tokens=self.max_tokens
             )
+        except CircuitOpenError as exc:  # the breaker logged the opening once
+            self.failures += 1
+            logger.debug("VLM %s query skipped, no opinion: %s", what, redact_text(str(exc)))
+            return None
         except CognavError as exc:
             self.failures += 1
-            logger.warning("VLM %s query failed, no opinion: %s", what, exc)
+            logger.warning("VLM %s query failed, no opinion: %s", what, redact_text(str(exc)))
             return None
         key = next(iter(schema["properties"]))
         return answer.get(key)
