@@ -1,4 +1,5 @@
-"""The ``oracle``: the one privileged agent. It is handed the simulator explicitly, follows
+"""The ``oracle``: the one privileged agent. It is handed the world's
+:class:`~cognav.sim.base.GroundTruth` explicitly, follows
 the geodesic shortest path to the nearest goal view point and stops there.
 
 It validates the world: if the scene, geodesics or kinematics were inconsistent it would
@@ -10,9 +11,8 @@ from __future__ import annotations
 import math
 
 from cognav.core.types import Action, EpisodeInfo, Observation, Pose
-from cognav.sim.env import Simulator
+from cognav.sim.base import GroundTruth
 from cognav.sim.geodesic import GoalDistance
-from cognav.sim.kinematics import step_forward
 
 #: A move must shorten the geodesic distance by at least this much (metres) to count.
 _MIN_PROGRESS = 0.01
@@ -30,18 +30,18 @@ class OracleAgent:
     the chosen heading, or moves when already facing it, and stops inside the success radius.
     """
 
-    def __init__(self, sim: Simulator) -> None:
-        self.sim = sim
+    def __init__(self, truth: GroundTruth) -> None:
+        self.truth = truth
         self._category = ""
 
     def reset(self, episode_info: EpisodeInfo) -> None:
         self._category = episode_info.object_category
 
     def act(self, observation: Observation) -> Action:
-        goal = self.sim.goal_distance(self._category)
+        goal = self.truth.goal_distance(self._category)
         pose = observation.pose
         here = goal.distance(pose.x, pose.y)
-        if here < self.sim.config.success_distance:
+        if here < self.truth.success_distance:
             return Action.STOP
         turns = self._best_turns(pose, goal, here)
         if turns is None:
@@ -57,7 +57,7 @@ class OracleAgent:
         ``_MAX_DEPTH`` when no shorter sequence gets closer; the first turn of the best
         sequence is returned.
         """
-        step = math.radians(self.sim.config.turn_angle)
+        step = self.truth.turn_angle
         half = max(1, round(2 * math.pi / step)) // 2
         turns = range(-half + 1, half + 1)
         # Each node: (pose after its moves, first turn, total turns).
@@ -67,7 +67,7 @@ class OracleAgent:
             seen: set[tuple[int, int, int]] = set()
             for p, first, total in nodes:
                 for k in turns:
-                    q = self._moved(p.rotated(k * step))
+                    q = self.truth.forward(p.rotated(k * step))
                     key = (round(q.x * 100), round(q.y * 100), round(q.yaw * 100))
                     if key in seen:
                         continue
@@ -81,8 +81,3 @@ class OracleAgent:
                 return best[2]
             nodes = grown
         return None
-
-    def _moved(self, pose: Pose) -> Pose:
-        scene = self.sim.scene
-        moved, _ = step_forward(scene.navigable, scene.frame, pose, self.sim.config.forward_step)
-        return moved

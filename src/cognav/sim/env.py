@@ -11,8 +11,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from collections.abc import Mapping
+
 from cognav.core.errors import CognavError
-from cognav.core.types import Action, Camera, Observation, Pose
+from cognav.core.types import Action, Camera, IntArray, Observation, Pose
 from cognav.scenes.scene import Scene
 from cognav.sim.episodes import Episode, validate_start
 from cognav.sim.geodesic import GoalDistance
@@ -37,7 +39,12 @@ class SimConfig:
 
 
 class Simulator:
-    """One scene, many episodes. Not thread-safe; one per worker process."""
+    """One scene, many episodes. Not thread-safe; one per worker process.
+
+    Implements both :class:`~cognav.sim.base.Env` (what the runner drives) and
+    :class:`~cognav.sim.base.GroundTruth` (what only the oracle and the simulated detector
+    are handed).
+    """
 
     def __init__(self, scene: Scene, config: SimConfig | None = None) -> None:
         self.scene = scene
@@ -52,6 +59,43 @@ class Simulator:
         self.called_stop = False
         self.collisions = 0
         self.path: list[Pose] = []
+        self._last_ids: IntArray | None = None
+        self._categories: dict[int, str] = {i.id: i.category for i in scene.instances}
+
+    # ------------------------------------------------------------- Env facts
+    @property
+    def scene_name(self) -> str:
+        return self.scene.name
+
+    @property
+    def max_steps(self) -> int:
+        return self.config.max_steps
+
+    # ----------------------------------------------------------- GroundTruth
+    @property
+    def turn_angle(self) -> float:
+        """The turn action's angle (rad)."""
+        return math.radians(self.config.turn_angle)
+
+    @property
+    def success_distance(self) -> float:
+        """Success radius (m) around the goal's view points."""
+        return self.config.success_distance
+
+    def instance_categories(self) -> Mapping[int, str]:
+        """Instance id -> canonical category of every object in the scene."""
+        return self._categories
+
+    def instance_ids(self) -> IntArray | None:
+        """The int32 (H, W) instance buffer of the last observation (None before reset)."""
+        return self._last_ids
+
+    def forward(self, pose: Pose) -> Pose:
+        """Where one forward step from ``pose`` ends (the simulator's no-sliding rule)."""
+        moved, _ = step_forward(
+            self.scene.navigable, self.scene.frame, pose, self.config.forward_step
+        )
+        return moved
 
     # ------------------------------------------------------------------ goals
     def goal_distance(self, category: str) -> GoalDistance:
@@ -151,6 +195,7 @@ class Simulator:
 
     def _observe(self, collided: bool) -> Observation:
         frame = self.render_frame()
+        self._last_ids = frame.instance_ids
         return Observation(
             rgb=frame.rgb,
             depth=frame.depth,
