@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -417,13 +418,23 @@ def test_queries_before_reset_raise() -> None:
         ({"room_radius_m": 0.0}, "room_radius_m"),
         ({"wall_hint_radius_m": -1.0}, "wall_hint_radius_m"),
         ({"wall_hint_radius_m": float("nan")}, "wall_hint_radius_m"),
-        ({"occupancy": {"size": 480}}, "occupancy"),
+        ({"occupancy": {"size": 4}}, "occupancy.size"),
+        ({"occupancy": None}, "occupancy"),
         ({"landmarks": None}, "landmarks"),
+        ({"landmarks": {"rebuild_every": 0}}, "landmarks.rebuild_every"),
+        ({"colour": 1}, "colour"),
     ],
 )
 def test_config_validation_names_the_field(kwargs: dict[str, object], name: str) -> None:
-    with pytest.raises(CognavError, match=f"cognitive_map.{name}"):
+    with pytest.raises(CognavError, match=rf"^cognitive_map\.{re.escape(name)}: "):
         CognitiveMapConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_config_builds_nested_configs_from_mappings() -> None:
+    cfg = CognitiveMapConfig(occupancy={"size": 480}, landmarks={"rebuild_every": 7})  # type: ignore[arg-type]
+    assert cfg.occupancy == OccupancyConfig(size=480)
+    assert cfg.landmarks == LandmarkConfig(rebuild_every=7)
+    assert cfg.landmark_period == 7
 
 
 def test_landmark_period_falls_back_to_the_landmark_config() -> None:

@@ -24,6 +24,7 @@ specs that nest these configs.
 from __future__ import annotations
 
 import difflib
+import re
 import types
 import typing
 from collections.abc import Mapping
@@ -34,7 +35,14 @@ from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, fie
 
 from cognav.core.errors import CognavError
 
-__all__ = ["Config", "ConfigError", "FieldProblem", "key_path", "one_line"]
+__all__ = [
+    "Config",
+    "ConfigError",
+    "FieldProblem",
+    "dataclass_from_mapping",
+    "key_path",
+    "one_line",
+]
 
 #: Longest ``repr`` of an offending value quoted in a message (characters).
 _MAX_REPR = 60
@@ -137,6 +145,8 @@ def _problem(error: Mapping[str, Any]) -> str:
         return f"must have at most {ctx.get('max_length')} items"
     if kind == "is_instance_of":
         return f"must be a {ctx.get('class', 'config')} or a mapping"
+    if kind in ("dataclass_type", "dataclass_exact_type"):
+        return f"must be a {ctx.get('class_name', 'config')} or a mapping"
     msg = str(error.get("msg", kind))
     for prefix in ("Value error, ", "Assertion failed, "):
         if msg.startswith(prefix):
@@ -242,6 +252,34 @@ def _scalar_problem(annotation: object, value: object) -> tuple[str, str] | None
                     return key_path(k) + found[0], found[1]
         return None
     return None
+
+
+def dataclass_from_mapping(kind: type[object], value: object) -> object:
+    """For a ``mode="before"`` validator of a field typed as a plain (dataclass) config:
+    build ``kind(**value)`` from a mapping; anything else is returned unchanged (pydantic's
+    ``isinstance`` check then judges it).
+
+    Raises:
+        FieldProblem: for an unknown key, or with the sub-path and problem of a
+            ``CognavError`` / ``ValueError`` whose message reads ``"Kind.field: problem"``.
+    """
+    if not isinstance(value, Mapping):
+        return value
+    if not all(isinstance(k, str) for k in value):
+        raise FieldProblem("", f"keys must be strings (got {_short_repr(value)})")
+    try:
+        return kind(**value)
+    except TypeError as exc:
+        m = re.search(r"unexpected keyword argument '([^']+)'", str(exc))
+        if m is None:
+            raise FieldProblem("", str(exc)) from None
+        raise FieldProblem(key_path(m.group(1)), "unknown key") from None
+    except (CognavError, ValueError) as exc:
+        msg = str(exc)
+        name, sep, problem = msg.removeprefix(f"{kind.__name__}.").partition(": ")
+        if msg.startswith(f"{kind.__name__}.") and sep and name.isidentifier():
+            raise FieldProblem(key_path(name), problem) from None
+        raise FieldProblem("", msg) from None
 
 
 # ------------------------------------------------------------------------------ the base

@@ -37,17 +37,19 @@ import copy
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, ClassVar, TypeVar
 
 import cv2
 import networkx as nx
 import numpy as np
 import numpy.typing as npt
+from pydantic import Field, field_validator
 from scipy.spatial import cKDTree
 
-from cognav.core.errors import CognavError, InputFileError
+from cognav.core.config import Config, dataclass_from_mapping
+from cognav.core.errors import InputFileError
 from cognav.core.frames import GridFrame
 from cognav.core.types import ByteArray, Detection, Observation, Pose
 from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells
@@ -120,67 +122,46 @@ _MIN_WIDTH = 600
 _HALO = ((-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1))
 
 
-@dataclass(frozen=True)
-class CognitiveMapConfig:
+class CognitiveMapConfig(Config):
     """Settings of the cognitive map.
 
-    ``occupancy``, ``instances``, ``relations``, ``landmarks``: the component configs.
-    ``landmark_every``: steps between scheduled landmark-graph builds (>= 1; ``None``: the
-    landmark config's ``rebuild_every``, 10 by default). ``scene_graph_every``: integrate
-    detections every this many steps (1 = every step; the detections of skipped steps are
-    dropped). ``frontier_min_cells``: smallest kept frontier cluster (cells; 10 = 0.5 m at
-    5 cm); ``frontier_max_cells``: longer clusters are split into pieces of about this size
-    (``None``: no split). ``room_radius_m``: objects within this distance (m) of a landmark
-    type its room. ``wall_hint_radius_m``: obstacle cells within this distance (m) of a
-    high, thin instance make it "hang on" the wall.
+    ``occupancy``, ``instances``, ``relations``, ``landmarks``: the component configs (each
+    also given as a mapping of its fields, e.g. from YAML). ``landmark_every``: steps between
+    scheduled landmark-graph builds (>= 1; ``None``: the landmark config's ``rebuild_every``,
+    10 by default). ``scene_graph_every``: integrate detections every this many steps (1 =
+    every step; the detections of skipped steps are dropped). ``frontier_min_cells``:
+    smallest kept frontier cluster (cells, >= 1; 10 = 0.5 m at 5 cm);
+    ``frontier_max_cells``: longer clusters are split into pieces of about this size (>= 1;
+    ``None``: no split). ``room_radius_m``: objects within this distance (m, finite, > 0) of
+    a landmark type its room. ``wall_hint_radius_m``: obstacle cells within this distance
+    (m, finite, >= 0) of a high, thin instance make it "hang on" the wall.
+
+    ``landmarks`` is a plain :class:`LandmarkConfig` (a frozen dataclass with its own checks,
+    taken as it is): a mapping builds one, whose errors are reported under
+    ``cognitive_map.landmarks.<field>``.
 
     Raises:
-        CognavError: naming the field, for a value of the wrong type or out of range.
+        ConfigError: naming the field (``cognitive_map.<field>``, nested configs with their
+            full dotted path), for a value of the wrong type or out of range.
     """
 
-    occupancy: OccupancyConfig = field(default_factory=OccupancyConfig)
-    instances: InstanceConfig = field(default_factory=InstanceConfig)
-    relations: RelationConfig = field(default_factory=RelationConfig)
-    landmarks: LandmarkConfig = field(default_factory=LandmarkConfig)
-    landmark_every: int | None = None
-    scene_graph_every: int = 1
-    frontier_min_cells: int = 10
-    frontier_max_cells: int | None = None
-    room_radius_m: float = 2.5
-    wall_hint_radius_m: float = 0.2
+    _section: ClassVar[str] = "cognitive_map"
 
-    def __post_init__(self) -> None:
-        for name, kind in (
-            ("occupancy", OccupancyConfig),
-            ("instances", InstanceConfig),
-            ("relations", RelationConfig),
-            ("landmarks", LandmarkConfig),
-        ):
-            value = getattr(self, name)
-            if not isinstance(value, kind):
-                raise CognavError(
-                    f"cognitive_map.{name}: expected a {kind.__name__}, got {type(value).__name__}"
-                )
+    occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
+    instances: InstanceConfig = Field(default_factory=InstanceConfig)
+    relations: RelationConfig = Field(default_factory=RelationConfig)
+    landmarks: LandmarkConfig = Field(default_factory=LandmarkConfig)
+    landmark_every: Annotated[int, Field(ge=1)] | None = None
+    scene_graph_every: int = Field(default=1, ge=1)
+    frontier_min_cells: int = Field(default=10, ge=1)
+    frontier_max_cells: Annotated[int, Field(ge=1)] | None = None
+    room_radius_m: float = Field(default=2.5, gt=0, allow_inf_nan=False)
+    wall_hint_radius_m: float = Field(default=0.2, ge=0, allow_inf_nan=False)
 
-        def integer(name: str, low: int, optional: bool = False) -> None:
-            v = getattr(self, name)
-            if v is None and optional:
-                return
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise CognavError(f"cognitive_map.{name}: must be an integer >= {low}, got {v!r}")
-
-        integer("landmark_every", 1, optional=True)
-        integer("scene_graph_every", 1)
-        integer("frontier_min_cells", 1)
-        integer("frontier_max_cells", 1, optional=True)
-        for name in ("room_radius_m", "wall_hint_radius_m"):
-            v = getattr(self, name)
-            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            if not ok or v < 0 or (name == "room_radius_m" and v == 0):
-                bound = "> 0" if name == "room_radius_m" else ">= 0"
-                raise CognavError(
-                    f"cognitive_map.{name}: must be a finite number {bound}, got {v!r}"
-                )
+    @field_validator("landmarks", mode="before")
+    @classmethod
+    def _landmarks(cls, value: object) -> object:
+        return dataclass_from_mapping(LandmarkConfig, value)
 
     @property
     def landmark_period(self) -> int:
