@@ -242,7 +242,7 @@ def check_result_line(value: Any, where: str) -> dict[str, Any]:
 
     A record is a JSON object with the :data:`RESULT_FIELDS` (``success`` a boolean,
     ``spl``/``soft_spl`` finite numbers, ``steps`` an integer), a ``variant`` or ``agent``
-    string, and ``distance_to_goal`` a number or null when present."""
+    string, and ``distance_to_goal`` (metres) a number or null."""
     if not isinstance(value, dict):
         raise CognavError(f"{where}: expected a JSON object, got {type(value).__name__}")
     for key, kinds in RESULT_FIELDS.items():
@@ -256,7 +256,9 @@ def check_result_line(value: Any, where: str) -> dict[str, Any]:
     name = value.get("variant") or value.get("agent")
     if not isinstance(name, str) or not name:
         raise CognavError(f"{where}: field 'variant' (or 'agent') missing or not a string")
-    dtg = value.get("distance_to_goal")
+    if "distance_to_goal" not in value:
+        raise CognavError(f"{where}: field 'distance_to_goal' missing (null when unreachable)")
+    dtg = value["distance_to_goal"]
     if dtg is not None and (not isinstance(dtg, int | float) or isinstance(dtg, bool)):
         raise CognavError(f"{where}: field 'distance_to_goal': bad value {_short(dtg)}")
     for key in _OPTIONAL_NUMBERS:

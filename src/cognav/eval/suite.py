@@ -477,10 +477,8 @@ def apply_override(data: dict[str, Any], assignment: str) -> None:
         raise SuiteError(f"--set {assignment!r}: expected KEY=VALUE, e.g. sim.max_steps=100")
     try:
         value = yaml.safe_load(raw) if raw.strip() else None
-    except yaml.YAMLError as e:
-        raise SuiteError(
-            f"--set {key}: value is not valid YAML ({str(e).splitlines()[0]})"
-        ) from None
+    except (yaml.YAMLError, ValueError, TypeError, RecursionError) as e:
+        raise SuiteError(f"--set {key}: value is not valid YAML ({_first_line(e)})") from None
     parts = key.split(".")
     node: Any = data
     for i, part in enumerate(parts):
@@ -517,6 +515,11 @@ def _list_index(items: list[Any], part: str) -> int | None:
     return None
 
 
+def _first_line(e: BaseException) -> str:
+    lines = str(e).strip().splitlines()
+    return lines[0] if lines else type(e).__name__
+
+
 def _unshare(obj: Any) -> Any:
     """A copy of nested dicts and lists with no object shared between two places."""
     if isinstance(obj, dict):
@@ -541,7 +544,9 @@ def load_suite(path: str | Path, overrides: Sequence[str] = ()) -> SuiteConfig:
     except (OSError, UnicodeDecodeError) as e:
         raise InputFileError(p, f"cannot read ({e})") from None
     except yaml.YAMLError as e:
-        raise InputFileError(p, f"not valid YAML ({str(e).splitlines()[0]})") from None
+        raise InputFileError(p, f"not valid YAML ({_first_line(e)})") from None
+    except (ValueError, TypeError, RecursionError) as e:  # e.g. a date that is no date
+        raise InputFileError(p, f"not valid YAML ({type(e).__name__}: {_first_line(e)})") from None
     if not isinstance(data, dict):
         raise InputFileError(p, "expected a mapping of suite settings (name, scenes, ...)")
     data = _unshare(data)  # YAML aliases share objects: an override must change one place
