@@ -436,15 +436,15 @@ def test_should_rebuild() -> None:
 
 
 def test_config_validation_names_the_field() -> None:
-    with pytest.raises(CognavError, match="LandmarkConfig.reach_m"):
+    with pytest.raises(CognavError, match="landmarks.reach_m"):
         LandmarkConfig(reach_m=0.0)
-    with pytest.raises(CognavError, match="LandmarkConfig.n_rays"):
+    with pytest.raises(CognavError, match="landmarks.n_rays"):
         LandmarkConfig(n_rays=0)
-    with pytest.raises(CognavError, match="LandmarkConfig.prune_m"):
+    with pytest.raises(CognavError, match="landmarks.prune_m"):
         LandmarkConfig(prune_m=-1.0)
-    with pytest.raises(CognavError, match="LandmarkConfig.min_views"):
+    with pytest.raises(CognavError, match="landmarks.min_views"):
         LandmarkConfig(min_views=1.5)  # type: ignore[arg-type]
-    with pytest.raises(CognavError, match="LandmarkConfig.view_min_m"):
+    with pytest.raises(CognavError, match="landmarks: view_min_m"):
         LandmarkConfig(view_min_m=3.0)
 
 
