@@ -16,7 +16,7 @@ endpoint (URL, model file or cache file).
 What a :class:`CallLog` keeps is bounded and free of secrets: ``prompt``, ``answer`` and
 ``error`` are cut to :data:`MAX_LOGGED_CHARS` (with a ``...[cut: N more characters]``
 marker, :func:`clip_text`) and every URL in them, and in ``params``, loses its credentials
-and key-like query values (:func:`cognav.core.redact.redact_text`).
+and key-like query values (:func:`redact_urls`).
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import base64
 import binascii
 import hashlib
 import json
+import string
 import threading
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -32,7 +33,7 @@ from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 from cognav.core.errors import CognavError, InputFileError
-from cognav.core.redact import redact, redact_text
+from cognav.core.redact import redact, redact_url
 
 __all__ = [
     "CallLog",
@@ -43,6 +44,7 @@ __all__ = [
     "check_kind",
     "clip_text",
     "estimate_tokens",
+    "redact_urls",
     "render_messages",
 ]
 
@@ -60,11 +62,48 @@ def clip_text(text: str, limit: int = MAX_LOGGED_CHARS) -> str:
     return f"{text[:limit]}...[cut: {len(text) - limit} more characters]"
 
 
+_SCHEME = frozenset(string.ascii_letters + string.digits + "+.-")
+_URL_END = frozenset("'\"<>()[]{}")
+
+
+def redact_urls(text: str) -> str:
+    """:func:`cognav.core.redact.redact_text` in time linear in ``len(text)``.
+
+    The same URLs (``scheme://...`` up to whitespace or a quote/bracket) are passed through
+    :func:`cognav.core.redact.redact_url`, but found by scanning from each ``://`` instead of
+    by a regular expression, whose backtracking is quadratic on long runs of letters (a
+    100 000-character model answer).
+    """
+    if "://" not in text:
+        return text
+    out: list[str] = []
+    pos = 0  # text[:pos] is written to out
+    search = 0
+    n = len(text)
+    while (k := text.find("://", search)) >= 0:
+        start = k
+        while start > pos and text[start - 1] in _SCHEME:
+            start -= 1
+        while start < k and text[start] not in string.ascii_letters:
+            start += 1
+        end = k + 3
+        while end < n and not text[end].isspace() and text[end] not in _URL_END:
+            end += 1
+        if start == k or end == k + 3:
+            search = k + 1
+            continue
+        out.append(text[pos:start])
+        out.append(redact_url(text[start:end]))
+        pos = search = end
+    out.append(text[pos:])
+    return "".join(out)
+
+
 def _bounded(call: LLMCall) -> LLMCall:
     """``call`` with its texts clipped (:func:`clip_text`) and its URLs redacted."""
-    prompt = redact_text(clip_text(call.prompt))
-    answer = redact_text(clip_text(call.answer))
-    error = None if call.error is None else redact_text(clip_text(call.error))
+    prompt = redact_urls(clip_text(call.prompt))
+    answer = redact_urls(clip_text(call.answer))
+    error = None if call.error is None else redact_urls(clip_text(call.error))
     params = redact(call.params)
     return replace(call, prompt=prompt, answer=answer, error=error, params=params)
 

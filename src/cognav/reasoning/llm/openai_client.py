@@ -80,6 +80,22 @@ _UNREACHED = (httpx2.ConnectError, httpx2.ConnectTimeout, httpx2.PoolTimeout, ht
 _BODY_HEADERS = frozenset({"content-encoding", "content-length", "transfer-encoding"})
 
 
+class _RedactingFilter(logging.Filter):
+    """Redacts the URLs in the HTTP library's own log lines (it logs every request URL)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        message = record.getMessage()
+        redacted = redact_text(message)
+        if redacted != message:
+            record.msg, record.args = redacted, ()
+        return True
+
+
+_REDACTING_FILTER = _RedactingFilter()
+if not any(isinstance(f, _RedactingFilter) for f in logging.getLogger("httpx2").filters):
+    logging.getLogger("httpx2").addFilter(_REDACTING_FILTER)
+
+
 class _AnswerLimitError(Exception):
     """An HTTP body over ``max_answer_bytes``, or slower than the body deadline."""
 
