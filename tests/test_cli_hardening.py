@@ -522,3 +522,22 @@ def test_ctrl_c_on_two_workers_stops_cleanly_and_resumes(tmp_path: Path) -> None
     assert len(keys) == 6 and len(set(keys)) == 6
     assert {result_key(x) for x in first} <= set(keys)
     assert json.loads((out / "summary.json").read_text())["variants"]["fbe"]["episodes"] == 6
+
+
+def test_log_lines_are_redacted() -> None:
+    import io
+    import logging
+
+    from cognav.eval.parallel import redact_logs
+
+    stream = io.StringIO()
+    handler = logging.StreamHandler(stream)
+    root = logging.getLogger()
+    root.addHandler(handler)
+    try:
+        redact_logs()
+        redact_logs()  # idempotent: one wrapper, not two
+        logging.getLogger("cognav.test").warning("retrying %s", CRED_URL)
+    finally:
+        root.removeHandler(handler)
+    assert stream.getvalue() == "retrying http://***@llm.example:8000/v1\n"

@@ -18,6 +18,7 @@ from rich.console import Console
 
 from cognav.core.errors import CognavError, SpecError
 from cognav.core.redact import redact_text
+from cognav.eval.parallel import redact_logs
 from cognav.scenes.scene import Scene
 from cognav.scenes.spec import SCENE_SPEC_HELP, load_scenes
 
@@ -522,8 +523,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
-    for handler in logging.getLogger().handlers:
-        handler.setFormatter(_RedactingFormatter(handler.formatter))
+    redact_logs()
     try:
         return int(args.func(args))
     except CognavError as e:
@@ -543,17 +543,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _one_line(message: str) -> str:
     """``message`` redacted (no URL credentials or keys) and on one line."""
     return " ".join(redact_text(message).split()) or "error"
-
-
-class _RedactingFormatter(logging.Formatter):
-    """Log lines with URL credentials and key-like query values hidden."""
-
-    def __init__(self, inner: logging.Formatter | None) -> None:
-        super().__init__()
-        self.inner = inner or logging.Formatter()
-
-    def format(self, record: logging.LogRecord) -> str:
-        return redact_text(self.inner.format(record))
 
 
 if __name__ == "__main__":

@@ -56,9 +56,11 @@ __all__ = [
     "RAY_MISSING",
     "EpisodeWorker",
     "Outcome",
+    "RedactingFormatter",
     "Task",
     "WorkerSpec",
     "limit_threads",
+    "redact_logs",
     "run_tasks",
 ]
 
@@ -191,9 +193,33 @@ class EpisodeWorker:
 _worker: EpisodeWorker | None = None  # one per worker process (set by the initializer)
 
 
+class RedactingFormatter(logging.Formatter):
+    """Log lines with URL credentials and key-like query values hidden
+    (:func:`cognav.core.redact.redact_text`), around another formatter."""
+
+    def __init__(self, inner: logging.Formatter | None = None) -> None:
+        super().__init__()
+        self.inner = inner or logging.Formatter()
+
+    def format(self, record: logging.LogRecord) -> str:
+        from cognav.core.redact import redact_text
+
+        return redact_text(self.inner.format(record))
+
+
+def redact_logs(level: int = logging.WARNING) -> None:
+    """Make this process's log lines on stderr go through :class:`RedactingFormatter`
+    (configuring the root logger at ``level`` when nothing did yet)."""
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    for handler in logging.getLogger().handlers:
+        if not isinstance(handler.formatter, RedactingFormatter):
+            handler.setFormatter(RedactingFormatter(handler.formatter))
+
+
 def _init_worker(spec: WorkerSpec) -> None:
     global _worker
     _die_with_parent()
+    redact_logs()
     # Ctrl-C reaches the whole process group; the parent alone answers it (and kills us)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     limit_threads(1)
