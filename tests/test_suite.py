@@ -58,6 +58,7 @@ def test_smoke_config_is_small() -> None:
     [
         ({"colour": "blue"}, "colour: unknown key"),
         ({"workers": -1}, "workers"),
+        ({"seed": -1}, "seed: Input should be greater than or equal to 0"),
         ({"sim": {"max_steps": 0}}, "sim.max_steps"),
         ({"sim": {"camera": {"widht": 10}}}, "sim.camera.widht: unknown key"),
         ({"sim": {"camera": {"min_depth": 6.0}}}, "sim.camera"),

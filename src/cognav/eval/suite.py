@@ -303,7 +303,8 @@ class SuiteConfig(_Strict):
     name: str
     scenes: str | list[str]
     episodes: str
-    seed: int = 0
+    #: Episode sampling and agents' seed (numpy seeds are non-negative).
+    seed: int = Field(default=0, ge=0)
     max_episodes: int | None = Field(default=None, ge=1)
     categories: list[str] | None = None
     #: Parallel workers; 0 = one per CPU (per cluster CPU with Ray).
