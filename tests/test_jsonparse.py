@@ -11,12 +11,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cognav.reasoning.llm.jsonparse import (
+    MAX_DEPTH,
     AnswerError,
     JSONParseError,
     SchemaValidationError,
     coerce_choice,
     conform,
     extract_json,
+    iter_json_objects,
     parse_answer,
     schema_errors,
     validate,
@@ -211,3 +213,33 @@ def test_coerce_choice_never_raises(value: Any) -> None:
 def test_schema_errors_never_raise(value: Any) -> None:
     assert isinstance(schema_errors(value, SCHEMA), list)
     conform(value, SCHEMA)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "{" * 20_000,
+        '{"state": ' + "[" * 5_000 + "]" * 5_000 + "}",
+        '{"a":' * 5_000 + "1" + "}" * 5_000,
+        "{'state': " + "{'a': " * 3_000 + "1" + "}" * 3_000 + "}",
+        '{"state": "BS", "extra": ' + "[" * 900 + "]" * 900 + "}",
+        "x" * 2_000_000,
+    ],
+    ids=["open_braces", "deep_array", "deep_objects", "deep_repair", "deep_extra", "huge"],
+)
+def test_huge_or_deeply_nested_answers_are_answer_errors(text: str) -> None:
+    schema = {"type": "object", "properties": {"state": {"enum": ["BS", "CS"]}}}
+    with pytest.raises(AnswerError):
+        parse_answer(text, schema)
+    assert list(iter_json_objects(text)) == []
+
+
+def test_nesting_up_to_the_limit_is_accepted() -> None:
+    inner: object = 1
+    for _ in range(MAX_DEPTH - 1):
+        inner = [inner]
+    ok = {"state": "BS", "extra": inner}
+    assert parse_answer("Sure: " + json.dumps(ok), {"type": "object"}) == ok
+    too_deep = {"state": "BS", "extra": [inner]}
+    with pytest.raises(JSONParseError):
+        parse_answer(json.dumps(too_deep), {"type": "object"})

@@ -301,6 +301,21 @@ def test_invalid_answers_fall_back_to_the_evidence_engine(
     assert client.log.summary()["failures"] >= 1
 
 
+@pytest.mark.parametrize(
+    "reply",
+    [Reply.not_json(), Reply.not_utf8(), Reply.huge(3_000_000), Reply.drop()],
+    ids=["not_json", "not_utf8", "huge", "dropped"],
+)
+def test_an_unusable_http_body_falls_back_instead_of_killing_the_episode(reply: Reply) -> None:
+    with FakeOpenAIServer(default=reply) as server:
+        client = client_for(server.base_url, max_retries=1)
+        policy = llm_policy(client)
+        for view in (EMPTY, TARGET):
+            policy.reset()
+            assert_fallback(policy.decide(view, "chair", 0), view)
+    assert not any(c.ok for c in client.log.calls)
+
+
 def test_retries_are_bounded_then_fall_back() -> None:
     script: list[ReplySpec] = ["nope", "still not json", "no"]
     with FakeOpenAIServer(script, default=Reply(status=500)) as server:
