@@ -13,11 +13,12 @@ import math
 import time
 import zlib
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
+from pydantic import Field
 
+from cognav.core.config import Config
 from cognav.core.geometry import backproject
 from cognav.core.types import Action, BoolArray, Detection, EpisodeInfo, Observation
 from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
@@ -26,18 +27,25 @@ from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
 from cognav.reasoning.policy import CognitivePolicy, Decision
 
 
-@dataclass(frozen=True)
-class CogNavConfig:
+class CogNavConfig(Config):
     """``initial_spin``: look around (a full turn) before the first decision;
-    ``max_unreachable``: consecutive unreachable plans before a new decision is forced;
-    ``min_frontier_distance``: the fallback frontier goal (when a decision has no goal) is
-    at least this far (m)."""
+    ``max_unreachable``: consecutive unreachable plans before a new decision is forced
+    (>= 1); ``min_frontier_distance``: the fallback frontier goal (when a decision has no
+    goal) is at least this far (m, >= 0); ``map`` / ``planner``: the cognitive map's and the
+    planner's configs (or mappings of their fields).
+
+    Raises:
+        ConfigError: naming the field (``cognav.<field>``, nested ones with their dotted
+            path, e.g. ``cognav.map.occupancy.size``).
+    """
+
+    _section: ClassVar[str] = "cognav"
 
     initial_spin: bool = True
-    max_unreachable: int = 2
-    min_frontier_distance: float = 1.0
-    map: CognitiveMapConfig = field(default_factory=CognitiveMapConfig)
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    max_unreachable: int = Field(default=2, ge=1)
+    min_frontier_distance: float = Field(default=1.0, ge=0)
+    map: CognitiveMapConfig = Field(default_factory=CognitiveMapConfig)
+    planner: PlannerConfig = Field(default_factory=PlannerConfig)
 
 
 class CogNavAgent:

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import math
 import zlib
-from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
+from pydantic import Field
 
+from cognav.core.config import Config
 from cognav.core.geometry import backproject
 from cognav.core.types import Action, Detection, EpisodeInfo, Observation
 from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells
@@ -23,21 +25,28 @@ from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
 
 
-@dataclass(frozen=True)
-class FBEConfig:
-    """``score_threshold``: detections of the target below it are ignored;
-    ``min_frontier_distance``: frontiers nearer than this (m) are skipped (the unseen ring
-    around a level camera); ``min_frontier_cells``: smaller frontier clusters are dropped;
-    ``initial_spin``: turn a full circle first to map the surroundings;
-    ``max_goal_failures``: unreachable plans before a frontier goal is abandoned."""
+class FBEConfig(Config):
+    """``score_threshold``: detections of the target below it are ignored (in [0, 1]);
+    ``min_frontier_distance``: frontiers nearer than this (m, >= 0) are skipped (the unseen
+    ring around a level camera); ``min_frontier_cells``: smaller frontier clusters are
+    dropped (>= 1); ``initial_spin``: turn a full circle first to map the surroundings;
+    ``max_goal_failures``: unreachable plans before a frontier goal is abandoned (>= 1);
+    ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
+    fields).
 
-    score_threshold: float = 0.0
-    min_frontier_distance: float = 1.0
-    min_frontier_cells: int = 10
+    Raises:
+        ConfigError: naming the field (``fbe.<field>``, nested ones with their dotted path).
+    """
+
+    _section: ClassVar[str] = "fbe"
+
+    score_threshold: float = Field(default=0.0, ge=0, le=1)
+    min_frontier_distance: float = Field(default=1.0, ge=0)
+    min_frontier_cells: int = Field(default=10, ge=1)
     initial_spin: bool = True
-    max_goal_failures: int = 3
-    occupancy: OccupancyConfig = field(default_factory=OccupancyConfig)
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    max_goal_failures: int = Field(default=3, ge=1)
+    occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
+    planner: PlannerConfig = Field(default_factory=PlannerConfig)
 
 
 class FBEAgent:
