@@ -206,8 +206,10 @@ class _NumpyOnlyUnpickler(pickle.Unpickler):
 
 def _short(value: object, limit: int = 60) -> str:
     """A one-line ``repr`` of ``value`` cut to ``limit`` characters, for error messages."""
+    if isinstance(value, np.ndarray):
+        return f"an array of shape {value.shape} and dtype {value.dtype}"
     try:
-        text = repr(value)
+        text = " ".join(repr(value).split())  # one line: numpy reprs span several
     except Exception:  # a repr that fails (too deep, broken object) is still an answer
         text = f"<{type(value).__name__}>"
     return text if len(text) <= limit else text[: limit - 3] + "..."
