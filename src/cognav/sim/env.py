@@ -9,9 +9,8 @@ gives the Habitat measures (Success, SPL, SoftSPL, DistanceToGoal).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 from cognav.core.errors import CognavError
 from cognav.core.types import Action, Camera, IntArray, Observation, Pose
