@@ -399,6 +399,16 @@ def test_a_corrective_reask_quotes_the_bad_answer_cut() -> None:
 def test_clip_text_keeps_short_texts_and_marks_cut_ones() -> None:
     assert clip_text("abc", 3) == "abc"
     assert clip_text("abcdef", 3) == "abc...[cut: 3 more characters]"
+    assert clip_text(clip_text("abcdef", 3), 3) == "abc...[cut: 3 more characters]"
+
+
+def test_a_cut_call_copied_into_another_log_keeps_its_one_marker() -> None:
+    first, second = CallLog(), CallLog()
+    first.append(LLMCall("b", "m", "chat", {}, "p", "a" * 150_000, 1, 1, 0.0, True))
+    second.extend(first.calls)
+    answer = second.calls[0].answer
+    assert answer == first.calls[0].answer
+    assert answer.count("[cut:") == 1 and answer.endswith("[cut: 50000 more characters]")
 
 
 # --------------------------------------------------------------------------- 5. secrets

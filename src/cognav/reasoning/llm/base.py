@@ -25,6 +25,7 @@ import base64
 import binascii
 import hashlib
 import json
+import re
 import string
 import threading
 from collections.abc import Iterator, Mapping, Sequence
@@ -52,12 +53,17 @@ __all__ = [
 _KINDS = ("chat", "json", "score")
 #: The most characters of a prompt, answer or error kept in a logged call.
 MAX_LOGGED_CHARS = 100_000
+_CUT_MARKER = re.compile(r"\.\.\.\[cut: \d+ more characters\]")
 
 
 def clip_text(text: str, limit: int = MAX_LOGGED_CHARS) -> str:
     """``text`` if it has at most ``limit`` characters, else its first ``limit`` characters
-    followed by ``...[cut: N more characters]``."""
+    followed by ``...[cut: N more characters]``. Idempotent: a text this already cut (a
+    logged call copied into another log) is returned as it is."""
     if len(text) <= limit:
+        return text
+    marker = _CUT_MARKER.match(text, limit)
+    if marker is not None and marker.end() == len(text):
         return text
     return f"{text[:limit]}...[cut: {len(text) - limit} more characters]"
 
