@@ -256,15 +256,15 @@ def _scalar_problem(annotation: object, value: object) -> tuple[str, str] | None
 
 def dataclass_from_mapping(kind: type[object], value: object) -> object:
     """For a ``mode="before"`` validator of a field typed as a plain (dataclass) config:
-    build ``kind(**value)`` from a mapping; anything else is returned unchanged (pydantic's
-    ``isinstance`` check then judges it).
+    build ``kind(**value)`` from a mapping; anything else (and anything for a pydantic
+    ``kind``) is returned unchanged, for pydantic to judge.
 
     Raises:
         FieldProblem: for an unknown key, or with the sub-path and problem of a
             ``CognavError`` / ``ValueError`` whose message reads ``"Kind.field: problem"``.
     """
-    if not isinstance(value, Mapping):
-        return value
+    if not isinstance(value, Mapping) or issubclass(kind, BaseModel):
+        return value  # a pydantic model validates a mapping itself, with full paths
     if not all(isinstance(k, str) for k in value):
         raise FieldProblem("", f"keys must be strings (got {_short_repr(value)})")
     try:

@@ -45,10 +45,10 @@ import cv2
 import networkx as nx
 import numpy as np
 import numpy.typing as npt
-from pydantic import Field, field_validator
+from pydantic import Field
 from scipy.spatial import cKDTree
 
-from cognav.core.config import Config, dataclass_from_mapping
+from cognav.core.config import Config
 from cognav.core.errors import InputFileError
 from cognav.core.frames import GridFrame
 from cognav.core.types import ByteArray, Detection, Observation, Pose
@@ -136,10 +136,6 @@ class CognitiveMapConfig(Config):
     a landmark type its room. ``wall_hint_radius_m``: obstacle cells within this distance
     (m, finite, >= 0) of a high, thin instance make it "hang on" the wall.
 
-    ``landmarks`` is a plain :class:`LandmarkConfig` (a frozen dataclass with its own checks,
-    taken as it is): a mapping builds one, whose errors are reported under
-    ``cognitive_map.landmarks.<field>``.
-
     Raises:
         ConfigError: naming the field (``cognitive_map.<field>``, nested configs with their
             full dotted path), for a value of the wrong type or out of range.
@@ -157,11 +153,6 @@ class CognitiveMapConfig(Config):
     frontier_max_cells: Annotated[int, Field(ge=1)] | None = None
     room_radius_m: float = Field(default=2.5, gt=0, allow_inf_nan=False)
     wall_hint_radius_m: float = Field(default=0.2, ge=0, allow_inf_nan=False)
-
-    @field_validator("landmarks", mode="before")
-    @classmethod
-    def _landmarks(cls, value: object) -> object:
-        return dataclass_from_mapping(LandmarkConfig, value)
 
     @property
     def landmark_period(self) -> int:
