@@ -352,7 +352,7 @@ def test_the_default_configs_are_fresh_objects() -> None:
 def test_configs_are_frozen() -> None:
     cfg = PlannerConfig()
     with pytest.raises(ValidationError):
-        cfg.turn_angle = 45.0  # type: ignore[misc]
+        cfg.turn_angle = 45.0
 
 
 def test_replace_validates_and_keeps_the_other_fields() -> None:
