@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from cognav.core.config import ConfigError
 from cognav.core.frames import GridFrame
 from cognav.core.geometry import camera_axes, camera_centre
 from cognav.core.types import Camera, Detection, Pose
@@ -417,9 +418,9 @@ def test_distinct_viewpoints() -> None:
 
 
 def test_config_validation() -> None:
-    with pytest.raises(ValueError, match="stride"):
+    with pytest.raises(ConfigError, match=r"^instances\.stride: must be >= 1"):
         InstanceConfig(stride=0)
-    with pytest.raises(ValueError, match="similar_labels"):
+    with pytest.raises(ConfigError, match=r"^instances\.similar_labels"):
         InstanceConfig(similar_labels={("sofa", "bed"): 1.5})
     cfg = InstanceConfig(similar_labels={("sofa", "bed"): 1.0})
     assert cfg.semantic("bed", "sofa") == 1.0

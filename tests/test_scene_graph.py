@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cognav.core.config import ConfigError
 from cognav.core.errors import CognavError
 from cognav.core.frames import GridFrame
 from cognav.core.types import Camera, Detection, Pose
@@ -314,9 +315,9 @@ def test_refiner_with_no_opinion_keeps_the_geometric_guess() -> None:
 
 
 def test_relation_config_validation() -> None:
-    with pytest.raises(ValueError, match="support_fraction"):
+    with pytest.raises(ConfigError, match=r"^relations\.support_fraction: must be <= 1"):
         RelationConfig(support_fraction=1.5)
-    with pytest.raises(ValueError, match="next_to_m"):
+    with pytest.raises(ConfigError, match=r"^relations\.next_to_m: must be >= 0"):
         RelationConfig(next_to_m=-1.0)
 
 
