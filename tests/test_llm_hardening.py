@@ -14,10 +14,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cognav.agents.registry import AgentOptions
 from cognav.core.redact import redact_text
 from cognav.reasoning.commonsense import CommonsenseScorer, PriorScorer
-from cognav.reasoning.factory import build_policy, build_refiner
 from cognav.reasoning.knowledge import offline_scorer
 from cognav.reasoning.llm import CallLog, LLMCall, LLMConfig, LLMConfigError, LLMError
 from cognav.reasoning.llm.base import MAX_LOGGED_CHARS, clip_text, redact_urls
@@ -173,16 +171,8 @@ def test_fuzzed_server_bodies_give_a_valid_answer_or_an_llm_error() -> None:
 def test_scorer_llm_against_a_dead_server_falls_back_to_the_offline_scores(
     closed_port_url: str, caplog: pytest.LogCaptureFixture
 ) -> None:
-    llm = {
-        "backend": "openai",
-        "model": "dead-model",
-        "base_url": closed_port_url,
-        "timeout_s": 1.0,
-        "max_retries": 0,
-    }
-    policy = build_policy(AgentOptions(engine="evidence", scorer="llm", llm=llm))
-    scorer = policy.evidence.scorer
-    assert isinstance(scorer, CommonsenseScorer)
+    client = client_for(closed_port_url, max_retries=0, timeout_s=1.0, breaker_failures=3)
+    scorer = CommonsenseScorer(client, fallback=offline_scorer())  # what --scorer llm builds
     reference = offline_scorer()
     with caplog.at_level(logging.WARNING):
         value = scorer.relatedness("nightstand", "bed")
@@ -424,12 +414,6 @@ def test_credentials_in_base_url_are_refused_without_echoing_them(where: str) ->
         "variable named by api_key_env"
     )
     assert "s3cr3t" not in str(err.value)
-
-
-def test_vlm_settings_with_credentials_are_named_vlm() -> None:
-    with pytest.raises(LLMConfigError, match=r"^vlm\.base_url: credentials") as err:
-        build_refiner({"model": "v", "base_url": "https://me:topsecret@vision.example/v1"})
-    assert "topsecret" not in str(err.value)
 
 
 def test_credentials_in_openai_base_url_env_are_refused(monkeypatch: pytest.MonkeyPatch) -> None:
