@@ -15,6 +15,7 @@ from cognav.eval.aggregate import (
     summarize_variant,
     wilson_interval,
 )
+from cognav.eval.episode import EpisodeRecord, EpisodeRun, episode_timings
 from cognav.eval.failures import (
     FAILURE_KINDS,
     FailureRules,
@@ -22,7 +23,6 @@ from cognav.eval.failures import (
     classify_failure,
     is_stuck,
 )
-from cognav.eval.runner import EpisodeRecord, EpisodeRun, episode_timings
 
 
 def test_wilson_matches_known_values() -> None:

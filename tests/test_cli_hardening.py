@@ -17,13 +17,15 @@ from typing import Any
 import pytest
 import yaml
 
+from cognav.agents.specs import spec_from_mapping
 from cognav.cli import main
 from cognav.core.errors import CognavError
+from cognav.eval import episode as episode_module
 from cognav.eval import runner
-from cognav.eval.runner import read_results, result_key
+from cognav.eval.results import read_results, result_key
 from cognav.reasoning.llm import preflight
 from cognav.reasoning.llm.config import LLMConfig, LLMConfigError
-from cognav.reasoning.llm.preflight import check_llm_setup, check_options_setup
+from cognav.reasoning.llm.preflight import check_llm_setup
 
 REPO = Path(__file__).resolve().parents[1]
 SECRET = "s3cr3tpw"
@@ -357,9 +359,10 @@ def test_check_llm_setup_names_what_is_missing(
 
 def test_options_without_an_llm_need_no_setup(monkeypatch: pytest.MonkeyPatch) -> None:
     _no_llama(monkeypatch)
-    check_options_setup("evidence", "embedded", {}, {})
+    spec_from_mapping({"agent": "cognav"}).check_setup()
+    spec_from_mapping({"agent": "fbe"}).check_setup()
     with pytest.raises(LLMConfigError, match=r"^variants\[0\]\.llm\.backend: llamacpp"):
-        check_options_setup("evidence", "llm", {}, {}, where="variants[0].")
+        spec_from_mapping({"agent": "cognav", "scorer": "llm"}).check_setup(where="variants[0].")
 
 
 def test_run_with_llm_engine_and_no_llama_fails_before_any_episode(
@@ -394,12 +397,11 @@ def test_demo_with_a_vlm_on_the_hosted_api_and_no_key_fails_first(
 ) -> None:
     monkeypatch.delenv("OPENAI_API_KEY", raising=False)
     monkeypatch.delenv("OPENAI_BASE_URL", raising=False)
-    from cognav.agents.registry import AgentOptions
     from cognav.demo import run_demo
 
     out = tmp_path / "demo"
     with pytest.raises(LLMConfigError, match=r"^vlm\.api_key_env: .*OPENAI_API_KEY"):
-        run_demo(out, episodes=1, options=AgentOptions(vlm={"model": "gpt-4o"}))
+        run_demo(out, {"agent": "cognav", "vlm": {"model": "gpt-4o"}}, episodes=1)
     assert not out.exists()
 
 
@@ -412,25 +414,31 @@ def test_no_secret_reaches_anything_written(
     """Credentials in fields that are not validated as URLs (a suite's name, an unused
     llm section, an episode's error) never reach suite.yaml, the results, errors.jsonl,
     summary.json, stderr or the report."""
-    variant = {"name": "cog", "agent": "cognav", "llm": {"base_url": CRED_URL}}
+    bad = {"name": "cog", "agent": "cognav", "llm": {"base_url": CRED_URL}}
+    refused = _suite(tmp_path, filename="r.yaml", variants=[bad])
+    assert main(["eval", "--config", str(refused), "--out", str(tmp_path / "r")]) == 2
+    assert "credentials in the URL are not allowed" in capsys.readouterr().err  # never echoed
+    variant = {"name": "cog", "agent": "cognav"}
     cfg = _suite(
         tmp_path,
         filename="s.yaml",
         **{"name": f"see {CRED_URL}?api_key=abc123", "variants": [{"agent": "fbe"}, variant]},
     )
-    real = runner.execute_episode
+    real = episode_module.execute_episode
 
-    def flaky(sim: Any, suite: Any, variant: Any, episode: Any, rules: Any = None) -> Any:
+    def flaky(
+        sim: Any, truth: Any, suite: Any, variant: Any, episode: Any, rules: Any = None
+    ) -> Any:
         if variant.label == "fbe":
             raise RuntimeError(f"cannot reach {CRED_URL}/chat")
-        return real(sim, suite, variant, episode, rules)
+        return real(sim, truth, suite, variant, episode, rules)
 
-    monkeypatch.setattr(runner, "execute_episode", flaky)
+    monkeypatch.setattr(episode_module, "execute_episode", flaky)
     out = tmp_path / "out"
     assert main(["eval", "--config", str(cfg), "--out", str(out)]) == 2  # one episode failed
     err = capsys.readouterr().err
     assert (out / "errors.jsonl").exists() and "cannot reach" in (out / "errors.jsonl").read_text()
-    monkeypatch.setattr(runner, "execute_episode", real)
+    monkeypatch.setattr(episode_module, "execute_episode", real)
     assert main(["eval", "--config", str(cfg), "--out", str(out), "--quiet"]) == 0
     assert main(["report", str(out)]) == 0
     err += capsys.readouterr().err

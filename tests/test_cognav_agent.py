@@ -17,14 +17,15 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from typing import Any
 
 import pytest
 
 from cognav.agents.base import Agent
 from cognav.agents.cognav_agent import CogNavAgent
-from cognav.agents.registry import AgentOptions, make_agent
+from cognav.agents.specs import BuildContext, spec_from_mapping
 from cognav.core.types import Action, Camera, EpisodeInfo, Observation
-from cognav.eval.runner import EpisodeRecord, EpisodeRun, run_episode
+from cognav.eval.episode import EpisodeRecord, EpisodeRun, run_episode
 from cognav.reasoning.prompts import STATES
 from cognav.scenes.procedural import generate_house
 from cognav.sim.env import SimConfig, Simulator
@@ -66,8 +67,8 @@ class _Recording:
         return a
 
 
-def _run(sim: Simulator, name: str, ep: Episode, options: AgentOptions | None = None) -> Run:
-    agent = make_agent(name, sim, 0, options)
+def _run(sim: Simulator, name: str, ep: Episode, options: dict[str, Any] | None = None) -> Run:
+    agent = spec_from_mapping({"agent": name, **(options or {})}).build(BuildContext(0, sim))
     rec = _Recording(agent)
     run = run_episode(sim, rec, ep, name, 0)
     return Run(ep, run, agent, rec.actions)
@@ -214,7 +215,7 @@ def test_with_bs_and_ot_only_the_agent_stops_in_ot() -> None:
     scene = generate_house(2)
     sim = Simulator(scene, SimConfig(camera=CAMERA, max_steps=200))
     ep = sample_episodes(scene, 1, seed=0)[0]
-    r = _run(sim, "cognav", ep, AgentOptions(policy={"enabled_states": ("BS", "OT")}))
+    r = _run(sim, "cognav", ep, {"policy": {"enabled_states": ["BS", "OT"]}})
     agent = r.agent
     assert isinstance(agent, CogNavAgent)
     assert set(agent.states) <= {"BS", "OT"}

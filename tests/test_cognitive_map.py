@@ -42,14 +42,16 @@ SCRIPT: list[Action] = (
 )
 
 
-def perfect_detections(obs: Observation, categories: dict[int, str]) -> list[Detection]:
-    """One detection per visible scene instance (>= 20 px), from the instance buffer."""
-    assert obs.instance_ids is not None
+def perfect_detections(sim: Simulator, categories: dict[int, str]) -> list[Detection]:
+    """One detection per visible scene instance (>= 20 px), from the simulator's instance
+    buffer of its last frame (ground truth; observations carry none)."""
+    buffer = sim.instance_ids()
+    assert buffer is not None
     out = []
-    ids, counts = np.unique(obs.instance_ids, return_counts=True)
+    ids, counts = np.unique(buffer, return_counts=True)
     for k, n in zip(ids.tolist(), counts.tolist(), strict=True):
         if k > 0 and n >= 20:
-            out.append(Detection(obs.instance_ids == k, categories[k], 0.9))
+            out.append(Detection(buffer == k, categories[k], 0.9))
     return out
 
 
@@ -78,7 +80,7 @@ def run_script(
         if action is not None:
             obs = sim.step(action)
         run.observations.append(obs)
-        cmap.update(obs, perfect_detections(obs, categories))
+        cmap.update(obs, perfect_detections(sim, categories))
         run.explored.append(int(cmap.occupancy.explored.sum()))
         lg = cmap.landmarks
         run.built_steps.append(None if lg is None else lg.built_step)
@@ -320,7 +322,7 @@ def test_merged_instances_leave_the_instance_layer() -> None:
     obs = sim.reset(episode)
     cmap.reset(obs.pose)
     for k in range(12):
-        dets = perfect_detections(obs, categories)
+        dets = perfect_detections(sim, categories)
         if k < 2:
             halves = []
             for d in dets:
@@ -347,7 +349,7 @@ def test_default_camera_with_the_sim_detector() -> None:
     scene = generate_house(3)
     sim = Simulator(scene)  # 640 x 480
     episode = sample_episodes(scene, 1, seed=0)[0]
-    detector = SimDetector({i.id: i.category for i in scene.instances}, seed=0)
+    detector = SimDetector.from_truth(sim, seed=0)
     detector.reset(0)
     cmap = CognitiveMap()
     obs = sim.reset(episode)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from cognav.agents.fbe import FBEAgent
 from cognav.core import Action, Camera, EpisodeInfo
-from cognav.eval.runner import run_episode
+from cognav.eval.episode import run_episode
 from cognav.perception.sim_detector import SimDetector, SimDetectorConfig
 from cognav.scenes.procedural import generate_house
 from cognav.sim.env import SimConfig, Simulator
@@ -17,8 +17,7 @@ PERFECT = SimDetectorConfig(
 
 
 def _agent(sim: Simulator, config: SimDetectorConfig | None = None) -> FBEAgent:
-    cats = {i.id: i.category for i in sim.scene.instances}
-    return FBEAgent(SimDetector(cats, config=config, seed=0), seed=0)
+    return FBEAgent(SimDetector.from_truth(sim, config=config, seed=0), seed=0)
 
 
 def test_fbe_finds_its_target_in_a_small_generated_house() -> None:

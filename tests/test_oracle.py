@@ -13,7 +13,7 @@ import pytest
 
 from cognav.agents.oracle import OracleAgent
 from cognav.core import Camera
-from cognav.eval.runner import run_episode
+from cognav.eval.episode import run_episode
 from cognav.scenes.procedural import generate_house
 from cognav.scenes.scene import Scene
 from cognav.scenes.semexp import load_semexp

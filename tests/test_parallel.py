@@ -21,9 +21,11 @@ from rich.console import Console
 
 from cognav.cli import main
 from cognav.core.errors import CognavError
-from cognav.eval import runner
+from cognav.eval import episode as episode_module
 from cognav.eval.failures import FAILURE_KINDS
-from cognav.eval.runner import SuiteProgress, read_results, result_key, run_suite
+from cognav.eval.progress import SuiteProgress
+from cognav.eval.results import read_results, result_key
+from cognav.eval.runner import run_suite
 from cognav.eval.suite import load_suite
 
 REPO = Path(__file__).resolve().parents[1]
@@ -158,21 +160,23 @@ def test_episode_errors_are_logged_and_retried(
     shutil.copytree(done, out)
     keep = [ln for ln in _lines(out) if ln["variant"] == "fbe" or ln["scene"] != "procedural-1"]
     (out / "results.jsonl").write_text("".join(json.dumps(ln) + "\n" for ln in keep))
-    real = runner.execute_episode
+    real = episode_module.execute_episode
 
-    def flaky(sim: Any, suite: Any, variant: Any, episode: Any, rules: Any = None) -> Any:
-        if variant.label == "cognav" and sim.scene.name == "procedural-1":
+    def flaky(
+        sim: Any, truth: Any, suite: Any, variant: Any, episode: Any, rules: Any = None
+    ) -> Any:
+        if variant.label == "cognav" and sim.scene_name == "procedural-1":
             raise RuntimeError("simulated crash")
-        return real(sim, suite, variant, episode, rules)
+        return real(sim, truth, suite, variant, episode, rules)
 
-    monkeypatch.setattr(runner, "execute_episode", flaky)
+    monkeypatch.setattr(episode_module, "execute_episode", flaky)
     with pytest.raises(CognavError, match="1 episode"):
         run_suite(load_suite(cfg), out, quiet=True)
     assert len(_lines(out)) == 3
     err = [json.loads(x) for x in (out / "errors.jsonl").read_text().splitlines()]
     assert err[0]["variant"] == "cognav" and "simulated crash" in err[0]["error"]
     assert json.loads((out / "summary.json").read_text())["variants"]["cognav"]["episodes"] == 1
-    monkeypatch.setattr(runner, "execute_episode", real)
+    monkeypatch.setattr(episode_module, "execute_episode", real)
     run_suite(load_suite(cfg), out, quiet=True)
     assert len(_by_key(_lines(out))) == 4
 

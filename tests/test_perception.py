@@ -70,7 +70,7 @@ def test_protocol_and_categories() -> None:
 def test_missing_or_bad_instance_buffer() -> None:
     det = SimDetector({1: "chair"})
     depth = np.full((H, W), 2.0, dtype=np.float32)
-    with pytest.raises(CognavError, match="instance_ids is None"):
+    with pytest.raises(CognavError, match="no instance buffer"):
         det.detect(make_obs(None, depth))
     with pytest.raises(CognavError, match="differ in shape"):
         det.detect(make_obs(np.zeros((H, W + 1), dtype=np.int32), depth))

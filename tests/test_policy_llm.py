@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 from cognav.agents.cognav_agent import CogNavAgent
 from cognav.core.frames import GridFrame
 from cognav.core.types import Camera, Pose
-from cognav.eval.runner import run_episode
+from cognav.eval.episode import run_episode
 from cognav.mapping.instances import InstanceConfig, InstanceStore, MapInstance
 from cognav.mapping.landmarks import LandmarkGraph, build_landmark_graph
 from cognav.mapping.scene_graph import SceneGraph
@@ -538,7 +538,7 @@ def small_episode() -> tuple[Scene, Episode]:
 def run_llm_episode(client: LLMClient, max_steps: int = 60) -> tuple[CogNavAgent, EpisodeOutcome]:
     scene, episode = small_episode()
     sim = Simulator(scene, SimConfig(camera=Camera(width=160, height=120), max_steps=max_steps))
-    detector = SimDetector({i.id: i.category for i in scene.instances}, seed=0)
+    detector = SimDetector.from_truth(sim, seed=0)
     agent = CogNavAgent(detector, llm_policy(client, decide_every=5), seed=0)
     run = run_episode(sim, agent, episode, "cognav", 0)
     outcome = EpisodeOutcome([d.to_dict() for d in agent.decisions], run.path, run.record.steps)
@@ -597,7 +597,7 @@ def test_a_recorded_suite_re_runs_offline_with_replay(tmp_path: Path) -> None:
     import yaml
 
     from cognav.cli import main
-    from cognav.eval.runner import read_results
+    from cognav.eval.results import read_results
 
     cache = tmp_path / "answers.jsonl"
     cfg = tmp_path / "suite.yaml"

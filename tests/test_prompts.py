@@ -5,7 +5,6 @@ from __future__ import annotations
 import functools
 import math
 import re
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -240,7 +239,7 @@ def _strip(line: str, field: str) -> str:
 def test_each_switch_removes_exactly_its_field(option: str, field: str) -> None:
     view = shared_scene()
     full = PromptOptions()
-    off = replace(full, **{option: False})
+    off = full.replace(**{option: False})
     for i in all_ids(view):
         assert _strip(describe_landmark(view, i, full), field) == describe_landmark(view, i, off)
 
@@ -305,7 +304,7 @@ def test_paper_ablation_presets() -> None:
     [("object_radius_m", 0.0), ("max_landmarks", 0), ("edges", "yes"), ("max_path_nodes", 2)],
 )
 def test_bad_options_name_the_field(field: str, value: object) -> None:
-    with pytest.raises(CognavError, match=f"PromptOptions.{field}"):
+    with pytest.raises(CognavError, match=f"prompts.{field}"):
         PromptOptions(**{field: value})  # type: ignore[arg-type]
 
 

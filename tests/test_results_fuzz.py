@@ -14,14 +14,8 @@ from hypothesis import strategies as st
 
 from cognav.core.errors import CognavError
 from cognav.eval.aggregate import summarize_suite
-from cognav.eval.runner import (
-    RESULT_FIELDS,
-    ResultsStore,
-    SuiteProgress,
-    read_results,
-    result_key,
-    summarize,
-)
+from cognav.eval.progress import SuiteProgress
+from cognav.eval.results import RESULT_FIELDS, ResultsStore, read_results, result_key, summarize
 from cognav.eval.suite import SuiteConfig, apply_override, load_suite, suite_from_mapping
 
 FUZZ = settings(

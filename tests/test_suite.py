@@ -8,8 +8,10 @@ from typing import Any
 import pytest
 import yaml
 
+from cognav.agents.specs import CogNavSpec
 from cognav.cli import main
 from cognav.core.errors import CognavError, InputFileError
+from cognav.eval.runner import check_suite_setup
 from cognav.eval.suite import (
     SuiteConfig,
     SuiteError,
@@ -85,20 +87,12 @@ def test_bad_top_level_values_name_the_key(change: dict[str, Any], needle: str) 
         ({"agent": "cognav", "states": ["BS", "XX"]}, "XX"),
         ({"agent": "cognav", "prompt_ablation": "no_words"}, "no_words"),
         ({"agent": "cognav", "decide_every": 0}, "variants[1].decide_every"),
-        ({"agent": "cognav", "policy": {"colour": 1}}, "variants[1].policy: unknown key 'colour'"),
+        ({"agent": "cognav", "policy": {"colour": 1}}, "variants[1].policy.colour: unknown key"),
         ({"agent": "cognav", "policy": {"confirm_share": 2.0}}, "confirm_share"),
         ({"agent": "cognav", "prompts": {"max_landmarks": 0}}, "max_landmarks"),
         (
             {"agent": "cognav", "engine": "llm", "llm": {"backend": "replay", "modl": "x"}},
             "variants[1].llm.modl",
-        ),
-        (
-            {
-                "agent": "cognav",
-                "engine": "llm",
-                "llm": {"backend": "replay", "model": "m", "cache_path": "/no/such/cache.jsonl"},
-            },
-            "/no/such/cache.jsonl",
         ),
         ({"agent": "cognav", "vlm": {"base_url": "ftp://x"}}, "variants[1].vlm.base_url"),
         ({"agent": "cognav", "vlm": {"backend": "llamacpp"}}, "variants[1].vlm.backend"),
@@ -137,9 +131,11 @@ def test_variant_options_carry_states_decisions_and_ablation() -> None:
         }
     ]
     v = suite_from_mapping(data).variants[0]
-    opts = v.options()
-    assert opts.policy == {"confirm_views": 3, "enabled_states": ("BS", "OT"), "decide_every": 5}
-    assert opts.prompts == {"ablation": "no_edges"}
+    assert isinstance(v, CogNavSpec)
+    assert v.policy.enabled_states == ("BS", "OT") and v.policy.decide_every == 5
+    assert v.policy.confirm_views == 3
+    assert v.prompt_ablation == "no_edges"
+    assert not v.prompt_options().edges
 
 
 def test_overrides_address_keys_list_items_and_variants_by_name() -> None:
@@ -154,7 +150,8 @@ def test_overrides_address_keys_list_items_and_variants_by_name() -> None:
     suite = suite_from_mapping(data)
     assert suite.sim.camera.width == 160 and suite.sim.max_steps == 40
     assert suite.variants[0].save_traces is True
-    assert suite.variants[1].states == ["BS", "CS"]
+    cog = suite.variants[1]
+    assert isinstance(cog, CogNavSpec) and cog.policy.enabled_states == ("BS", "CS")
     assert suite.scene_specs == ["procedural:0:1", "procedural:5:1"]
     assert suite.max_episodes is None
 
@@ -184,8 +181,9 @@ def test_an_override_of_a_yaml_alias_changes_one_variant(tmp_path: Path) -> None
         "  - {name: two, agent: cognav, policy: *p}\n"
     )
     suite = load_suite(p, ["variants.two.policy.decide_every=7"])
-    assert suite.variants[0].policy == {"decide_every": 5}
-    assert suite.variants[1].policy == {"decide_every": 7}
+    one, two = suite.variants
+    assert isinstance(one, CogNavSpec) and isinstance(two, CogNavSpec)
+    assert one.policy.decide_every == 5 and two.policy.decide_every == 7
 
 
 def test_override_errors_and_unknown_keys_name_the_file(tmp_path: Path) -> None:
@@ -247,6 +245,16 @@ def test_load_pairs_filters_categories_and_cuts(tmp_path: Path) -> None:
         dup.load_pairs()
 
 
+def test_a_missing_replay_cache_is_found_before_any_episode(tmp_path: Path) -> None:
+    llm = {"backend": "replay", "model": "m", "cache_path": "/no/such/cache.jsonl"}
+    data = _base()
+    data["variants"][1] = {"agent": "cognav", "engine": "llm", "llm": llm}
+    suite = suite_from_mapping(data)  # valid as a file: the cache may exist elsewhere
+    with pytest.raises(CognavError, match=r"variants\[1\]\.llm\.cache_path: .*no/such/cache"):
+        check_suite_setup(suite)
+    assert not (tmp_path / "results.jsonl").exists()
+
+
 def test_cli_eval_bad_config_exits_2_with_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -285,8 +293,10 @@ def test_the_shipped_llm_rows_replay_from_their_committed_caches(
     offline = offline_suite(suite)
     for v in offline.variants:
         if v.uses_llm:
-            assert v.llm["backend"] == "replay" and v.llm["model"]
-            assert v.llm["replay_backend"] == "llamacpp"
-            assert (CONFIGS.parent / v.llm["cache_path"]).stat().st_size > 0
+            assert isinstance(v, CogNavSpec)
+            assert v.llm.backend == "replay" and v.llm.model
+            assert v.llm.replay_backend == "llamacpp"
+            assert v.llm.cache_path is not None
+            assert (CONFIGS.parent / v.llm.cache_path).stat().st_size > 0
     # rows without an LLM are left as they were
     assert [v.label for v in offline.variants] == [v.label for v in suite.variants]

@@ -6,9 +6,9 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from cognav.agents.registry import AgentOptions, make_agent
+from cognav.agents.specs import BuildContext, spec_from_mapping
 from cognav.core import Camera
-from cognav.eval.runner import run_episode
+from cognav.eval.episode import run_episode
 from cognav.scenes.procedural import generate_house
 from cognav.sim.env import SimConfig, Simulator
 from cognav.sim.episodes import sample_episodes
@@ -27,10 +27,8 @@ def test_vlm_refiner_is_consulted_with_images() -> None:
     sim = Simulator(scene, SimConfig(camera=Camera(width=160, height=120), max_steps=40))
     ep = sample_episodes(scene, 1, seed=1)[0]
     with FakeOpenAIServer(_answer, default='{"relation": "next to"}') as server:
-        opts = AgentOptions(
-            vlm={"model": "fake-vlm", "base_url": server.base_url, "max_retries": 0}
-        )
-        agent = make_agent("cognav", sim, 0, opts)
+        vlm = {"model": "fake-vlm", "base_url": server.base_url, "max_retries": 0}
+        agent = spec_from_mapping({"agent": "cognav", "vlm": vlm}).build(BuildContext(0, sim))
         run = run_episode(sim, agent, ep, "cognav", 0)
         assert run.record.steps > 0
         images = [r for r in server.chat_requests if "image_url" in json.dumps(r.body)]

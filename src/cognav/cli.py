@@ -10,20 +10,18 @@ import argparse
 import logging
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from rich.console import Console
 
-from cognav.core.errors import CognavError, SpecError
+from cognav.core.errors import CognavError
 from cognav.core.redact import redact_text
 from cognav.eval.parallel import redact_logs
-from cognav.scenes.scene import Scene
 from cognav.scenes.spec import SCENE_SPEC_HELP, load_scenes
 
 if TYPE_CHECKING:
-    from cognav.agents.registry import AgentOptions
     from cognav.sim.episodes import Episode
 
 console = Console(stderr=True)
@@ -133,21 +131,6 @@ def scene_map_path(out: Path, scene_name: str) -> Path:
     return out
 
 
-def load_episodes(spec: str, scenes: Sequence[Scene], seed: int) -> list[Episode]:
-    """Episode SPEC: ``sample:N`` (N per scene, seeded) or a path/glob of ``.json.gz`` files."""
-    from cognav.sim.episodes import read_episodes, sample_episodes
-
-    if spec.startswith("sample:"):
-        n = spec.split(":", 1)[1]
-        if not n.isdigit() or int(n) < 1:
-            raise SpecError(f"episode spec {spec!r}: expected sample:N with N >= 1")
-        out: list[Episode] = []
-        for i, scene in enumerate(scenes):
-            out.extend(sample_episodes(scene, int(n), seed=seed + 1000 * i))
-        return out
-    return read_episodes(spec)
-
-
 def _cmd_scene_show(args: argparse.Namespace) -> int:
     from cognav.report.maps import save_scene_map
 
@@ -195,33 +178,45 @@ def _cmd_episodes_sample(args: argparse.Namespace) -> int:
     return 0
 
 
-def _agent_options(args: argparse.Namespace) -> AgentOptions:
-    """AgentOptions from the ``--engine``/``--scorer``/``--states``/``--llm-*`` flags."""
-    from cognav.agents.registry import AgentOptions
+def variant_mapping(args: argparse.Namespace) -> dict[str, Any]:
+    """The variant the agent flags describe — ``agent`` plus only the flags given — with
+    every ``--set KEY=VALUE`` applied (dotted keys, YAML values), validated by the agent's
+    spec (:func:`cognav.agents.specs.spec_from_mapping`) like a suite's variant.
 
-    llm: dict[str, object] = {}
+    Raises:
+        CognavError: one line naming the flag or the dotted key.
+    """
+    from cognav.agents.specs import check_agent, spec_from_mapping
+    from cognav.eval.suite import apply_override
+
+    check_agent(args.agent)
+    variant: dict[str, Any] = {"agent": args.agent}
+    for flag in ("engine", "scorer", "decide_every", "prompt_ablation"):
+        value = getattr(args, flag)
+        if value is not None:
+            variant[flag] = value
+    if args.states:
+        variant["states"] = [s.strip().upper() for s in args.states.split(",") if s.strip()]
+    llm: dict[str, Any] = {}
     if args.llm_config:
         llm.update(_read_yaml_mapping(Path(args.llm_config)))
     for key in ("backend", "model", "base_url", "cache_path", "model_path", "log_path"):
         value = getattr(args, f"llm_{key}")
         if value is not None:
             llm[key] = value
-    policy: dict[str, object] = {}
-    if args.states:
-        policy["enabled_states"] = tuple(s.strip().upper() for s in args.states.split(",") if s)
-    if args.decide_every is not None:
-        policy["decide_every"] = args.decide_every
-    prompts: dict[str, object] = {}
-    if args.prompt_ablation:
-        prompts["ablation"] = args.prompt_ablation
-    vlm: dict[str, object] = {}
+    if llm:
+        variant["llm"] = llm
     if args.vlm_base_url is not None:
-        vlm = {"backend": "openai", "base_url": args.vlm_base_url}
+        variant["vlm"] = {"backend": "openai", "base_url": args.vlm_base_url}
         if args.vlm_model is not None:
-            vlm["model"] = args.vlm_model
-    return AgentOptions(
-        engine=args.engine, llm=llm, scorer=args.scorer, policy=policy, prompts=prompts, vlm=vlm
-    )
+            variant["vlm"]["model"] = args.vlm_model
+    for assignment in args.set or ():
+        apply_override(variant, assignment)
+    try:
+        spec_from_mapping(variant)  # a bad flag or --set fails here, before anything loads
+    except CognavError as e:
+        raise CognavError(f"agent {args.agent}: {e}") from None
+    return variant
 
 
 def _read_yaml_mapping(path: Path) -> dict[str, object]:
@@ -243,18 +238,26 @@ def _read_yaml_mapping(path: Path) -> dict[str, object]:
 
 
 def _add_agent_flags(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("CogNav agent")
+    g = p.add_argument_group("agent settings (any field of the agent's spec with --set)")
+    g.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set a field of the agent's spec (dotted, YAML value), e.g. score_threshold=0.9, "
+        "detector.false_positive_rate=0.02, planner.turn_angle=30; repeatable",
+    )
     g.add_argument(
         "--engine",
         choices=["evidence", "llm"],
-        default="evidence",
-        help="state-transition engine (default: evidence)",
+        default=None,
+        help="CogNav's state-transition engine (default: evidence)",
     )
     g.add_argument(
         "--scorer",
         choices=["embedded", "prior", "llm"],
-        default="embedded",
-        help="commonsense scores (default: embedded Gemma 3 270M PMI scores)",
+        default=None,
+        help="CogNav's commonsense scores (default: embedded Gemma 3 270M PMI scores)",
     )
     g.add_argument("--states", default=None, help="enabled states, e.g. BS,OT (ablation)")
     g.add_argument(
@@ -281,34 +284,22 @@ def _add_agent_flags(p: argparse.ArgumentParser) -> None:
 
 
 def _run(
-    agent: str,
+    variant: Mapping[str, Any],
     scenes_spec: str,
     episodes_spec: str,
     out: Path,
     max_episodes: int | None,
     seed: int,
-    options: AgentOptions,
     workers: int = 1,
     backend: str = "local",
     address: str | None = None,
     quiet: bool = False,
 ) -> dict[str, object]:
     """``cognav run``: a one-variant suite through :func:`cognav.eval.runner.run_suite`."""
-    from cognav.agents.registry import check_agent
     from cognav.eval.runner import run_suite
     from cognav.eval.suite import suite_from_mapping
 
-    check_agent(agent)  # before loading anything heavy
-    variant: dict[str, object] = {"name": agent, "agent": agent}
-    if agent == "cognav":
-        variant.update(
-            engine=options.engine,
-            scorer=options.scorer,
-            llm=dict(options.llm),
-            policy={k: list(v) if isinstance(v, tuple) else v for k, v in options.policy.items()},
-            prompts=dict(options.prompts),
-            vlm=dict(options.vlm),
-        )
+    agent = str(variant["agent"])
     suite = suite_from_mapping(
         {
             "name": f"run-{agent}",
@@ -317,7 +308,7 @@ def _run(
             "seed": seed,
             "max_episodes": max_episodes,
             "workers": workers,
-            "variants": [variant],
+            "variants": [{"name": agent, **variant}],
         },
         where="cognav run",
     )
@@ -325,7 +316,8 @@ def _run(
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from cognav.eval.runner import RESULTS_FILE, SUMMARY_FILE, run_suite
+    from cognav.eval.results import RESULTS_FILE, SUMMARY_FILE
+    from cognav.eval.runner import run_suite
     from cognav.eval.suite import load_suite, offline_suite
 
     out = Path(args.out)
@@ -362,13 +354,12 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     check_out_dir(Path(args.out))
     summary = _run(
-        args.agent,
+        variant_mapping(args),
         args.scenes,
         args.episodes,
         Path(args.out),
         args.max_episodes,
         args.seed,
-        _agent_options(args),
         workers=1 if args.workers is None else args.workers,
         backend=args.backend,
         address=args.address,
@@ -404,9 +395,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from cognav.demo import run_demo
 
     check_out_dir(Path(args.out))
-    outputs = run_demo(
-        Path(args.out), agent=args.agent, episodes=args.episodes, options=_agent_options(args)
-    )
+    outputs = run_demo(Path(args.out), variant=variant_mapping(args), episodes=args.episodes)
     print("demo outputs:")
     for name, path in outputs.items():
         print(f"  {name}: {path}")

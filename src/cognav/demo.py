@@ -10,22 +10,19 @@ prompts and answers per decision).
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from cognav.agents.registry import AgentOptions, check_agent, make_agent
+from cognav.agents.base import Mapped, Traced
+from cognav.agents.specs import BuildContext, spec_from_mapping
 from cognav.core.errors import CognavError
 from cognav.core.redact import redact
-from cognav.eval.runner import (
-    RESULTS_FILE,
-    SUMMARY_FILE,
-    make_output_dir,
-    run_episode,
-    summarize,
-)
-from cognav.reasoning.llm.preflight import check_options_setup
-from cognav.report.maps import save_frame, save_scene_map
+from cognav.eval.episode import run_episode
+from cognav.eval.results import RESULTS_FILE, SUMMARY_FILE, summarize
+from cognav.eval.runner import make_output_dir
+from cognav.report.maps import save_frame, save_picture, save_scene_map
 from cognav.scenes.procedural import generate_house
 from cognav.sim.env import Simulator
 from cognav.sim.episodes import sample_episodes, write_episodes
@@ -36,24 +33,25 @@ DEMO_HOUSE_SEED = 7
 
 def run_demo(
     out: Path,
-    agent: str = "cognav",
+    variant: Mapping[str, Any] | None = None,
     episodes: int = 3,
     seed: int = 0,
-    options: AgentOptions | None = None,
 ) -> dict[str, Path]:
     """Run the demo into ``out`` and return the paths it wrote, by name.
 
+    ``variant``: the agent's spec as a mapping (``{"agent": "fbe", "score_threshold": 0.9}``;
+    default CogNav with its defaults), validated like a suite's variant.
+
     Raises:
-        CognavError: an unknown agent, ``episodes`` < 1, an LLM/VLM that cannot work here
-            (:mod:`cognav.reasoning.llm.preflight`), or an ``out`` that cannot be written —
-            all before any episode runs.
+        CognavError: an unknown agent or bad setting, ``episodes`` < 1, an LLM/VLM that
+            cannot work here (:mod:`cognav.reasoning.llm.preflight`), or an ``out`` that
+            cannot be written — all before any episode runs.
     """
-    check_agent(agent)
+    spec = spec_from_mapping(variant or {"agent": "cognav"})
+    agent = spec.label
     if episodes < 1:
         raise CognavError(f"--episodes {episodes}: must be >= 1")
-    opts = options or AgentOptions()
-    if agent == "cognav":
-        check_options_setup(opts.engine, opts.scorer, opts.llm, opts.vlm)
+    spec.check_setup()
     make_output_dir(out)
     scene = generate_house(DEMO_HOUSE_SEED)
     eps = sample_episodes(scene, episodes, seed=seed)
@@ -66,11 +64,11 @@ def run_demo(
     for i, ep in enumerate(eps):
         first: list[Frame] = []
 
-        def grab(s: Simulator, first: list[Frame] = first) -> None:
+        def grab(_env: object, first: list[Frame] = first) -> None:
             if not first:
-                first.append(s.render_frame())
+                first.append(sim.render_frame())
 
-        the_agent = make_agent(agent, sim, seed, options)
+        the_agent = spec.build(BuildContext(seed=seed, truth=sim))
         run = run_episode(sim, the_agent, ep, agent, seed, on_step=grab)
         records.append(asdict(run.record))
         with results.open("a") as f:
@@ -90,17 +88,14 @@ def run_demo(
             first[0].rgb, first[0].depth, out / f"{tag}_start.png"
         )
         outputs[f"{tag}_end_frame"] = save_frame(end.rgb, end.depth, out / f"{tag}_end.png")
-        trace = getattr(the_agent, "trace", None)
-        if callable(trace):
+        if isinstance(the_agent, Traced):
             path = out / f"{tag}_trace.json"
-            doc = redact(json.loads(json.dumps(trace(), default=str)))
+            doc = redact(json.loads(json.dumps(the_agent.trace(), default=str)))
             path.write_text(json.dumps(doc, indent=1) + "\n")
             outputs[f"{tag}_trace"] = path
-        cog_map = getattr(the_agent, "map", None)
-        if cog_map is not None and hasattr(cog_map, "save_png"):
-            outputs[f"{tag}_cognitive_map"] = cog_map.save_png(
-                out / f"{tag}_cognitive_map.png", target=ep.object_category
-            )
+        if isinstance(the_agent, Mapped):
+            picture = the_agent.map_picture(run.path, target_px=900)
+            outputs[f"{tag}_agent_map"] = save_picture(picture, out / f"{tag}_agent_map.png")
     summary = summarize(records, agent)
     (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     outputs["results"] = results

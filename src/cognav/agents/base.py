@@ -7,7 +7,8 @@ agent's attributes:
 * :class:`Traced`: ``trace()`` — a JSON-safe record of the episode (decisions, states,
   timings) written to ``trace.json``;
 * :class:`Mapped`: ``map_picture(path)`` — an RGB picture of the agent's own map, and
-  ``decision_steps()`` — the steps at which it decided (map pictures are taken there);
+  ``decision_steps()`` — the steps at which it decided (map pictures are taken there; None
+  for an agent without decisions);
 * :class:`UsesLLM`: ``llm_usage()`` — LLM calls and tokens of the current episode, and
   ``llm_latency_s()`` — seconds spent waiting for LLM answers since the client was built;
 * :class:`Detecting`: ``last_detections`` — what its detector reported for the last frame
@@ -55,8 +56,9 @@ class Mapped(Protocol):
         about ``target_px`` pixels on its longer side."""
         ...
 
-    def decision_steps(self) -> list[int]:
-        """Steps (observation indices) at which the agent took a decision, in order."""
+    def decision_steps(self) -> list[int] | None:
+        """Steps (observation indices) at which the agent took a decision, in order; None
+        for an agent that takes no decisions (its map is drawn on a fixed schedule)."""
         ...
 
 

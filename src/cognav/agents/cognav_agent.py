@@ -20,7 +20,15 @@ from pydantic import Field
 
 from cognav.core.config import Config
 from cognav.core.geometry import backproject
-from cognav.core.types import Action, BoolArray, Detection, EpisodeInfo, Observation
+from cognav.core.types import (
+    Action,
+    BoolArray,
+    ByteArray,
+    Detection,
+    EpisodeInfo,
+    Observation,
+    Pose,
+)
 from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
@@ -213,6 +221,23 @@ class CogNavAgent:
         """LLM calls and tokens spent since :meth:`reset` (zeros for the evidence engine)."""
         now = _log_totals(self.policy.client)
         return {k: now[k] - self._usage_at_reset.get(k, 0) for k in now}
+
+    def llm_latency_s(self) -> float:
+        """Seconds the policy's client has waited for answers since it was built."""
+        log = getattr(self.policy.client, "log", None)
+        summary = log.summary() if log is not None and hasattr(log, "summary") else {}
+        return float(summary.get("latency_s", 0.0))
+
+    # -------------------------------------------------------------- pictures
+    def map_picture(self, path: Sequence[Pose], target_px: int = 480) -> ByteArray:
+        """The cognitive map (world y up) with the target's instances and ``path``."""
+        return self.map.visualize(
+            target=self._target, path=list(path), max_scale=2, target_px=target_px
+        )
+
+    def decision_steps(self) -> list[int]:
+        """Steps at which the policy decided, in order."""
+        return [d.step for d in self.decisions]
 
     # ----------------------------------------------------------------- trace
     def trace(self) -> dict[str, Any]:

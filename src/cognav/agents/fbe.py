@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import zlib
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -18,7 +19,7 @@ from pydantic import Field
 
 from cognav.core.config import Config
 from cognav.core.geometry import backproject
-from cognav.core.types import Action, Detection, EpisodeInfo, Observation
+from cognav.core.types import Action, ByteArray, Detection, EpisodeInfo, Observation, Pose
 from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells
 from cognav.mapping.occupancy import OccupancyConfig, OccupancyMap
 from cognav.perception.base import Detector
@@ -104,6 +105,15 @@ class FBEAgent:
             self._spin_left -= 1
             return Action.TURN_LEFT
         return self._explore(observation)
+
+    def map_picture(self, path: Sequence[Pose], target_px: int = 480) -> ByteArray:
+        """The occupancy map around the explored area, world y up (``path`` and
+        ``target_px`` are not drawn on it: the picture is the map's own)."""
+        return np.ascontiguousarray(np.flipud(self.map.visualize(self.map.crop_box())))
+
+    def decision_steps(self) -> None:
+        """None: frontier exploration takes no decisions (its map is drawn on a schedule)."""
+        return None
 
     def _plan(self, obs: Observation, goal: tuple[float, float] | np.ndarray) -> PlanResult:
         return self.planner.plan(

@@ -61,7 +61,17 @@ __all__ = [
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
 #: LLM settings that do not change answers (left out of a fingerprint).
-NON_SEMANTIC_LLM = ("log_path", "cache_path", "timeout_s", "max_retries", "backoff_s", "n_threads")
+NON_SEMANTIC_LLM = (
+    "log_path",
+    "cache_path",
+    "timeout_s",
+    "max_retries",
+    "backoff_s",
+    "n_threads",
+    "breaker_failures",
+    "breaker_cooldown_s",
+    "max_answer_bytes",
+)
 #: Spec fields that say how a row is run or named, not what its agent does.
 _ROW_FIELDS = frozenset({"name", "max_episodes", "save_traces"})
 
@@ -97,7 +107,7 @@ class SimDetectorSpec(SimDetectorConfig):
         config = SimDetectorConfig.model_construct(
             **{k: getattr(self, k) for k in SimDetectorConfig.model_fields}
         )
-        return SimDetector(ctx.truth.instance_categories(), config, seed=ctx.seed)
+        return SimDetector.from_truth(ctx.truth, config, seed=ctx.seed)
 
 
 # -------------------------------------------------------------------------------- base
@@ -143,6 +153,24 @@ class AgentSpec(Config, ABC):
     def uses_llm(self) -> bool:
         """Whether building or running the agent calls a language or vision model."""
         return bool(self.models())
+
+    def check_setup(self, where: str = "") -> None:
+        """Check, before any episode, that every model this spec calls can work on this
+        machine (:func:`~cognav.reasoning.llm.preflight.check_llm_setup`; no server is
+        contacted). ``where`` prefixes the sections in messages (``"variants[1]."``).
+
+        Raises:
+            LLMConfigError: one line naming the section and field.
+        """
+        from cognav.reasoning.llm.preflight import check_llm_setup
+
+        for key, cfg in self.models().items():
+            check_llm_setup(cfg, where=f"{where}{key}")
+
+    @property
+    def engine(self) -> str | None:
+        """The decision engine (``evidence`` | ``llm``) of agents that have one."""
+        return None
 
     def with_models(self, models: Mapping[str, LLMConfig]) -> Self:
         """A copy whose model fields are replaced (``--replay`` swaps in replay clients)."""
@@ -219,18 +247,6 @@ class FBESpec(AgentSpec, FBEConfig):
 Scorer = Literal["embedded", "prior", "llm"]
 
 
-def _policy_from(value: Any) -> Any:
-    from cognav.core.config import dataclass_from_mapping
-
-    return dataclass_from_mapping(PolicyConfig, value)
-
-
-def _prompts_from(value: Any) -> Any:
-    from cognav.core.config import dataclass_from_mapping
-
-    return dataclass_from_mapping(PromptOptions, value)
-
-
 class CogNavSpec(AgentSpec, CogNavConfig):
     """CogNav: cognitive map + five-state policy (every
     :class:`~cognav.agents.cognav_agent.CogNavConfig` field — ``map``, ``planner``, … — plus
@@ -264,7 +280,10 @@ class CogNavSpec(AgentSpec, CogNavConfig):
         out = dict(data)
         moved = {}
         if "engine" in out:
-            moved["engine"] = out.pop("engine")
+            engine = out.pop("engine")
+            if engine not in ("evidence", "llm"):
+                raise FieldProblem(".engine", f"must be 'evidence' or 'llm' (got {engine!r})")
+            moved["engine"] = engine
         if "states" in out:
             states = out.pop("states")
             if states is not None:
@@ -275,26 +294,16 @@ class CogNavSpec(AgentSpec, CogNavConfig):
         if "decide_every" in out:
             every = out.pop("decide_every")
             if every is not None:
+                if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+                    raise FieldProblem(".decide_every", f"must be an integer >= 1 (got {every!r})")
                 moved["decide_every"] = every
         if moved:
             policy = out.get("policy")
             if policy is None or isinstance(policy, Mapping):
                 out["policy"] = {**(policy or {}), **moved}
             else:  # a PolicyConfig instance
-                out["policy"] = {**_dataclass_fields(policy), **moved}
+                out["policy"] = {**dict(policy), **moved}
         return out
-
-    @field_validator("policy", mode="before")
-    @classmethod
-    def _policy(cls, v: Any) -> Any:
-        if isinstance(v, Mapping) and "enabled_states" in v:
-            v = {**v, "enabled_states": _states(v["enabled_states"])}
-        return _policy_from(v)
-
-    @field_validator("prompts", mode="before")
-    @classmethod
-    def _prompts(cls, v: Any) -> Any:
-        return _prompts_from(v)
 
     @field_validator("prompt_ablation")
     @classmethod
@@ -315,13 +324,15 @@ class CogNavSpec(AgentSpec, CogNavConfig):
             return None
         if isinstance(v, Mapping):
             if v.get("backend", "openai") == "llamacpp":
-                raise ValueError("llamacpp takes no images; use an openai-compatible server")
+                raise FieldProblem(
+                    ".backend", "llamacpp takes no images; use an openai-compatible server"
+                )
             return {"backend": "openai", **v}
         return v
 
     # ----------------------------------------------------------------- views
     @property
-    def engine(self) -> str:
+    def engine(self) -> str | None:
         return self.policy.engine
 
     def models(self) -> dict[str, LLMConfig]:
@@ -340,8 +351,7 @@ class CogNavSpec(AgentSpec, CogNavConfig):
 
     def semantics(self) -> dict[str, Any]:
         data = super().semantics()
-        data["policy"] = _jsonable(_dataclass_fields(self.policy))
-        data["prompts"] = _jsonable(_dataclass_fields(self.prompt_options()))
+        data["prompts"] = self.prompt_options().model_dump(mode="json")
         data.pop("prompt_ablation", None)
         return data
 
@@ -425,16 +435,6 @@ def _states(value: Any) -> tuple[str, ...]:
     if "BS" not in out:
         raise ValueError("Broad Search (BS) is always needed")
     return out
-
-
-def _dataclass_fields(obj: Any) -> dict[str, Any]:
-    from dataclasses import fields
-
-    return {f.name: getattr(obj, f.name) for f in fields(obj)}
-
-
-def _jsonable(d: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
 
 # ---------------------------------------------------------------------------- the union

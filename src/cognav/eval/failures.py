@@ -41,8 +41,9 @@ from typing import Any, Final, Literal
 
 import numpy as np
 
+from cognav.agents.base import Detecting
 from cognav.core.errors import CognavError
-from cognav.core.types import Detection, Observation, Pose
+from cognav.core.types import Detection, IntArray, Observation, Pose
 
 FailureKind = Literal["never_detected", "wrong_object", "timeout", "stuck", "unreachable"]
 
@@ -91,11 +92,14 @@ class TargetWatch:
     was seen — correctly detected or visible (module docstring).
 
     Call :meth:`observe` with every observation the agent gets (``done`` True for the last
-    one); ``agent`` is read for ``last_detections`` after it acted.
+    one) and the world's int32 (H, W) instance buffer of that frame (ground truth, from
+    :meth:`cognav.sim.base.GroundTruth.instance_ids`; None where the world has none — then
+    the target is never counted as seen); an agent that is
+    :class:`~cognav.agents.base.Detecting` is read for its detections after it acted.
 
     Args:
-        target_ids: instance ids (in the observation's ``instance_ids`` buffer) of every
-            instance of the target category.
+        target_ids: instance ids (in the instance buffer) of every instance of the target
+            category.
         target: the target category name (the label a correct detection carries).
         agent: the agent (for its optional ``last_detections``), or None.
         rules: thresholds.
@@ -112,7 +116,7 @@ class TargetWatch:
         self.target = target
         self.agent = agent
         self._ids = np.asarray(sorted(int(i) for i in target_ids), dtype=np.int64)
-        self._previous: Observation | None = None
+        self._previous: tuple[Observation, IntArray | None] | None = None
         self.first_seen_step: int | None = None
         #: "detections" when the agent exposes them, else "visibility".
         self.source: Literal["detections", "visibility"] = "visibility"
@@ -121,24 +125,30 @@ class TargetWatch:
     def seen(self) -> bool:
         return self.first_seen_step is not None
 
-    def observe(self, observation: Observation, done: bool = False) -> None:
-        """Note one observation (after the agent acted on the previous one)."""
-        previous, self._previous = self._previous, observation
+    def observe(
+        self, observation: Observation, done: bool = False, ids: IntArray | None = None
+    ) -> None:
+        """Note one observation (after the agent acted on the previous one) and its instance
+        buffer ``ids`` (default: ``observation.instance_ids``, for hand-made frames)."""
+        if ids is None:
+            ids = observation.instance_ids
+        previous, self._previous = self._previous, (observation, ids)
         if self.seen:
             return
-        detections = getattr(self.agent, "last_detections", None) if self.agent else None
-        if isinstance(detections, Sequence):
+        if isinstance(self.agent, Detecting):
             self.source = "detections"
-            if previous is not None and self._detected(detections, previous):
-                self.first_seen_step = previous.step
+            if previous is not None and self._detected(self.agent.last_detections, *previous):
+                self.first_seen_step = previous[0].step
             return
         rules = self.rules
-        if (observation.step % rules.visibility_every == 0 or done) and self.visible(observation):
+        due = observation.step % rules.visibility_every == 0 or done
+        if due and self.visible(observation, ids):
             self.first_seen_step = observation.step
 
-    def visible_pixels(self, observation: Observation) -> int:
+    def visible_pixels(self, observation: Observation, ids: IntArray | None = None) -> int:
         """Pixels of target instances with an in-range depth (0 without an id buffer)."""
-        ids = observation.instance_ids
+        if ids is None:
+            ids = observation.instance_ids
         if ids is None or self._ids.size == 0:
             return 0
         mask = np.isin(ids, self._ids)
@@ -146,16 +156,18 @@ class TargetWatch:
             mask &= observation.depth > 0.0  # depth is 0 outside the camera's range
         return int(np.count_nonzero(mask))
 
-    def visible(self, observation: Observation) -> bool:
+    def visible(self, observation: Observation, ids: IntArray | None = None) -> bool:
         """Whether at least the (area-scaled) threshold of target pixels is in view."""
-        ids = observation.instance_ids
+        if ids is None:
+            ids = observation.instance_ids
         if ids is None:
             return False
         need = max(1.0, self.rules.visible_pixels * ids.size / REFERENCE_PIXELS)
-        return self.visible_pixels(observation) >= need
+        return self.visible_pixels(observation, ids) >= need
 
-    def _detected(self, detections: Sequence[Any], observation: Observation) -> bool:
-        ids = observation.instance_ids
+    def _detected(
+        self, detections: Sequence[Any], observation: Observation, ids: IntArray | None
+    ) -> bool:
         if ids is None:
             return False
         for det in detections:

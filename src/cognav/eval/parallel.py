@@ -49,7 +49,7 @@ if TYPE_CHECKING:
     from cognav.eval.failures import FailureRules
     from cognav.eval.suite import SuiteConfig
     from cognav.scenes.scene import Scene
-    from cognav.sim.env import Simulator
+    from cognav.sim.base import Env, GroundTruth
     from cognav.sim.episodes import Episode
 
 __all__ = [
@@ -155,15 +155,18 @@ class EpisodeWorker:
         self.spec = spec
         self.suite: SuiteConfig = suite_from_mapping(spec.suite, where="suite")
         self.sim_config = self.suite.sim.to_config()
-        self._sims: collections.OrderedDict[str, Simulator] = collections.OrderedDict()
+        self._sims: collections.OrderedDict[str, tuple[Env, GroundTruth | None]] = (
+            collections.OrderedDict()
+        )
 
-    def simulator(self, name: str, scene: Callable[[], Scene]) -> Simulator:
-        """The cached simulator of scene ``name`` (``scene()`` gives it when not cached)."""
-        from cognav.sim.env import Simulator
+    def simulator(self, name: str, scene: Callable[[], Scene]) -> tuple[Env, GroundTruth | None]:
+        """The cached environment (and its ground truth) of scene ``name`` (``scene()``
+        gives the scene when it is not cached)."""
+        from cognav.eval.envs import make_env
 
         sim = self._sims.get(name)
         if sim is None:
-            sim = Simulator(scene(), self.sim_config)
+            sim = make_env(self.suite.env, scene(), self.sim_config)
             self._sims[name] = sim
             while len(self._sims) > SIM_CACHE:
                 self._sims.popitem(last=False)
@@ -172,13 +175,18 @@ class EpisodeWorker:
 
     def run(self, task: Task, scene: Callable[[], Scene] | None = None) -> Outcome:
         """Run one task; an exception becomes the outcome's ``error``."""
-        from cognav.eval.runner import execute_episode
+        from cognav.eval.episode import execute_episode
 
         out = Outcome(task.index, task.variant, task.scene_name, task.episode.episode_id)
         try:
-            sim = self.simulator(task.scene_name, scene or (lambda: task.scene))
+            env, truth = self.simulator(task.scene_name, scene or (lambda: task.scene))
             result = execute_episode(
-                sim, self.suite, self.suite.variant(task.variant), task.episode, self.spec.rules
+                env,
+                truth,
+                self.suite,
+                self.suite.variant(task.variant),
+                task.episode,
+                self.spec.rules,
             )
         except Exception:  # an episode must not take the whole evaluation down
             out.error = traceback.format_exc(limit=20)

@@ -42,9 +42,6 @@ is parsed as YAML (``--set sim.camera.width=160``, ``--set 'scenes=[procedural:0
 
 from __future__ import annotations
 
-import hashlib
-import json
-import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -55,15 +52,16 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    SerializeAsAny,
     ValidationError,
     field_validator,
     model_validator,
 )
 
+from cognav.agents.specs import AgentSpec, spec_from_mapping
 from cognav.core.errors import CognavError, InputFileError
 
 if TYPE_CHECKING:
-    from cognav.agents.registry import AgentOptions
     from cognav.scenes.scene import Scene
     from cognav.sim.env import SimConfig
     from cognav.sim.episodes import Episode
@@ -73,16 +71,11 @@ __all__ = [
     "SimSettings",
     "SuiteConfig",
     "SuiteError",
-    "VariantSpec",
     "apply_override",
     "load_suite",
     "offline_suite",
     "suite_from_mapping",
 ]
-
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
-#: LLM settings that do not change answers (left out of a variant's fingerprint).
-_NON_SEMANTIC_LLM = ("log_path", "cache_path", "timeout_s", "max_retries", "backoff_s", "n_threads")
 
 
 class SuiteError(CognavError):
@@ -131,170 +124,24 @@ class SimSettings(_Strict):
         return SimConfig(camera=camera, **fields)
 
 
-class VariantSpec(_Strict):
-    """One row of a table: an agent with its options (see the module docstring)."""
-
-    name: str | None = None
-    agent: str
-    engine: Literal["evidence", "llm"] = "evidence"
-    scorer: Literal["embedded", "prior", "llm"] = "embedded"
-    states: list[str] | None = None
-    decide_every: int | None = Field(default=None, ge=1)
-    max_episodes: int | None = Field(default=None, ge=1)
-    prompt_ablation: str | None = None
-    llm: dict[str, Any] = Field(default_factory=dict)
-    policy: dict[str, Any] = Field(default_factory=dict)
-    prompts: dict[str, Any] = Field(default_factory=dict)
-    vlm: dict[str, Any] = Field(default_factory=dict)
-    save_traces: bool | None = None
-
-    @field_validator("name")
-    @classmethod
-    def _name(cls, v: str | None) -> str | None:
-        if v is not None and not _NAME.match(v):
-            raise ValueError(
-                "must start with a letter or digit and hold only letters, digits and . _ + -"
-            )
-        return v
-
-    @field_validator("agent")
-    @classmethod
-    def _agent(cls, v: str) -> str:
-        from cognav.agents.registry import AGENTS, agent_names
-
-        if v not in AGENTS:
-            raise ValueError(f"unknown agent {v!r}; available: {', '.join(agent_names())}")
-        return v
-
-    @field_validator("states")
-    @classmethod
-    def _states(cls, v: list[str] | None) -> list[str] | None:
-        if v is None:
-            return None
-        from cognav.reasoning.prompts import STATES
-
-        out = [str(s).strip().upper() for s in v]
-        bad = [s for s in out if s not in STATES]
-        if bad:
-            raise ValueError(f"unknown state(s) {bad}; use a subset of {list(STATES)}")
-        if "BS" not in out:
-            raise ValueError("Broad Search (BS) is always needed")
-        return out
-
-    @field_validator("prompt_ablation")
-    @classmethod
-    def _ablation(cls, v: str | None) -> str | None:
-        if v is None:
-            return None
-        from cognav.reasoning.prompts import PROMPT_ABLATIONS
-
-        if v not in PROMPT_ABLATIONS:
-            raise ValueError(f"unknown prompt ablation {v!r}; use one of {list(PROMPT_ABLATIONS)}")
-        return v
-
-    @property
-    def label(self) -> str:
-        """The variant's name (the agent's name when none was given)."""
-        return self.name or self.agent
-
-    @property
-    def uses_llm(self) -> bool:
-        return self.agent == "cognav" and (self.engine == "llm" or self.scorer == "llm")
-
-    def options(self) -> AgentOptions:
-        """The :class:`~cognav.agents.registry.AgentOptions` this variant describes."""
-        from cognav.agents.registry import AgentOptions
-
-        policy = dict(self.policy)
-        if self.states is not None:
-            policy["enabled_states"] = tuple(self.states)
-        if self.decide_every is not None:
-            policy["decide_every"] = self.decide_every
-        prompts = dict(self.prompts)
-        if self.prompt_ablation is not None:
-            prompts["ablation"] = self.prompt_ablation
-        return AgentOptions(
-            engine=self.engine,
-            llm=dict(self.llm),
-            scorer=self.scorer,
-            policy=policy,
-            prompts=prompts,
-        )
-
-    def check(self, where: str) -> None:
-        """Validate the option dicts the schema cannot see into (policy, prompts, llm);
-        raises SuiteError naming ``where``."""
-        if self.agent != "cognav":
-            return
-        from cognav.reasoning.llm.config import LLMConfig
-        from cognav.reasoning.policy import PolicyConfig
-        from cognav.reasoning.prompts import PromptOptions
-
-        opts = self.options()
+def _variants(value: Any) -> Any:
+    """Each variant mapping validated into its agent's spec (an already built spec is kept)."""
+    if not isinstance(value, list):
+        return value
+    out = []
+    for i, item in enumerate(value):
+        if isinstance(item, AgentSpec):
+            out.append(item)
+            continue
         try:
-            PolicyConfig(engine=self.engine, **opts.policy)
-        except TypeError as e:
-            raise SuiteError(f"{where}.policy: {_type_error(e)}") from None
+            out.append(spec_from_mapping(item, where=f"variants[{i}]"))
         except CognavError as e:
-            raise SuiteError(f"{where}: {e}") from None
-        prompts = dict(opts.prompts)
-        ablation = prompts.pop("ablation", None)
-        try:
-            base = PromptOptions(**prompts)
-            if ablation:
-                PromptOptions.ablation(str(ablation), base)
-        except TypeError as e:
-            raise SuiteError(f"{where}.prompts: {_type_error(e)}") from None
-        except CognavError as e:
-            raise SuiteError(f"{where}.prompts: {e}") from None
-        if self.uses_llm:
-            try:
-                cfg = LLMConfig.from_mapping(self.llm, where=f"{where}.llm")
-            except CognavError as e:
-                raise SuiteError(str(e)) from None
-            cache = cfg.cache_path
-            if cfg.backend == "replay" and cache is not None and not Path(cache).is_file():
-                raise SuiteError(f"{where}.llm.cache_path: {cache}: no such replay cache file")
-        if self.vlm:
-            if self.vlm.get("backend", "openai") == "llamacpp":
-                raise SuiteError(
-                    f"{where}.vlm.backend: llamacpp takes no images; use an openai-compatible "
-                    "server (or replay)"
-                )
-            try:
-                LLMConfig.from_mapping({"backend": "openai", **self.vlm}, where=f"{where}.vlm")
-            except CognavError as e:
-                raise SuiteError(str(e)) from None
-
-    def fingerprint(self, sim: SimSettings, seed: int) -> str:
-        """A short hash of everything that changes this variant's episodes (agent, options,
-        simulator, seed); results recorded under another fingerprint are not resumed."""
-        llm = {k: v for k, v in self.llm.items() if k not in _NON_SEMANTIC_LLM}
-        vlm = {k: v for k, v in self.vlm.items() if k not in _NON_SEMANTIC_LLM}
-        opts = self.options()
-        extra = {"vlm": vlm} if vlm and self.agent == "cognav" else {}
-        blob = json.dumps(
-            {
-                **extra,
-                "agent": self.agent,
-                "engine": opts.engine if self.agent == "cognav" else None,
-                "scorer": opts.scorer if self.agent == "cognav" else None,
-                "llm": llm if self.uses_llm else {},
-                "policy": opts.policy if self.agent == "cognav" else {},
-                "prompts": opts.prompts if self.agent == "cognav" else {},
-                "sim": sim.model_dump(mode="json"),
-                "seed": seed,
-            },
-            sort_keys=True,
-            default=str,
-        )
-        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+            raise _VariantProblem(str(e)) from None
+    return out
 
 
-def _type_error(e: TypeError) -> str:
-    """``__init__() got an unexpected keyword argument 'x'`` -> ``unknown key 'x'``."""
-    m = re.search(r"unexpected keyword argument '([^']+)'", str(e))
-    return f"unknown key {m.group(1)!r}" if m else str(e)
+class _VariantProblem(ValueError):
+    """A variant's own one-line error, passed through pydantic unchanged."""
 
 
 class SuiteConfig(_Strict):
@@ -310,7 +157,9 @@ class SuiteConfig(_Strict):
     #: Parallel workers; 0 = one per CPU (per cluster CPU with Ray).
     workers: int = Field(default=1, ge=0, le=4096)
     sim: SimSettings = Field(default_factory=SimSettings)
-    variants: list[VariantSpec] = Field(
+    #: Where episodes run: ``sim`` (the embedded simulator).
+    env: Literal["sim"] = "sim"
+    variants: list[SerializeAsAny[AgentSpec]] = Field(
         min_length=1, validation_alias=AliasChoices("variants", "agents")
     )
     save_traces: bool | None = None
@@ -335,6 +184,11 @@ class SuiteConfig(_Strict):
         if isinstance(v, list) and not v:
             raise ValueError("needs at least one scene SPEC")
         return v
+
+    @field_validator("variants", mode="before")
+    @classmethod
+    def _specs(cls, v: Any) -> Any:
+        return _variants(v)
 
     @field_validator("categories")
     @classmethod
@@ -363,22 +217,28 @@ class SuiteConfig(_Strict):
     def scene_specs(self) -> list[str]:
         return [self.scenes] if isinstance(self.scenes, str) else list(self.scenes)
 
-    def variant(self, name: str) -> VariantSpec:
+    def variant(self, name: str) -> AgentSpec:
         for v in self.variants:
             if v.label == name:
                 return v
         raise SuiteError(f"suite {self.name}: no variant named {name!r}")
 
-    def traces_for(self, variant: VariantSpec) -> bool:
+    def traces_for(self, variant: AgentSpec) -> bool:
         """Whether ``variant``'s episodes get a trace.json (variant, then suite setting;
         by default only CogNav variants, whose traces hold the decisions)."""
         for flag in (variant.save_traces, self.save_traces):
             if flag is not None:
                 return flag
-        return variant.agent == "cognav" or self.save_frames
+        return variant.traces_by_default or self.save_frames
+
+    def fingerprint(self, variant: AgentSpec) -> str:
+        """A short hash of everything that changes ``variant``'s episodes here (its agent's
+        semantics, the simulator settings, the seed); results recorded under another
+        fingerprint are not resumed."""
+        return variant.fingerprint(sim=self.sim.model_dump(mode="json"), seed=self.seed)
 
     def fingerprints(self) -> dict[str, str]:
-        return {v.label: v.fingerprint(self.sim, self.seed) for v in self.variants}
+        return {v.label: self.fingerprint(v) for v in self.variants}
 
     def to_yaml(self) -> str:
         """The resolved suite as YAML (every default written out)."""
@@ -389,8 +249,7 @@ class SuiteConfig(_Strict):
     def load_pairs(self) -> list[tuple[Scene, Episode]]:
         """Load the scenes and episodes and pair them (filtered by ``categories``, cut to
         ``max_episodes``). Raises CognavError (naming the spec or file) for bad input."""
-        from cognav.cli import load_episodes
-        from cognav.eval.runner import match_episodes
+        from cognav.eval.pairs import load_episodes, match_episodes
         from cognav.scenes.spec import load_scenes
 
         scenes: list[Scene] = []
@@ -429,6 +288,9 @@ def _loc(loc: Sequence[int | str]) -> str:
 def _one_line(exc: ValidationError, where: str) -> str:
     errors = exc.errors()
     first = errors[0]
+    cause = (first.get("ctx") or {}).get("error")
+    if isinstance(cause, _VariantProblem):
+        return f"{where}: {cause}"
     loc = [
         p for p in first.get("loc", ()) if not (isinstance(p, str) and p.startswith("function-"))
     ]
@@ -458,11 +320,6 @@ def suite_from_mapping(data: Mapping[str, Any], where: str = "suite") -> SuiteCo
         suite = SuiteConfig.model_validate(dict(data))
     except ValidationError as exc:
         raise SuiteError(_one_line(exc, where)) from None
-    for i, v in enumerate(suite.variants):
-        try:
-            v.check(f"variants[{i}]")
-        except SuiteError as e:
-            raise SuiteError(f"{where}: {e}") from None
     return suite
 
 
@@ -593,11 +450,14 @@ def offline_suite(suite: SuiteConfig) -> SuiteConfig:
     Raises:
         SuiteError: a variant that uses a model but has no (or an empty) ``cache_path``.
     """
-    data = suite.model_dump(mode="json")
-    for i, (variant, raw) in enumerate(zip(suite.variants, data["variants"], strict=True)):
+    from cognav.reasoning.llm.config import LLMConfig
+
+    variants: list[AgentSpec] = []
+    for i, variant in enumerate(suite.variants):
         where = f"{suite.name}: variants[{i}] ({variant.label})"
-        if variant.uses_llm:
-            raw["llm"] = _offline_llm(variant.llm, "llamacpp", f"{where}.llm")
-        if variant.vlm and variant.agent == "cognav":
-            raw["vlm"] = _offline_llm(variant.vlm, "openai", f"{where}.vlm")
-    return suite_from_mapping(data, where=suite.name)
+        offline = {}
+        for key, cfg in variant.models().items():
+            section = _offline_llm(cfg.model_dump(mode="json"), cfg.backend, f"{where}.{key}")
+            offline[key] = LLMConfig.from_mapping(section, where=f"{where}.{key}")
+        variants.append(variant.with_models(offline))
+    return suite.model_copy(update={"variants": variants})

@@ -6,15 +6,17 @@ A detector turns what the agent sees into :class:`~cognav.core.types.Detection` 
 :class:`~cognav.core.types.Observation` rather than loose arrays: a real open-vocabulary
 backend (Grounded-SAM, YOLO-World, ...) reads ``observation.rgb`` (uint8 (H, W, 3)),
 ``observation.depth`` (float32 (H, W), metres) and ``observation.camera`` from it, while the
-simulated detector reads the privileged ``observation.instance_ids`` buffer. Both sit behind
+simulated detector reads the world's instance buffer through an :class:`InstanceTruth` it
+was handed when built (the observations agents get carry no ground truth). Both sit behind
 the same protocol, so an agent never knows which one it has.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Protocol, runtime_checkable
 
-from cognav.core.types import Detection, Observation
+from cognav.core.types import Detection, IntArray, Observation
 
 
 @runtime_checkable
@@ -34,3 +36,15 @@ class Detector(Protocol):
     def detect(self, observation: Observation) -> list[Detection]:
         """The detections in one frame, highest score first."""
         ...
+
+
+@runtime_checkable
+class InstanceTruth(Protocol):
+    """The part of a world's ground truth a simulated detector reads (a subset of
+    :class:`cognav.sim.base.GroundTruth`): ``instance_categories()`` — instance id →
+    category; ``instance_ids()`` — the int32 (H, W) instance buffer of the last observation
+    (0 = no object), None before the first."""
+
+    def instance_categories(self) -> Mapping[int, str]: ...
+
+    def instance_ids(self) -> IntArray | None: ...

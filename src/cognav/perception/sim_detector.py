@@ -30,7 +30,7 @@ the defaults; the figures are in ``docs/perception.md``).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Annotated, ClassVar
 
@@ -43,6 +43,7 @@ from scipy import ndimage
 from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.errors import CognavError, UnknownCategoryError
 from cognav.core.types import BoolArray, Detection, FloatArray, IntArray, Observation
+from cognav.perception.base import InstanceTruth
 from cognav.scenes.categories import GOAL_CATEGORIES, canonical_category
 
 #: Image area (pixels) that the pixel quantities of :class:`SimDetectorConfig` refer to.
@@ -247,12 +248,15 @@ def _regions(ids: IntArray, depth: FloatArray) -> tuple[IntArray, list[_Region]]
     return labels, out
 
 
-def _check_buffers(observation: Observation, who: str) -> tuple[IntArray, FloatArray]:
-    ids = observation.instance_ids
+def _check_buffers(
+    observation: Observation, who: str, ids: IntArray | None = None
+) -> tuple[IntArray, FloatArray]:
+    if ids is None:
+        ids = observation.instance_ids
     if ids is None:
         raise CognavError(
-            f"{who}: observation.instance_ids is None; the simulated detector needs the "
-            "simulator's instance buffer (use a real detector for observations without it)"
+            f"{who}: no instance buffer for this frame; the simulated detector needs the "
+            "world's ground truth (use a real detector for observations without it)"
         )
     ids = np.asarray(ids)
     depth = np.asarray(observation.depth, dtype=np.float32)
@@ -284,6 +288,10 @@ class SimDetector:
             are canonicalised. Ids in the buffer that are not in the mapping are ignored.
         config: the noise model.
         seed: the initial episode seed; :meth:`reset` replaces it.
+        frames: where each frame's int32 (H, W) instance buffer comes from (the world's
+            :meth:`~cognav.perception.base.InstanceTruth.instance_ids`); None: from
+            ``observation.instance_ids`` (hand-made observations in tests and benchmarks).
+            :meth:`from_truth` builds the detector of a world.
 
     Raises:
         CognavError: for a non-positive id or an unknown category name.
@@ -294,8 +302,10 @@ class SimDetector:
         categories: Mapping[int, str],
         config: SimDetectorConfig | None = None,
         seed: int = 0,
+        frames: Callable[[], IntArray | None] | None = None,
     ) -> None:
         self.config = config or SimDetectorConfig()
+        self._frames = frames
         self.categories: dict[int, str] = {}
         for key, name in categories.items():
             if isinstance(key, bool) or not isinstance(key, int | np.integer) or key <= 0:
@@ -310,6 +320,14 @@ class SimDetector:
             if row:
                 names = tuple(row)
                 self._rows[src] = (names, np.cumsum([row[n] for n in names], dtype=np.float64))
+
+    @classmethod
+    def from_truth(
+        cls, truth: InstanceTruth, config: SimDetectorConfig | None = None, seed: int = 0
+    ) -> SimDetector:
+        """The detector of a world: its categories and, every frame, its instance buffer
+        (the observations an environment hands agents carry none)."""
+        return cls(truth.instance_categories(), config, seed, frames=truth.instance_ids)
 
     @property
     def seed(self) -> int:
@@ -331,7 +349,8 @@ class SimDetector:
             CognavError: if ``observation.instance_ids`` is missing or its shape does not
             match the depth image.
         """
-        ids, depth = _check_buffers(observation, "SimDetector")
+        frame_ids = self._frames() if self._frames is not None else None
+        ids, depth = _check_buffers(observation, "SimDetector", frame_ids)
         cfg = self.config
         h, w = ids.shape
         scale = (h * w) / REFERENCE_PIXELS

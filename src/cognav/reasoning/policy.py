@@ -33,8 +33,11 @@ import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Any, ClassVar, Literal, Protocol
 
+from pydantic import Field, field_validator
+
+from cognav.core.config import Config
 from cognav.core.errors import CognavError
 from cognav.core.types import Pose
 from cognav.mapping.instances import MapInstance
@@ -56,8 +59,7 @@ class Relatedness(Protocol):
     def room_likelihoods(self, target: str, rooms: Sequence[str]) -> dict[str, float]: ...
 
 
-@dataclass(frozen=True)
-class PolicyConfig:
+class PolicyConfig(Config):
     """Policy settings.
 
     ``enabled_states``: any subset containing BS. ``decide_every``: K, steps between
@@ -72,36 +74,37 @@ class PolicyConfig:
     gave up on (:meth:`CognitivePolicy.goal_done`) are no longer BS, CS, OT or CV candidates.
     """
 
-    enabled_states: tuple[str, ...] = STATES
+    _section: ClassVar[str] = "policy"
+
+    enabled_states: tuple[State, ...] = STATES
     engine: Engine = "evidence"
-    decide_every: int = 10
-    candidate_share: float = 0.5
-    confirm_share: float = 0.6
+    decide_every: int = Field(default=10, ge=1)
+    candidate_share: float = Field(default=0.5, ge=0.0, le=1.0)
+    confirm_share: float = Field(default=0.6, ge=0.0, le=1.0)
     confirm_detections: int = 4
     confirm_views: int = 2
-    refute_share: float = 0.4
+    refute_share: float = Field(default=0.4, ge=0.0, le=1.0)
     verify_radius: float = 2.0
     relevant_top_k: int = 6
     room_min_probability: float = 0.25
     distance_weight: float = 0.15
-    done_radius: float = 0.75
+    done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
 
-    def __post_init__(self) -> None:
-        bad = [s for s in self.enabled_states if s not in STATES]
-        if bad:
-            raise CognavError(f"policy.enabled_states: unknown state(s) {bad}; use {STATES}")
-        if "BS" not in self.enabled_states:
-            raise CognavError("policy.enabled_states: Broad Search (BS) is always needed")
-        if self.engine not in ("evidence", "llm"):
-            raise CognavError(f"policy.engine: {self.engine!r} is not 'evidence' or 'llm'")
-        if self.decide_every < 1:
-            raise CognavError(f"policy.decide_every: must be >= 1, got {self.decide_every}")
-        for name in ("candidate_share", "confirm_share", "refute_share"):
-            v = getattr(self, name)
-            if not 0.0 <= v <= 1.0:
-                raise CognavError(f"policy.{name}: must be in [0, 1], got {v}")
-        if not self.done_radius >= 0.0:
-            raise CognavError(f"policy.done_radius: must be >= 0, got {self.done_radius}")
+    @field_validator("enabled_states", mode="before")
+    @classmethod
+    def _upper(cls, v: Any) -> Any:
+        if isinstance(v, str):
+            v = [x for x in v.split(",") if x.strip()]
+        if isinstance(v, list | tuple):
+            return tuple(str(x).strip().upper() if isinstance(x, str) else x for x in v)
+        return v
+
+    @field_validator("enabled_states")
+    @classmethod
+    def _bs_needed(cls, v: tuple[State, ...]) -> tuple[State, ...]:
+        if "BS" not in v:
+            raise ValueError("Broad Search (BS) is always needed")
+        return v
 
     @property
     def stop_state(self) -> State:

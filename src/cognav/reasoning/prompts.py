@@ -47,13 +47,15 @@ import os
 import re
 import string
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal, Protocol
+from typing import Any, ClassVar, Literal, Protocol
 
 import numpy as np
+from pydantic import Field
 
+from cognav.core.config import Config
 from cognav.core.errors import CognavError, InputFileError
 from cognav.core.types import Pose
 from cognav.mapping.instances import MapInstance
@@ -202,8 +204,7 @@ PROMPT_ABLATIONS: tuple[str, ...] = (
 )
 
 
-@dataclass(frozen=True)
-class PromptOptions:
+class PromptOptions(Config):
     """Which prompt components are on, and how much of the map is shown.
 
     Components (the paper's prompt ablation):
@@ -225,46 +226,23 @@ class PromptOptions:
     in the middle; at most ``max_evidence`` target candidates are summarised.
 
     Raises:
-        CognavError: a field of the wrong type or out of range; the message names it.
+        ConfigError: a field of the wrong type or out of range; the message names it.
     """
+
+    _section: ClassVar[str] = "prompts"
 
     categories_only: bool = False
     edges: bool = True
     room_type: bool = True
     spatial: bool = True
     history: bool = True
-    object_radius_m: float = 1.5
-    max_landmarks: int = 20
-    max_objects_per_landmark: int = 4
-    max_relations_per_object: int = 2
-    max_history: int = 5
-    max_path_nodes: int = 6
-    max_evidence: int = 3
-
-    def __post_init__(self) -> None:
-        minimum = {
-            "max_landmarks": 1,
-            "max_objects_per_landmark": 0,
-            "max_relations_per_object": 0,
-            "max_history": 0,
-            "max_path_nodes": 3,
-            "max_evidence": 0,
-        }
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name in ("categories_only", "edges", "room_type", "spatial", "history"):
-                if not isinstance(v, bool):
-                    raise CognavError(f"PromptOptions.{f.name}: must be true or false, got {v!r}")
-            elif f.name == "object_radius_m":
-                ok = isinstance(v, int | float) and not isinstance(v, bool)
-                if not ok or not math.isfinite(v) or v <= 0:
-                    raise CognavError(
-                        f"PromptOptions.object_radius_m: must be a number > 0, got {v!r}"
-                    )
-            elif not isinstance(v, int) or isinstance(v, bool) or v < minimum[f.name]:
-                raise CognavError(
-                    f"PromptOptions.{f.name}: must be an integer >= {minimum[f.name]}, got {v!r}"
-                )
+    object_radius_m: float = Field(default=1.5, gt=0.0, allow_inf_nan=False)
+    max_landmarks: int = Field(default=20, ge=1)
+    max_objects_per_landmark: int = Field(default=4, ge=0)
+    max_relations_per_object: int = Field(default=2, ge=0)
+    max_history: int = Field(default=5, ge=0)
+    max_path_nodes: int = Field(default=6, ge=3)
+    max_evidence: int = Field(default=3, ge=0)
 
     @classmethod
     def ablation(cls, name: str, base: PromptOptions | None = None) -> PromptOptions:
@@ -289,7 +267,7 @@ class PromptOptions:
             raise CognavError(
                 f"prompt ablation {name!r}: unknown; use one of {', '.join(PROMPT_ABLATIONS)}"
             )
-        return replace(b, **rows[name])
+        return b.replace(**rows[name])
 
 
 # --------------------------------------------------------------------------- text helpers

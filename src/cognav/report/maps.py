@@ -124,3 +124,24 @@ def save_frame(rgb: ByteArray, depth: FloatArray, out: str | Path, max_depth: fl
     fig.savefig(out, dpi=100)
     plt.close(fig)
     return out
+
+
+def save_picture(rgb: ByteArray, out: str | Path) -> Path:
+    """Write a uint8 (H, W, 3) RGB picture as a PNG; returns the path.
+
+    Raises:
+        InputFileError: if the file cannot be written.
+    """
+    import cv2
+
+    from cognav.core.errors import InputFileError
+
+    path = Path(out)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        ok = cv2.imwrite(str(path), cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR))
+    except (OSError, cv2.error) as exc:
+        raise InputFileError(path, f"cannot write the picture: {exc}") from exc
+    if not ok:
+        raise InputFileError(path, "cannot write the picture (cv2.imwrite failed)")
+    return path

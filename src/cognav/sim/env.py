@@ -203,5 +203,4 @@ class Simulator:
             collided=collided,
             step=self.steps,
             camera=self.config.camera,
-            instance_ids=frame.instance_ids,
         )

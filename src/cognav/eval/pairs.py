@@ -1,0 +1,79 @@
+"""Episodes for a run: loaded from an episode SPEC and paired with their scenes.
+
+* :func:`load_episodes`: ``sample:N`` (N seeded episodes per scene) or a path/glob of
+  Habitat ``.json.gz`` / SemExp episode files;
+* :func:`scene_key`: the scene name an episode's ``scene_id`` refers to;
+* :func:`match_episodes`: (scene, episode) pairs, checked before anything runs (every
+  episode's scene is loaded, its start is navigable, its goal category is in the scene, and
+  no (scene, episode id) appears twice — results are keyed by it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+from cognav.core.errors import CognavError, SpecError
+from cognav.scenes.scene import Scene
+from cognav.sim.episodes import Episode, validate_start
+
+
+def load_episodes(spec: str, scenes: Sequence[Scene], seed: int) -> list[Episode]:
+    """Episode SPEC: ``sample:N`` (N per scene, seeded) or a path/glob of ``.json.gz`` files."""
+    from cognav.sim.episodes import read_episodes, sample_episodes
+
+    if spec.startswith("sample:"):
+        n = spec.split(":", 1)[1]
+        if not n.isdigit() or int(n) < 1:
+            raise SpecError(f"episode spec {spec!r}: expected sample:N with N >= 1")
+        out: list[Episode] = []
+        for i, scene in enumerate(scenes):
+            out.extend(sample_episodes(scene, int(n), seed=seed + 1000 * i))
+        return out
+    return read_episodes(spec)
+
+
+def scene_key(scene_id: str) -> str:
+    """Scene name from an episode ``scene_id`` (``gibson_semantic/Allensville.glb`` ->
+    ``Allensville``)."""
+    base = scene_id.replace("\\", "/").rsplit("/", 1)[-1]
+    for ext in (".basis.glb", ".glb", ".json", ".ply", ".navmesh"):
+        if base.endswith(ext):
+            return base[: -len(ext)]
+    return base
+
+
+def match_episodes(
+    scenes: Sequence[Scene], episodes: Iterable[Episode]
+) -> list[tuple[Scene, Episode]]:
+    """Pair each episode with its scene by name; episodes for absent scenes are an error."""
+    by_name = {s.name: s for s in scenes}
+    pairs: list[tuple[Scene, Episode]] = []
+    missing: set[str] = set()
+    for ep in episodes:
+        key = scene_key(ep.scene_id)
+        if key in by_name:
+            pairs.append((by_name[key], ep))
+        else:
+            missing.add(key)
+    if missing:
+        raise CognavError(
+            f"episodes name scenes that the scene spec does not load: {', '.join(sorted(missing))}"
+            f" (loaded: {', '.join(sorted(by_name)) or 'none'})"
+        )
+    seen: dict[tuple[str, str], Episode] = {}
+    for scene, ep in pairs:  # fail before running anything, not halfway through
+        pair = (scene.name, ep.episode_id)
+        if pair in seen:  # results are keyed by (variant, scene, episode): one would be lost
+            first = seen[pair]
+            raise CognavError(
+                f"episode {ep.episode_id!r} of scene {scene.name} appears twice "
+                f"({first.source or 'sampled'} and {ep.source or 'sampled'}); "
+                "episode ids must be unique per scene"
+            )
+        seen[pair] = ep
+        validate_start(scene, ep)
+        if not scene.instances_of(ep.object_category):
+            raise CognavError(
+                f"episode {ep.episode_id}: scene {scene.name} has no {ep.object_category}"
+            )
+    return pairs
