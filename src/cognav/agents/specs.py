@@ -172,6 +172,19 @@ class AgentSpec(Config, ABC):
         """The decision engine (``evidence`` | ``llm``) of agents that have one."""
         return None
 
+    def describe(self) -> dict[str, Any]:
+        """What a report shows of this agent, by key: ``engine`` (None without one),
+        ``scorer``, ``states`` (enabled cognitive states, None for agents without a state
+        machine), ``prompt_ablation`` (None for agents without prompts) and ``models``
+        (field -> JSON-safe LLM/VLM settings of the models it calls)."""
+        return {
+            "engine": self.engine,
+            "scorer": None,
+            "states": None,
+            "prompt_ablation": None,
+            "models": {k: c.model_dump(mode="json") for k, c in self.models().items()},
+        }
+
     def with_models(self, models: Mapping[str, LLMConfig]) -> Self:
         """A copy whose model fields are replaced (``--replay`` swaps in replay clients)."""
         return self.replace(**dict(models)) if models else self
@@ -342,6 +355,14 @@ class CogNavSpec(AgentSpec, CogNavConfig):
         if self.vlm is not None:
             out["vlm"] = self.vlm
         return out
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            **super().describe(),
+            "scorer": self.scorer,
+            "states": tuple(self.policy.enabled_states),
+            "prompt_ablation": self.prompt_ablation or "full",
+        }
 
     def prompt_options(self) -> PromptOptions:
         """The prompt options with ``prompt_ablation`` applied."""
