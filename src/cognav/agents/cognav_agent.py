@@ -33,6 +33,7 @@ from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
 from cognav.reasoning.policy import CognitivePolicy, Decision
+from cognav.report.cognitive_map_view import draw_cognitive_map
 
 
 class CogNavConfig(Config):
@@ -231,8 +232,8 @@ class CogNavAgent:
     # -------------------------------------------------------------- pictures
     def map_picture(self, path: Sequence[Pose], target_px: int = 480) -> ByteArray:
         """The cognitive map (world y up) with the target's instances and ``path``."""
-        return self.map.visualize(
-            target=self._target, path=list(path), max_scale=2, target_px=target_px
+        return draw_cognitive_map(
+            self.map, target=self._target, path=list(path), max_scale=2, target_px=target_px
         )
 
     def decision_steps(self) -> list[int]:
