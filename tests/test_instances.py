@@ -7,6 +7,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 import pytest
+from conftest import box_points
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -65,24 +66,6 @@ def render_boxes(
     return depth, ids
 
 
-def box_points(lo: tuple[float, float, float], hi: tuple[float, float, float]) -> np.ndarray:
-    """Points on the five visible faces (no bottom) of a box, every 2.5 cm."""
-    s = 0.025
-    xs = np.arange(lo[0], hi[0] + 1e-9, s)
-    ys = np.arange(lo[1], hi[1] + 1e-9, s)
-    zs = np.arange(lo[2], hi[2] + 1e-9, s)
-    faces = []
-    gx, gy = np.meshgrid(xs, ys)
-    faces.append(np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, hi[2])], 1))
-    for x in (lo[0], hi[0]):
-        gy2, gz = np.meshgrid(ys, zs)
-        faces.append(np.stack([np.full(gy2.size, x), gy2.ravel(), gz.ravel()], 1))
-    for y in (lo[1], hi[1]):
-        gx2, gz = np.meshgrid(xs, zs)
-        faces.append(np.stack([gx2.ravel(), np.full(gx2.size, y), gz.ravel()], 1))
-    return np.concatenate(faces)
-
-
 BOX: Box = ((2.0, -0.3, 0.0), (2.6, 0.3, 0.6))
 
 
@@ -118,12 +101,12 @@ def test_pack_rejects_out_of_range_and_voxel_keys_floor() -> None:
 
 
 def test_overlap_measures() -> None:
-    a = voxel_keys(box_points((0, 0, 0.1), (0.5, 0.5, 0.6)))
+    a = voxel_keys(box_points((0, 0, 0.1), (0.5, 0.5, 0.6), bottom=False))
     assert voxel_overlap(a, a) == 1.0
     shifted = np.sort(a + pack_voxels([[1, 0, 0]])[0] - pack_voxels([[0, 0, 0]])[0])
     assert voxel_overlap(a, shifted, dilation=1) == 1.0
     assert voxel_overlap(a, shifted, dilation=0) < 1.0
-    far = voxel_keys(box_points((3, 0, 0.1), (3.5, 0.5, 0.6)))
+    far = voxel_keys(box_points((3, 0, 0.1), (3.5, 0.5, 0.6), bottom=False))
     assert voxel_overlap(a, far) == 0.0
     assert voxel_overlap(a, far) == voxel_overlap(far, a)
     lo, hi = np.array([0, 0, 0]), np.array([9, 9, 9])
@@ -258,8 +241,8 @@ def test_different_labels_need_exact_overlap() -> None:
     """A cup standing on a table stays its own instance although it touches the table."""
     store = InstanceStore()
     pose = Pose(0.0, 0.0, 0.0)
-    table = box_points((1.0, -0.5, 0.70), (2.2, 0.5, 0.75))
-    cup = box_points((1.5, -0.05, 0.75), (1.6, 0.05, 0.85))
+    table = box_points((1.0, -0.5, 0.70), (2.2, 0.5, 0.75), bottom=False)
+    cup = box_points((1.5, -0.05, 0.75), (1.6, 0.05, 0.85), bottom=False)
     t = store.add_points(table, "table", 0.9, pose, step=0)
     c = store.add_points(cup, "cup", 0.9, pose, step=0)
     assert (t, c) == (1, 2)
@@ -275,7 +258,7 @@ def test_different_labels_need_exact_overlap() -> None:
     st.floats(-2.0, 2.0),
 )
 def test_merge_is_order_independent(dx: float, dy: float, dz: float, ox: float, oy: float) -> None:
-    a = box_points((ox, oy, 0.1), (ox + 0.5, oy + 0.4, 0.5))
+    a = box_points((ox, oy, 0.1), (ox + 0.5, oy + 0.4, 0.5), bottom=False)
     b = a + np.array([dx, dy, dz])
     pose = Pose(0.0, 0.0, 0.0)
     unions = []
@@ -307,7 +290,7 @@ def test_ids_are_stable_and_unique(cells: list[tuple[int, int]]) -> None:
     for step, (i, j) in enumerate(cells):
         lo = (1.5 * i, 1.5 * j, 0.1)
         iid = store.add_points(
-            box_points(lo, (lo[0] + 0.4, lo[1] + 0.4, 0.5)), "box", 0.5, pose, step
+            box_points(lo, (lo[0] + 0.4, lo[1] + 0.4, 0.5), bottom=False), "box", 0.5, pose, step
         )
         assert iid is not None
         expected = first_id.setdefault((i, j), len(first_id) + 1)
@@ -319,12 +302,12 @@ def test_ids_are_stable_and_unique(cells: list[tuple[int, int]]) -> None:
 def test_merge_overlapping_keeps_lower_id() -> None:
     store = InstanceStore(InstanceConfig(merge_every=0))
     pose = Pose(0.0, 0.0, 0.0)
-    left = box_points((0.0, 0.0, 0.1), (0.4, 0.4, 0.5))
-    right = box_points((1.0, 0.0, 0.1), (1.4, 0.4, 0.5))
+    left = box_points((0.0, 0.0, 0.1), (0.4, 0.4, 0.5), bottom=False)
+    right = box_points((1.0, 0.0, 0.1), (1.4, 0.4, 0.5), bottom=False)
     assert store.add_points(left, "sofa", 0.8, pose, 0) == 1
     assert store.add_points(right, "sofa", 0.8, pose, 1) == 2
     # a long view joins both: it matches 1 (first best) and grows it over 2
-    bridge = box_points((0.0, 0.0, 0.1), (1.4, 0.4, 0.5))
+    bridge = box_points((0.0, 0.0, 0.1), (1.4, 0.4, 0.5), bottom=False)
     assert store.add_points(bridge, "sofa", 0.8, pose, 2) == 1
     assert len(store) == 2
     assert store.merge_overlapping() == [(1, 2)]
@@ -338,9 +321,12 @@ def test_merge_overlapping_keeps_lower_id() -> None:
 def test_periodic_merge_runs_inside_add_points() -> None:
     store = InstanceStore(InstanceConfig(merge_every=1))
     pose = Pose(0.0, 0.0, 0.0)
-    store.add_points(box_points((0.0, 0.0, 0.1), (0.4, 0.4, 0.5)), "sofa", 0.8, pose, 0)
-    store.add_points(box_points((1.0, 0.0, 0.1), (1.4, 0.4, 0.5)), "sofa", 0.8, pose, 1)
-    assert store.add_points(box_points((0.0, 0.0, 0.1), (1.4, 0.4, 0.5)), "sofa", 0.8, pose, 2) == 1
+    left = box_points((0.0, 0.0, 0.1), (0.4, 0.4, 0.5), bottom=False)
+    right = box_points((1.0, 0.0, 0.1), (1.4, 0.4, 0.5), bottom=False)
+    both = box_points((0.0, 0.0, 0.1), (1.4, 0.4, 0.5), bottom=False)
+    store.add_points(left, "sofa", 0.8, pose, 0)
+    store.add_points(right, "sofa", 0.8, pose, 1)
+    assert store.add_points(both, "sofa", 0.8, pose, 2) == 1
     assert store.ids == [1]
 
 
@@ -356,9 +342,11 @@ class RecordingJudge:
 
 def test_judge_decides_ambiguous_merges_only() -> None:
     pose = Pose(0.0, 0.0, 0.0)
-    front = box_points((0.0, 0.0, 0.1), (0.05, 0.45, 0.9))  # a chair's front...
-    back = box_points((0.2, 0.0, 0.1), (0.25, 0.45, 0.9))  # ... and back: disjoint parts
-    far = box_points((3.0, 0.0, 0.1), (3.45, 0.45, 0.9))
+    front = box_points((0.0, 0.0, 0.1), (0.05, 0.45, 0.9), bottom=False)  # a chair's front...
+    back = box_points(
+        (0.2, 0.0, 0.1), (0.25, 0.45, 0.9), bottom=False
+    )  # ... and back: disjoint parts
+    far = box_points((3.0, 0.0, 0.1), (3.45, 0.45, 0.9), bottom=False)
     no_judge = InstanceStore()
     no_judge.add_points(front, "chair", 0.9, pose, 0)
     no_judge.add_points(back, "chair", 0.9, pose, 1)
@@ -385,7 +373,7 @@ def test_judge_decides_ambiguous_merges_only() -> None:
 def test_voxel_cap_keeps_a_fixed_subset() -> None:
     store = InstanceStore(InstanceConfig(max_voxels=50))
     pose = Pose(0.0, 0.0, 0.0)
-    pts = box_points((0.0, 0.0, 0.1), (0.5, 0.5, 0.5))
+    pts = box_points((0.0, 0.0, 0.1), (0.5, 0.5, 0.5), bottom=False)
     store.add_points(pts, "box", 0.5, pose, 0)
     assert store[1].n_voxels == 50
     assert np.all(np.diff(store[1].voxels) > 0)
@@ -396,7 +384,9 @@ def test_voxel_cap_keeps_a_fixed_subset() -> None:
 def test_footprint_cells_and_near() -> None:
     store = InstanceStore()
     pose = Pose(0.0, 0.0, 0.0)
-    store.add_points(box_points((1.01, 1.01, 0.1), (1.21, 1.21, 0.4)), "box", 0.5, pose, 0)
+    store.add_points(
+        box_points((1.01, 1.01, 0.1), (1.21, 1.21, 0.4), bottom=False), "box", 0.5, pose, 0
+    )
     frame = GridFrame(x0=0.0, y0=0.0, resolution=VOXEL_SIZE, shape=(40, 40))
     rows, cols = store[1].footprint_cells(frame)
     assert rows.min() == 20 and rows.max() == 24 and cols.min() == 20 and cols.max() == 24
@@ -407,7 +397,7 @@ def test_footprint_cells_and_near() -> None:
 
 def test_distinct_viewpoints() -> None:
     store = InstanceStore()
-    pts = box_points((0.0, 0.0, 0.1), (0.4, 0.4, 0.5))
+    pts = box_points((0.0, 0.0, 0.1), (0.4, 0.4, 0.5), bottom=False)
     for step, pose in enumerate(
         [Pose(2.0, 0.2, math.pi), Pose(2.1, 0.2, math.pi), Pose(0.2, 2.0, -math.pi / 2)]
     ):
