@@ -12,7 +12,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from cognav.core.errors import CognavError
+from cognav.core.errors import CognavError, InputFileError
 from cognav.core.types import Action, Camera, Detection, Observation, Pose
 from cognav.mapping import (
     TIMING_KEYS,
@@ -26,6 +26,7 @@ from cognav.mapping import (
     UnknownLandmarkError,
 )
 from cognav.perception import SimDetector
+from cognav.report.cognitive_map_view import draw_cognitive_map, save_cognitive_map
 from cognav.scenes.categories import ALL_CATEGORIES, ROOM_TYPES
 from cognav.scenes.procedural import generate_house
 from cognav.scenes.scene import ObjectInstance, Scene
@@ -245,24 +246,58 @@ def test_target_candidates_include_minority_votes(run: Run) -> None:
     assert cmap.target_candidates("toilet_brush_that_does_not_exist") == []
 
 
-def test_visualize_draws_a_readable_picture(run: Run, tmp_path: Path) -> None:
+def test_draw_cognitive_map_draws_a_readable_picture(run: Run, tmp_path: Path) -> None:
     cmap = run.cmap
     lg = cmap.landmarks
     assert lg is not None
     target = cmap.instances()[0].label
     path = [o.pose for o in run.observations]
-    img = cmap.visualize(target=target, path=path, highlight_landmark=lg.landmarks()[0].id)
+    img = draw_cognitive_map(
+        cmap, target=target, path=path, highlight_landmark=lg.landmarks()[0].id
+    )
     assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
     assert min(img.shape[:2]) >= 200  # small crops are scaled up
     colours = np.unique(img.reshape(-1, 3), axis=0)
     assert len(colours) > 20 and float(img.std()) > 20
-    plain = cmap.visualize()
+    plain = draw_cognitive_map(cmap)
     assert plain.dtype == np.uint8 and plain.ndim == 3
-    out = cmap.save_png(tmp_path / "sub" / "map.png", target=target)
+    assert not np.array_equal(plain, img)  # the target, path and highlight show
+    out = save_cognitive_map(cmap, tmp_path / "sub" / "map.png", target=target)
     back = cv2.imread(str(out))
     assert back is not None
     assert back.shape == img.shape
-    np.testing.assert_array_equal(back[..., ::-1], cmap.visualize(target=target))
+    np.testing.assert_array_equal(back[..., ::-1], draw_cognitive_map(cmap, target=target))
+
+
+def test_drawing_reads_the_map_without_changing_it(run: Run) -> None:
+    cmap = run.cmap
+    occ = cmap.occupancy
+    before = (occ.explored.copy(), occ.instance_ids.copy(), cmap.step, len(cmap.frontiers()))
+    first = draw_cognitive_map(cmap, target=cmap.instances()[0].label)
+    assert np.array_equal(occ.explored, before[0])
+    assert np.array_equal(occ.instance_ids, before[1])
+    assert (cmap.step, len(cmap.frontiers())) == before[2:]
+    assert np.array_equal(draw_cognitive_map(cmap, target=cmap.instances()[0].label), first)
+
+
+def test_instance_footprints_match_instance_footprint(run: Run) -> None:
+    cmap = run.cmap
+    fps = cmap.instance_footprints()
+    assert fps
+    assert set(fps) == {i.id for i in cmap.instances() if cmap.instance_footprint(i.id)}
+    for iid, (rows, cols) in fps.items():
+        one = cmap.instance_footprint(iid)
+        assert one is not None
+        np.testing.assert_array_equal(rows, one[0])
+        np.testing.assert_array_equal(cols, one[1])
+        assert not rows.flags.writeable and not cols.flags.writeable
+
+
+def test_save_cognitive_map_reports_an_unwritable_file(run: Run, tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    with pytest.raises(InputFileError):
+        save_cognitive_map(run.cmap, blocker / "map.png")
 
 
 def test_rebuild_on_demand_uses_the_current_step(run: Run) -> None:
@@ -362,7 +397,7 @@ def test_default_camera_with_the_sim_detector() -> None:
     instances = cmap.instances()
     assert instances and all(i.label in ALL_CATEGORIES for i in instances)
     assert cmap.landmarks is not None and cmap.frontiers()
-    img = cmap.visualize(target=episode.object_category)
+    img = draw_cognitive_map(cmap, target=episode.object_category)
     assert img.dtype == np.uint8 and img.shape[2] == 3
 
 
@@ -403,7 +438,7 @@ def test_queries_before_reset_raise() -> None:
     with pytest.raises(RuntimeError):
         _ = cmap.agent_pose
     with pytest.raises(RuntimeError):
-        cmap.visualize()
+        draw_cognitive_map(cmap)
     with pytest.raises(RuntimeError):
         cmap.rebuild_landmarks()
     assert cmap.landmarks is None and cmap.step == -1
