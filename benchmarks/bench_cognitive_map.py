@@ -24,7 +24,8 @@ time includes waiting for the core, the CPU time does not.
 
 The paper's time table reports 1.8 s per scene-graph update and 0.85 s per landmark-graph
 update; the target is >= 20x faster (<= 90 ms and <= 40 ms). The M = 960 map at the end is
-written to ``--png`` (default ``/tmp/cogmap_check.png``) by :meth:`CognitiveMap.save_png`.
+written to ``--png`` (default ``/tmp/cogmap_check.png``) by
+:func:`cognav.report.cognitive_map_view.save_cognitive_map`.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ from cognav.agents.oracle import OracleAgent
 from cognav.core.types import Action, Detection, Observation, Pose
 from cognav.mapping import CognitiveMap, CognitiveMapConfig, OccupancyConfig
 from cognav.perception import SimDetector
+from cognav.report.cognitive_map_view import save_cognitive_map
 from cognav.scenes.categories import GOAL_CATEGORIES
 from cognav.scenes.procedural import generate_house
 from cognav.sim.env import Simulator
@@ -182,7 +184,7 @@ def main() -> None:
                 f"{len(cmap.scene_graph.edges())} edges, {len(cmap.frontiers())} frontiers, "
                 f"{0 if lg is None else len(lg) - 1} landmarks"
             )
-            out = cmap.save_png(args.png, target=target, trajectory=poses)
+            out = save_cognitive_map(cmap, args.png, target=target, trajectory=poses)
             print(f"wrote {out}")
 
     print()
