@@ -3,8 +3,9 @@
 Helpers used at import time (module-level constants) are plain functions and values; test
 modules import them with ``from conftest import …`` (pytest puts ``tests/`` on ``sys.path``).
 
-- :func:`box_points`, :func:`table_points`: point clouds of boxes and tables, every 2.5 cm.
-- The hand-made T map (``T_*``, :class:`MapView`): a T of 1 m corridors — the bar along x
+- :func:`box_points`, :func:`table_points`: point clouds of boxes and tables, every 2.5 cm;
+  :func:`rect_cells`: the cells of a grid inside a rectangle.
+- The hand-made T map (``T_*``): a T of 1 m corridors — the bar along x
   over [0.5, 5.5] at y in [3, 4], the stem along y over [0.5, 4] at x in [2.5, 3.5] — a
   frontier closing the bar's west end, a chair beyond its east end and a desk (related to
   chairs) beyond the stem's south end.
@@ -15,9 +16,6 @@ modules import them with ``from conftest import …`` (pytest puts ``tests/`` on
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import numpy as np
 import numpy.typing as npt
 import pytest
@@ -25,13 +23,9 @@ import pytest
 from cognav.core.frames import GridFrame
 from cognav.core.types import Pose
 
-if TYPE_CHECKING:
-    from cognav.mapping.instances import MapInstance
-    from cognav.mapping.landmarks import LandmarkGraph
-    from cognav.mapping.scene_graph import SceneGraph
-
 Corner = tuple[float, float, float]
 Points = npt.NDArray[np.float64]
+Mask = npt.NDArray[np.bool_]
 
 # ------------------------------------------------------------------------------ point clouds
 
@@ -68,6 +62,14 @@ def table_points(lo: Corner, hi: Corner) -> Points:
     return np.concatenate([top, *legs])
 
 
+def rect_cells(frame: GridFrame, x0: float, x1: float, y0: float, y1: float) -> Mask:
+    """Cells of ``frame`` whose centres lie in [x0, x1] x [y0, y1] (m)."""
+    xs, ys = frame.cells_to_world(np.arange(frame.shape[1]), np.arange(frame.shape[0]))
+    rows = (ys >= y0) & (ys <= y1)
+    cols = (xs >= x0) & (xs <= x1)
+    return np.asarray(rows[:, None] & cols[None, :], dtype=np.bool_)
+
+
 # -------------------------------------------------------------------------- the T map
 
 T_FRAME = GridFrame(0.0, 0.0, 0.05, (140, 140))
@@ -77,32 +79,11 @@ T_FAR = Pose(1.0, 3.5, 0.0)
 T_NEAR = Pose(4.5, 3.5, 0.0)
 
 
-def t_rect(x0: float, x1: float, y0: float, y1: float) -> npt.NDArray[np.bool_]:
-    """Cells of :data:`T_FRAME` whose centres lie in [x0, x1] x [y0, y1] (m)."""
-    xs, ys = T_FRAME.cells_to_world(np.arange(T_FRAME.shape[1]), np.arange(T_FRAME.shape[0]))
-    rows = (ys >= y0) & (ys <= y1)
-    cols = (xs >= x0) & (xs <= x1)
-    return np.asarray(rows[:, None] & cols[None, :], dtype=np.bool_)
-
-
-T_TRAVERSABLE = t_rect(0.5, 5.5, 3.0, 4.0) | t_rect(2.5, 3.5, 0.5, 4.0)
+T_TRAVERSABLE = rect_cells(T_FRAME, 0.5, 5.5, 3.0, 4.0) | rect_cells(T_FRAME, 2.5, 3.5, 0.5, 4.0)
 #: (rows, cols) of the frontier at the bar's west end.
-T_FRONTIER = np.nonzero(t_rect(0.3, 0.45, 3.0, 4.0))
+T_FRONTIER = np.nonzero(rect_cells(T_FRAME, 0.3, 0.45, 3.0, 4.0))
 T_CHAIR = box_points((5.6, 3.3, 0.0), (6.0, 3.7, 0.9))
 T_DESK = box_points((2.6, 0.05, 0.0), (3.4, 0.4, 0.75))
-
-
-@dataclass
-class MapView:
-    """A hand-made map view: what the policy and the prompts read of a cognitive map."""
-
-    landmarks: LandmarkGraph | None
-    scene_graph: SceneGraph
-    agent_pose: Pose
-    step: int
-
-    def instances(self) -> list[MapInstance]:
-        return list(self.scene_graph.store)
 
 
 # ---------------------------------------------------------------------------- fixtures

@@ -14,16 +14,20 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 import pytest
+from conftest import T_CHAIR as CHAIR
+from conftest import T_DESK as DESK
+from conftest import T_FAR as FAR  # at the west (frontier) end, 4.8 m from the chair
+from conftest import T_FRAME as FRAME
+from conftest import T_FRONTIER, T_TRAVERSABLE
+from conftest import T_NEAR as NEAR  # 1.3 m from the chair
 
 from cognav.core.errors import CognavError
-from cognav.core.frames import GridFrame
 from cognav.core.types import Pose
-from cognav.mapping.instances import InstanceConfig, InstanceStore, MapInstance
+from cognav.mapping.instances import InstanceConfig, InstanceStore
 from cognav.mapping.landmarks import LandmarkGraph, build_landmark_graph
 from cognav.mapping.scene_graph import SceneGraph
 from cognav.reasoning.commonsense import PriorScorer
@@ -35,63 +39,10 @@ from cognav.reasoning.policy import (
     EvidenceEngine,
     PolicyConfig,
 )
+from cognav.reasoning.prompts import StaticMapView as View
 
-RES = 0.05
-FRAME = GridFrame(0.0, 0.0, RES, (140, 140))
-Mask = npt.NDArray[np.bool_]
-Corner = tuple[float, float, float]
-
-FAR = Pose(1.0, 3.5, 0.0)  # at the west (frontier) end, 4.8 m from the chair
-NEAR = Pose(4.5, 3.5, 0.0)  # 1.3 m from the chair
 CHAIR_CENTRE = (5.8, 3.5)
-
-
-def _rect(x0: float, x1: float, y0: float, y1: float) -> Mask:
-    """Cells whose centres lie in [x0, x1] x [y0, y1] (m)."""
-    xs, ys = FRAME.cells_to_world(np.arange(FRAME.shape[1]), np.arange(FRAME.shape[0]))
-    rows = (ys >= y0) & (ys <= y1)
-    cols = (xs >= x0) & (xs <= x1)
-    return np.asarray(rows[:, None] & cols[None, :], dtype=np.bool_)
-
-
-TRAVERSABLE = _rect(0.5, 5.5, 3.0, 4.0) | _rect(2.5, 3.5, 0.5, 4.0)
-_FRONTIER_ROWS, _FRONTIER_COLS = np.nonzero(_rect(0.3, 0.45, 3.0, 4.0))
-
-
-def box_points(lo: Corner, hi: Corner) -> npt.NDArray[np.float64]:
-    """Points (N, 3) m on the six faces of a box, every 2.5 cm."""
-    s = 0.025
-    xs = np.arange(lo[0], hi[0] + 1e-9, s)
-    ys = np.arange(lo[1], hi[1] + 1e-9, s)
-    zs = np.arange(lo[2], hi[2] + 1e-9, s)
-    faces = []
-    gx, gy = np.meshgrid(xs, ys)
-    for z in (lo[2], hi[2]):
-        faces.append(np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], 1))
-    gy2, gz = np.meshgrid(ys, zs)
-    for x in (lo[0], hi[0]):
-        faces.append(np.stack([np.full(gy2.size, x), gy2.ravel(), gz.ravel()], 1))
-    gx2, gz2 = np.meshgrid(xs, zs)
-    for y in (lo[1], hi[1]):
-        faces.append(np.stack([gx2.ravel(), np.full(gx2.size, y), gz2.ravel()], 1))
-    return np.concatenate(faces)
-
-
-CHAIR = box_points((5.6, 3.3, 0.0), (6.0, 3.7, 0.9))
-DESK = box_points((2.6, 0.05, 0.0), (3.4, 0.4, 0.75))
-
-
-@dataclass
-class View:
-    """A hand-made map view: what the policy reads of a cognitive map."""
-
-    landmarks: LandmarkGraph | None
-    scene_graph: SceneGraph
-    agent_pose: Pose
-    step: int
-
-    def instances(self) -> list[MapInstance]:
-        return list(self.scene_graph.store)
+_FRONTIER_ROWS, _FRONTIER_COLS = T_FRONTIER
 
 
 class World:
@@ -120,7 +71,7 @@ class World:
         been = [(pose.x, pose.y)] if visited is None else list(visited)
         cells = {i.id: i.footprint_cells(FRAME) for i in self.store}
         lg = build_landmark_graph(
-            TRAVERSABLE,
+            T_TRAVERSABLE,
             FRAME,
             (pose.x, pose.y),
             cells,

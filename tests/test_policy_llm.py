@@ -19,15 +19,20 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import pytest
+from conftest import T_CHAIR as CHAIR
+from conftest import T_DESK as DESK
+from conftest import T_FAR as FAR
+from conftest import T_FRAME as FRAME
+from conftest import T_FRONTIER, T_TRAVERSABLE
+from conftest import T_NEAR as NEAR
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from cognav.agents.cognav_agent import CogNavAgent
-from cognav.core.frames import GridFrame
 from cognav.core.types import Camera, Pose
 from cognav.eval.episode import run_episode
-from cognav.mapping.instances import InstanceConfig, InstanceStore, MapInstance
-from cognav.mapping.landmarks import LandmarkGraph, build_landmark_graph
+from cognav.mapping.instances import InstanceConfig, InstanceStore
+from cognav.mapping.landmarks import build_landmark_graph
 from cognav.mapping.scene_graph import SceneGraph
 from cognav.perception.sim_detector import SimDetector
 from cognav.reasoning.commonsense import PriorScorer
@@ -35,6 +40,7 @@ from cognav.reasoning.llm import LLMClient, LLMConfig, make_client
 from cognav.reasoning.llm.openai_client import OpenAIClient
 from cognav.reasoning.policy import CognitivePolicy, Decision, PolicyConfig
 from cognav.reasoning.prompts import STATES, PromptBuilder
+from cognav.reasoning.prompts import StaticMapView as View
 from cognav.scenes.procedural import generate_house
 from cognav.scenes.scene import Scene
 from cognav.sim.env import SimConfig, Simulator
@@ -44,65 +50,14 @@ from cognav.testing.fake_openai_server import FakeOpenAIServer, Reply, ReplySpec
 MODEL = "fake-model"
 
 
-@pytest.fixture(autouse=True)
-def _no_proxy(monkeypatch: pytest.MonkeyPatch) -> None:
-    for name in ("HTTP_PROXY", "HTTPS_PROXY", "ALL_PROXY", "http_proxy", "https_proxy"):
-        monkeypatch.delenv(name, raising=False)
-    monkeypatch.delenv("all_proxy", raising=False)
-    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
-    monkeypatch.delenv("OPENAI_BASE_URL", raising=False)
-
+pytestmark = pytest.mark.usefixtures("no_proxy")
 
 # --------------------------------------------------------------------------- a hand-made map
-# A T of 1 m corridors (bar along x over [0.5, 5.5] at y 3..4, stem down to y 0.5 at x
-# 2.5..3.5), a frontier at the bar's west end, a chair beyond its east end and a desk (related
-# to chairs) beyond the stem's south end.
+# The T map of conftest: 1 m corridors (bar along x over [0.5, 5.5] at y 3..4, stem down to
+# y 0.5 at x 2.5..3.5), a frontier at the bar's west end, a chair beyond its east end and a
+# desk (related to chairs) beyond the stem's south end.
 
-FRAME = GridFrame(0.0, 0.0, 0.05, (140, 140))
-FAR = Pose(1.0, 3.5, 0.0)
-NEAR = Pose(4.5, 3.5, 0.0)
-
-
-def _rect(x0: float, x1: float, y0: float, y1: float) -> npt.NDArray[np.bool_]:
-    xs, ys = FRAME.cells_to_world(np.arange(FRAME.shape[1]), np.arange(FRAME.shape[0]))
-    return np.asarray(
-        ((ys >= y0) & (ys <= y1))[:, None] & ((xs >= x0) & (xs <= x1))[None, :], dtype=np.bool_
-    )
-
-
-TRAVERSABLE = _rect(0.5, 5.5, 3.0, 4.0) | _rect(2.5, 3.5, 0.5, 4.0)
-_FR, _FC = np.nonzero(_rect(0.3, 0.45, 3.0, 4.0))
-
-
-def _box(lo: tuple[float, float, float], hi: tuple[float, float, float]) -> npt.NDArray[Any]:
-    """Points (N, 3) m on the faces of a box, every 2.5 cm."""
-    axes = [np.arange(a, b + 1e-9, 0.025) for a, b in zip(lo, hi, strict=True)]
-    faces = []
-    for k in range(3):
-        i, j = [a for a in range(3) if a != k]
-        gi, gj = np.meshgrid(axes[i], axes[j])
-        for v in (lo[k], hi[k]):
-            f = np.empty((gi.size, 3))
-            f[:, i], f[:, j], f[:, k] = gi.ravel(), gj.ravel(), v
-            faces.append(f)
-    return np.concatenate(faces)
-
-
-CHAIR = _box((5.6, 3.3, 0.0), (6.0, 3.7, 0.9))
-DESK = _box((2.6, 0.05, 0.0), (3.4, 0.4, 0.75))
-
-
-@dataclass
-class View:
-    """A hand-made map view (what the policy and the prompts read)."""
-
-    landmarks: LandmarkGraph | None
-    scene_graph: SceneGraph
-    agent_pose: Pose
-    step: int
-
-    def instances(self) -> list[MapInstance]:
-        return list(self.scene_graph.store)
+_FR, _FC = T_FRONTIER
 
 
 def make_view(
@@ -119,7 +74,7 @@ def make_view(
             step += 1
     cells = {i.id: i.footprint_cells(FRAME) for i in store}
     lg = build_landmark_graph(
-        TRAVERSABLE,
+        T_TRAVERSABLE,
         FRAME,
         (pose.x, pose.y),
         cells,

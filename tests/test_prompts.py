@@ -8,8 +8,8 @@ import re
 from pathlib import Path
 
 import numpy as np
-import numpy.typing as npt
 import pytest
+from conftest import T_FRAME, T_TRAVERSABLE, box_points, rect_cells, table_points
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -39,53 +39,13 @@ from cognav.reasoning.prompts import (
 
 RES = 0.05
 AGENT = Pose(3.0, 3.5, 0.0)
-Corner = tuple[float, float, float]
-Mask = npt.NDArray[np.bool_]
-
-
-def box_points(lo: Corner, hi: Corner) -> npt.NDArray[np.float64]:
-    """Points on the six faces of a box, every 2.5 cm."""
-    s = 0.025
-    xs = np.arange(lo[0], hi[0] + 1e-9, s)
-    ys = np.arange(lo[1], hi[1] + 1e-9, s)
-    zs = np.arange(lo[2], hi[2] + 1e-9, s)
-    faces = []
-    gx, gy = np.meshgrid(xs, ys)
-    for z in (lo[2], hi[2]):
-        faces.append(np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], 1))
-    gy2, gz = np.meshgrid(ys, zs)
-    for x in (lo[0], hi[0]):
-        faces.append(np.stack([np.full(gy2.size, x), gy2.ravel(), gz.ravel()], 1))
-    gx2, gz2 = np.meshgrid(xs, zs)
-    for y in (lo[1], hi[1]):
-        faces.append(np.stack([gx2.ravel(), np.full(gx2.size, y), gz2.ravel()], 1))
-    return np.concatenate(faces)
-
-
-def table_points(lo: Corner, hi: Corner) -> npt.NDArray[np.float64]:
-    """A table: a 5 cm top ending at ``hi[2]`` and four 5 cm legs."""
-    top = box_points((lo[0], lo[1], hi[2] - 0.05), hi)
-    legs = [
-        box_points((x, y, lo[2]), (x + 0.05, y + 0.05, hi[2] - 0.05))
-        for x in (lo[0], hi[0] - 0.05)
-        for y in (lo[1], hi[1] - 0.05)
-    ]
-    return np.concatenate([top, *legs])
-
-
-def _rect(frame: GridFrame, x0: float, x1: float, y0: float, y1: float) -> Mask:
-    xs, ys = frame.cells_to_world(np.arange(frame.shape[1]), np.arange(frame.shape[0]))
-    rows = (ys >= y0) & (ys <= y1)
-    cols = (xs >= x0) & (xs <= x1)
-    return np.asarray(rows[:, None] & cols[None, :], dtype=np.bool_)
 
 
 def t_scene(pose: Pose = AGENT, rooms: bool = True) -> StaticMapView:
     """A T of 1 m corridors (bar along x at y 3..4, stem down to y 0.5 at x 2.5..3.5).
     Beyond the bar's +x end: table#1 with cup#2 on top and chair#3 beside it; below the
     stem: sofa#4. The agent stands at the junction facing +x; the west end was visited."""
-    frame = GridFrame(0.0, 0.0, RES, (140, 140))
-    trav = _rect(frame, 0.5, 5.5, 3.0, 4.0) | _rect(frame, 2.5, 3.5, 0.5, 4.0)
+    frame, trav = T_FRAME, T_TRAVERSABLE
     store = InstanceStore(InstanceConfig(merge_every=0))
     objects = [
         ("table", table_points((5.6, 3.1, 0.0), (6.2, 3.9, 0.75))),
@@ -517,11 +477,11 @@ def _comb_scene() -> StaticMapView:
     """Seven 0.7 m wide dead-end rooms off a corridor, each with a table, a cup on it and
     one more object at its end: about 50 landmarks, 21 objects with relation edges."""
     frame = GridFrame(0.0, 0.0, RES, (220, 220))
-    trav = _rect(frame, 0.5, 10.5, 1.0, 2.0)
+    trav = rect_cells(frame, 0.5, 10.5, 1.0, 2.0)
     pose = Pose(5.5, 1.5, 0.0)
     teeth = [1.0 + 1.5 * k for k in range(7)]
     for x in teeth:
-        trav |= _rect(frame, x - 0.35, x + 0.35, 2.0, 4.5)
+        trav |= rect_cells(frame, x - 0.35, x + 0.35, 2.0, 4.5)
     store = InstanceStore(InstanceConfig(merge_every=0))
     extra = ["bed", "sofa", "toilet", "refrigerator", "desk", "tv_monitor", "plant"]
     step = 0
@@ -536,7 +496,7 @@ def _comb_scene() -> StaticMapView:
     graph = SceneGraph(store)
     graph.rebuild(step=step)
     cells = {i.id: i.footprint_cells(frame) for i in store}
-    fr = np.nonzero(_rect(frame, 10.3, 10.5, 1.0, 2.0))
+    fr = np.nonzero(rect_cells(frame, 10.3, 10.5, 1.0, 2.0))
     lg = build_landmark_graph(
         trav, frame, (pose.x, pose.y), cells, frontiers=[(1, fr[0], fr[1])], step=step
     )

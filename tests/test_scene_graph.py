@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import box_points, table_points
 
 from cognav.core.config import ConfigError
 from cognav.core.errors import CognavError
@@ -28,37 +29,6 @@ from cognav.mapping.scene_graph import (
 from cognav.scenes.categories import ROOM_TYPES
 
 POSE = Pose(-3.0, 0.0, 0.0)
-Corner = tuple[float, float, float]
-
-
-def box_points(lo: Corner, hi: Corner) -> np.ndarray:
-    """Points on all six faces of a box, every 2.5 cm."""
-    s = 0.025
-    xs = np.arange(lo[0], hi[0] + 1e-9, s)
-    ys = np.arange(lo[1], hi[1] + 1e-9, s)
-    zs = np.arange(lo[2], hi[2] + 1e-9, s)
-    faces = []
-    gx, gy = np.meshgrid(xs, ys)
-    for z in (lo[2], hi[2]):
-        faces.append(np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], 1))
-    gy2, gz = np.meshgrid(ys, zs)
-    for x in (lo[0], hi[0]):
-        faces.append(np.stack([np.full(gy2.size, x), gy2.ravel(), gz.ravel()], 1))
-    gx2, gz2 = np.meshgrid(xs, zs)
-    for y in (lo[1], hi[1]):
-        faces.append(np.stack([gx2.ravel(), np.full(gx2.size, y), gz2.ravel()], 1))
-    return np.concatenate(faces)
-
-
-def table_points(lo: Corner, hi: Corner) -> np.ndarray:
-    """A table: a 5 cm top ending at ``hi[2]`` and four 5 cm legs down to ``lo[2]``."""
-    top = box_points((lo[0], lo[1], hi[2] - 0.05), hi)
-    legs = [
-        box_points((x, y, lo[2]), (x + 0.05, y + 0.05, hi[2] - 0.05))
-        for x in (lo[0], hi[0] - 0.05)
-        for y in (lo[1], hi[1] - 0.05)
-    ]
-    return np.concatenate([top, *legs])
 
 
 def make_graph(

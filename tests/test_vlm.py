@@ -19,18 +19,7 @@ from cognav.reasoning.som import mark_colour, mark_position, render_som
 from cognav.reasoning.vlm import RELATION_OPTIONS, VLMClient, VLMGraphRefiner, png_data_url
 from cognav.testing.fake_openai_server import FakeOpenAIServer, RecordedRequest, Reply
 
-
-@pytest.fixture(autouse=True)
-def _no_proxy(monkeypatch: pytest.MonkeyPatch) -> None:
-    for name in (
-        "HTTP_PROXY",
-        "HTTPS_PROXY",
-        "ALL_PROXY",
-        "http_proxy",
-        "https_proxy",
-        "all_proxy",
-    ):
-        monkeypatch.delenv(name, raising=False)
+pytestmark = pytest.mark.usefixtures("no_proxy")
 
 
 def frame() -> np.ndarray:
