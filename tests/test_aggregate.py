@@ -10,9 +10,13 @@ import pytest
 
 from cognav.core.types import Camera, Detection, Observation, Pose
 from cognav.eval.aggregate import (
+    Estimate,
     bootstrap_interval,
+    mean_ci,
+    success_ci,
     summarize_suite,
     summarize_variant,
+    timing_stats,
     wilson_interval,
 )
 from cognav.eval.episode import EpisodeRecord, EpisodeRun, episode_timings
@@ -35,6 +39,51 @@ def test_wilson_matches_known_values() -> None:
     assert wilson_interval(0, 0) is None
     with pytest.raises(ValueError):
         wilson_interval(3, 2)
+
+
+def test_wilson_is_scipys_and_stays_in_the_unit_interval() -> None:
+    from scipy import stats
+
+    for n in (1, 2, 7, 40):
+        for k in range(n + 1):
+            ci = wilson_interval(k, n)
+            ref = stats.binomtest(k, n).proportion_ci(method="wilson")
+            assert ci == pytest.approx((ref.low, ref.high), abs=1e-12)
+            assert ci is not None and 0.0 <= ci[0] <= k / n <= ci[1] <= 1.0
+    # narrower than Clopper-Pearson (which guarantees >= 95 %) at a handful of episodes
+    exact = stats.binomtest(2, 4).proportion_ci(method="exact")
+    lo, hi = wilson_interval(2, 4)  # type: ignore[misc]
+    assert exact.low < lo and hi < exact.high
+
+
+def test_success_and_mean_estimates() -> None:
+    e = success_ci([True] * 7 + [False] * 3)
+    assert e.mean == pytest.approx(0.7) and (e.lo, e.hi) == wilson_interval(7, 10)
+    assert success_ci([]) == Estimate(None)
+    m = mean_ci([0.0, 1.0, None, math.inf, 0.5], 0.0, 1.0)  # None and inf left out
+    assert m.mean == pytest.approx(0.5)
+    assert (m.lo, m.hi) == bootstrap_interval([0.0, 1.0, 0.5])
+    assert mean_ci([0.0, 0.0, 0.0, 1.0], 0.0, 0.2).hi == 0.2  # clipped to the range
+    assert mean_ci([]) == Estimate(None)
+    assert m.as_json(3) == {"mean": m.mean, "ci95": [m.lo, m.hi], "n": 3}
+    assert Estimate(None).as_json(0) == {"mean": None, "ci95": None, "n": 0}
+
+
+def test_timing_stats_counts_calls_and_steps() -> None:
+    records = [
+        {"steps": 10, "timings": {"a": 2.0, "b": 1.0}, "timing_calls": {"a": 4, "b": 0}},
+        {"steps": 30, "timings": {"a": 6.0}},  # no call counts: a call is a step
+        {"steps": 50},  # no timings at all: not part of the means
+    ]
+    t = timing_stats(records)
+    assert list(t) == ["a", "b"]
+    assert t["a"].per_call_s == pytest.approx(8.0 / 34)
+    assert t["a"].calls_per_episode == pytest.approx(34 / 2)
+    assert t["a"].per_episode_s == pytest.approx(4.0)
+    assert t["a"].per_step_s == pytest.approx(8.0 / 40)
+    assert t["b"].per_call_s == 0.0 and t["b"].calls_per_episode == 0.0  # never called
+    assert t["b"].per_episode_s == pytest.approx(0.5)
+    assert timing_stats([{"steps": 3}]) == {}
 
 
 def test_bootstrap_is_seeded_and_brackets_the_mean() -> None:
@@ -104,8 +153,10 @@ def test_summarize_variant_counts_ci_categories_failures_and_timings() -> None:
     }
     assert s["failure_share"]["never_detected"] == 0.5
     assert s["llm_calls"] == 4.0 and s["llm_tokens"] == 110.0
-    # scene graph: 10 s over 300 calls in 4 episodes; one episode had no call counts
-    assert s["timings"]["scene_graph"] == pytest.approx(10.0 / 300)
+    # scene graph: 10 s in 4 episodes over 300 counted calls, plus 500 for the episode
+    # without call counts (a call is a step there)
+    assert s["timings"]["scene_graph"] == pytest.approx(10.0 / 800)
+    assert s["timing_calls"]["scene_graph"] == pytest.approx(800 / 4)
     assert s["timing_totals"]["scene_graph"] == pytest.approx(10.0 / 4)
     assert s["timing_calls"]["prompting"] == pytest.approx(30 / 4)
     assert s["timings"]["prompting"] == pytest.approx(3.0 / 30)
@@ -292,3 +343,24 @@ def test_episode_timings_split_prompting_from_llm_time() -> None:
     assert ev["state_reasoning"] == pytest.approx(1.5) and ev_calls["state_reasoning"] == 10
     bare, bare_calls = episode_timings(None, _run(), "evidence", 0.0)
     assert set(bare) == {"agent", "sim", "total"} and bare_calls["sim"] == 100
+
+
+def test_flat_summary_is_the_means_of_summarize_variant() -> None:
+    from cognav.eval.results import summarize
+
+    lines = [
+        _line(0, success=True, spl=0.8, soft_spl=0.9, distance_to_goal=0.05, failure=None),
+        _line(1, distance_to_goal=None),
+        _line(2),
+    ]
+    flat, full = summarize(lines, "fbe"), summarize_variant(lines, "fbe")
+    assert flat["agent"] == "fbe" and flat["episodes"] == 3
+    for key in ("success", "spl", "soft_spl", "distance_to_goal"):
+        assert flat[key] == full[key]["mean"]
+    assert flat["success"] == pytest.approx(1 / 3)
+    assert flat["distance_to_goal"] == pytest.approx(2.05 / 2)
+    assert flat["steps"] == 500.0 and flat["llm_tokens"] == 110.0
+    assert flat["per_category"] == {
+        "bed": {"episodes": 2, "success": 0.5, "spl": pytest.approx(0.4)},
+        "chair": {"episodes": 1, "success": 0.0, "spl": 0.0},
+    }

@@ -1,30 +1,44 @@
-"""``summary.json``: per-variant means with 95 % confidence intervals, per category, LLM
-usage, component timings and failure counts, from the lines of ``results.jsonl``.
+"""Every statistic of a results folder, computed here and only here: ``summary.json``
+(:func:`summarize_suite`, :func:`summarize_variant`), the legacy flat summary of ``cognav
+run``/``cognav demo`` (:func:`cognav.eval.results.summarize`) and the report's tables and
+plots (:mod:`cognav.report.tables`) all call the functions below.
 
-Confidence intervals (``"ci95": [lo, hi]``):
+Confidence intervals (``"ci95": [lo, hi]``, :class:`Estimate`):
 
-* **success rate** — the Wilson score interval for a binomial proportion (z = 1.96); unlike
-  the normal approximation it stays inside [0, 1] and is sensible at SR 0 or 1 and for the
-  few episodes of a per-category row;
-* **SPL, SoftSPL, DistanceToGoal** — percentile bootstrap of the mean, 2 000 resamples from
-  a generator seeded with :data:`BOOTSTRAP_SEED`, so the same results give the same summary.
+* **success rate** (:func:`wilson_interval`, :func:`success_ci`) — the Wilson score interval
+  for a binomial proportion at 95 %, computed by :func:`scipy.stats.binomtest` (its
+  ``proportion_ci(method="wilson")``). Wilson rather than Clopper-Pearson (``"exact"``):
+  Clopper-Pearson guarantees *at least* 95 % coverage and so is too wide for the handful of
+  episodes of a per-category row or an LLM row cut with ``max_episodes`` (its coverage there
+  is often 98-99 %), while Wilson's coverage stays close to the nominal 95 % for small n
+  (Brown, Cai & DasGupta, *Interval Estimation for a Binomial Proportion*, 2001); unlike the
+  normal (Wald) approximation it stays inside [0, 1] and is sensible at SR 0 or 1. It is
+  also the interval summary.json has always reported, so older summaries mean the same;
+* **SPL, SoftSPL, DistanceToGoal** (:func:`bootstrap_interval`, :func:`mean_ci`) —
+  percentile bootstrap of the mean, 2 000 resamples from a generator seeded with
+  :data:`BOOTSTRAP_SEED` (the same results give the same interval, whatever order the
+  episodes finished in), clipped to the metric's range. Non-finite values are left out;
   DistanceToGoal averages the episodes where it is defined (the goal reachable from where
   the agent ended); ``"n"`` says how many.
 
-Timings (``"timings"``, seconds) follow the paper's time table: for each component the mean
-time *per call* (a call is one execution of the component: a scene-graph update, a landmark
-graph build, one decision, one LLM query, one step for detection/planning/agent/sim/total),
-over every call of every episode; ``"timing_calls"`` is the mean number of calls per episode
-(the table's "frequency"), ``"timing_totals"`` the mean seconds per episode. The components
-and how each episode's numbers are measured are listed in
-:data:`cognav.eval.runner.TIMING_COMPONENTS`.
+Timings (:func:`timing_stats`; ``"timings"`` in summary.json, seconds) follow the paper's
+time table: for each component the mean time *per call* (a call is one execution of the
+component: a scene-graph update, a landmark graph build, one decision, one LLM query, one
+step for detection/planning/agent/sim/total), over every call of every episode that has
+``timings``; ``"timing_calls"`` is the mean number of calls per such episode (the table's
+"frequency"), ``"timing_totals"`` the mean seconds per such episode. Where a record does not
+count a component's calls (``timing_calls`` absent, or without that component: results
+written before calls were counted), a call is a step. The components and how each
+episode's numbers are measured are listed in :data:`cognav.eval.episode.TIMING_COMPONENTS`.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any, Final
+from dataclasses import dataclass
+from typing import Any, Final, TypeGuard
 
 import numpy as np
 
@@ -34,22 +48,41 @@ from cognav.eval.failures import FAILURE_KINDS
 BOOTSTRAP_SEED: Final = 20240607
 #: Bootstrap resamples.
 BOOTSTRAP_RESAMPLES: Final = 2000
-#: Two-sided 95 % normal quantile.
-Z95: Final = 1.959963984540054
+#: Confidence level of every interval.
+LEVEL: Final = 0.95
 
 
-def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float] | None:
-    """Wilson score interval of a proportion ``successes / n``; None for ``n == 0``."""
+@dataclass(frozen=True)
+class Estimate:
+    """A mean with its 95 % confidence interval (all None without data)."""
+
+    mean: float | None
+    lo: float | None = None
+    hi: float | None = None
+
+    def as_json(self, n: int) -> dict[str, Any]:
+        """``{"mean", "ci95", "n"}`` (summary.json's form)."""
+        ci = [self.lo, self.hi] if self.lo is not None and self.hi is not None else None
+        return {"mean": self.mean, "ci95": ci, "n": n}
+
+
+@functools.lru_cache(maxsize=4096)
+def wilson_interval(successes: int, n: int) -> tuple[float, float] | None:
+    """The 95 % Wilson score interval of a proportion ``successes / n`` (see the module
+    docstring), by :func:`scipy.stats.binomtest`; None for ``n == 0``.
+
+    Raises:
+        ValueError: ``successes`` outside ``[0, n]``.
+    """
     if n <= 0:
         return None
     if not 0 <= successes <= n:
         raise ValueError(f"wilson_interval: need 0 <= successes <= n, got {successes}/{n}")
-    p = successes / n
-    z2 = z * z
-    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
-    half = z * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
-    lo = 0.0 if successes == 0 else max(0.0, centre - half)
-    hi = 1.0 if successes == n else min(1.0, centre + half)
+    from scipy import stats
+
+    ci = stats.binomtest(successes, n).proportion_ci(confidence_level=LEVEL, method="wilson")
+    lo = 0.0 if successes == 0 else min(max(float(ci.low), 0.0), 1.0)
+    hi = 1.0 if successes == n else min(max(float(ci.high), 0.0), 1.0)
     return (lo, hi)
 
 
@@ -57,7 +90,7 @@ def bootstrap_interval(
     values: Sequence[float],
     resamples: int = BOOTSTRAP_RESAMPLES,
     seed: int = BOOTSTRAP_SEED,
-    level: float = 0.95,
+    level: float = LEVEL,
 ) -> tuple[float, float] | None:
     """Percentile-bootstrap interval of the mean of ``values`` (independent of their order);
     None when empty, the value itself (twice) for a single value."""
@@ -75,56 +108,96 @@ def bootstrap_interval(
     return (float(lo), float(hi))
 
 
-def _mean(values: Sequence[float]) -> float | None:
-    return float(sum(values) / len(values)) if values else None
+def mean(values: Iterable[float]) -> float | None:
+    """The arithmetic mean (None when empty): every mean of a summary or a table."""
+    x = [float(v) for v in values]
+    return float(sum(x) / len(x)) if x else None
 
 
-def _stat(values: Sequence[float], proportion: bool = False) -> dict[str, Any]:
-    """``{"mean", "ci95", "n"}`` of ``values`` (Wilson for a 0/1 ``proportion``)."""
-    if proportion:
-        k = int(round(sum(values)))
-        ci = wilson_interval(k, len(values))
-    else:
-        ci = bootstrap_interval(values)
-    return {"mean": _mean(values), "ci95": list(ci) if ci is not None else None, "n": len(values)}
+def success_ci(successes: Sequence[bool]) -> Estimate:
+    """Success rate with its Wilson interval (:func:`wilson_interval`; fractions in [0, 1])."""
+    n = len(successes)
+    if n == 0:
+        return Estimate(None)
+    k = sum(1 for s in successes if s)
+    ci = wilson_interval(k, n)
+    assert ci is not None
+    return Estimate(k / n, ci[0], ci[1])
 
 
-def _timings(records: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, float]]:
-    """Per component: mean seconds per call, mean calls and mean seconds per episode."""
-    totals: dict[str, float] = {}
-    calls: dict[str, float] = {}
-    for r in records:
-        t = r.get("timings") or {}
-        c = r.get("timing_calls") or {}
-        for k, v in t.items():
-            if v is None:
+def mean_ci(
+    values: Iterable[float | None], lo: float = -math.inf, hi: float = math.inf
+) -> Estimate:
+    """Mean of the finite ``values`` with its percentile-bootstrap 95 % interval
+    (:func:`bootstrap_interval`), clipped to the metric's range [lo, hi] (a single value: a
+    zero-width interval)."""
+    x = [float(v) for v in values if v is not None and math.isfinite(v)]
+    m = mean(x)
+    if m is None:
+        return Estimate(None)
+    ci = bootstrap_interval(x)
+    assert ci is not None
+    return Estimate(m, max(lo, ci[0]), min(hi, ci[1]))
+
+
+@dataclass(frozen=True)
+class Timing:
+    """One component's time over the episodes that have ``timings``: mean seconds per call,
+    mean calls per episode (the paper's "frequency"), mean seconds per episode and per
+    step (see the module docstring)."""
+
+    per_call_s: float
+    calls_per_episode: float
+    per_episode_s: float
+    per_step_s: float
+
+
+def _number(v: Any) -> TypeGuard[int | float]:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def timing_stats(records: Sequence[Mapping[str, Any]]) -> dict[str, Timing]:
+    """Per component (in name order), its :class:`Timing` over the ``records`` that carry
+    a ``timings`` object; empty when none does."""
+    timed = [r for r in records if isinstance(r.get("timings"), Mapping)]
+    if not timed:
+        return {}
+    steps = [max(1, int(r.get("steps", 0) or 0)) for r in timed]
+    names = sorted({str(c) for r in timed for c in r["timings"]})
+    out: dict[str, Timing] = {}
+    for c in names:
+        secs, calls = 0.0, 0.0
+        for r, n_steps in zip(timed, steps, strict=True):
+            v = r["timings"].get(c)
+            if not _number(v):
                 continue
-            totals[k] = totals.get(k, 0.0) + float(v)
-            calls[k] = calls.get(k, 0.0) + float(c.get(k, 0) or 0)
-    n = max(len(records), 1)
-    per_call = {k: (totals[k] / calls[k] if calls[k] > 0 else 0.0) for k in sorted(totals)}
-    return {
-        "per_call": per_call,
-        "calls": {k: calls[k] / n for k in sorted(totals)},
-        "totals": {k: totals[k] / n for k in sorted(totals)},
-    }
+            secs += float(v)
+            counts = r.get("timing_calls")
+            n = counts.get(c) if isinstance(counts, Mapping) else None
+            calls += float(n) if _number(n) else float(n_steps)
+        out[c] = Timing(
+            per_call_s=secs / calls if calls > 0 else 0.0,
+            calls_per_episode=calls / len(timed),
+            per_episode_s=secs / len(timed),
+            per_step_s=secs / sum(steps),
+        )
+    return out
 
 
 def summarize_variant(records: Sequence[Mapping[str, Any]], agent: str) -> dict[str, Any]:
     """The summary of one variant's result lines (see the module docstring)."""
-    succ = [float(bool(r["success"])) for r in records]
     dtgs = [float(r["distance_to_goal"]) for r in records if r.get("distance_to_goal") is not None]
+    dtgs = [d for d in dtgs if math.isfinite(d)]
     per_category: dict[str, dict[str, Any]] = {}
     for cat in sorted({str(r["object_category"]) for r in records}):
         rs = [r for r in records if r["object_category"] == cat]
-        k = sum(1 for r in rs if r["success"])
-        ci = wilson_interval(k, len(rs))
+        sr = success_ci([bool(r["success"]) for r in rs])
         per_category[cat] = {
             "episodes": len(rs),
-            "success": k / len(rs),
-            "spl": _mean([float(r["spl"]) for r in rs]),
-            "soft_spl": _mean([float(r["soft_spl"]) for r in rs]),
-            "success_ci95": list(ci) if ci is not None else None,
+            "success": sr.mean,
+            "spl": mean(float(r["spl"]) for r in rs),
+            "soft_spl": mean(float(r["soft_spl"]) for r in rs),
+            "success_ci95": [sr.lo, sr.hi],
         }
     failures: dict[str, int] = dict.fromkeys(FAILURE_KINDS, 0)
     for r in records:
@@ -134,26 +207,27 @@ def summarize_variant(records: Sequence[Mapping[str, Any]], agent: str) -> dict[
     n_failed = sum(failures.values())
     prompt = [float(r.get("llm_prompt_tokens", 0)) for r in records]
     completion = [float(r.get("llm_completion_tokens", 0)) for r in records]
-    timing = _timings(records)
+    timing = timing_stats(records)
+    n = len(records)
     return {
         "agent": agent,
-        "episodes": len(records),
-        "success": _stat(succ, proportion=True),
-        "spl": _stat([float(r["spl"]) for r in records]),
-        "soft_spl": _stat([float(r["soft_spl"]) for r in records]),
-        "distance_to_goal": _stat(dtgs),
+        "episodes": n,
+        "success": success_ci([bool(r["success"]) for r in records]).as_json(n),
+        "spl": mean_ci([float(r["spl"]) for r in records], 0.0, 1.0).as_json(n),
+        "soft_spl": mean_ci([float(r["soft_spl"]) for r in records], 0.0, 1.0).as_json(n),
+        "distance_to_goal": mean_ci(dtgs, 0.0).as_json(len(dtgs)),
         "per_category": per_category,
-        "steps": _mean([float(r["steps"]) for r in records]),
-        "path_length": _mean([float(r.get("path_length", 0.0)) for r in records]),
-        "collisions": _mean([float(r.get("collisions", 0)) for r in records]),
-        "wall_time_s": _mean([float(r.get("wall_time_s", 0.0)) for r in records]),
-        "llm_calls": _mean([float(r.get("llm_calls", 0)) for r in records]),
-        "llm_tokens": _mean([p + c for p, c in zip(prompt, completion, strict=True)]),
-        "llm_prompt_tokens": _mean(prompt),
-        "llm_completion_tokens": _mean(completion),
-        "timings": timing["per_call"],
-        "timing_calls": timing["calls"],
-        "timing_totals": timing["totals"],
+        "steps": mean(float(r["steps"]) for r in records),
+        "path_length": mean(float(r.get("path_length", 0.0)) for r in records),
+        "collisions": mean(float(r.get("collisions", 0)) for r in records),
+        "wall_time_s": mean(float(r.get("wall_time_s", 0.0)) for r in records),
+        "llm_calls": mean(float(r.get("llm_calls", 0)) for r in records),
+        "llm_tokens": mean(p + c for p, c in zip(prompt, completion, strict=True)),
+        "llm_prompt_tokens": mean(prompt),
+        "llm_completion_tokens": mean(completion),
+        "timings": {k: t.per_call_s for k, t in timing.items()},
+        "timing_calls": {k: t.calls_per_episode for k, t in timing.items()},
+        "timing_totals": {k: t.per_episode_s for k, t in timing.items()},
         "failures": failures,
         "failure_share": {k: (v / n_failed if n_failed else 0.0) for k, v in failures.items()},
     }

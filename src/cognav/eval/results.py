@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from cognav.core.errors import CognavError
+from cognav.eval.aggregate import summarize_variant
 
 if TYPE_CHECKING:
     pass
@@ -162,37 +163,21 @@ def _append(path: Path, record: EpisodeRecord) -> None:
         os.fsync(f.fileno())
 
 
-def summarize(records: Sequence[dict[str, Any]], agent: str) -> dict[str, Any]:
-    """Aggregate records: means of success/SPL/SoftSPL/DTG, and per category."""
-
-    def mean(values: Sequence[float]) -> float | None:
-        return float(sum(values) / len(values)) if values else None
-
-    per_category: dict[str, dict[str, Any]] = {}
-    for cat in sorted({r["object_category"] for r in records}):
-        rs = [r for r in records if r["object_category"] == cat]
-        per_category[cat] = {
-            "episodes": len(rs),
-            "success": mean([float(r["success"]) for r in rs]),
-            "spl": mean([r["spl"] for r in rs]),
-        }
-    dtgs = [r["distance_to_goal"] for r in records if r["distance_to_goal"] is not None]
+def summarize(records: Sequence[Mapping[str, Any]], agent: str) -> dict[str, Any]:
+    """The flat per-agent summary of ``cognav run`` and ``cognav demo``: the means of
+    :func:`cognav.eval.aggregate.summarize_variant` (the one place statistics are
+    computed) alone — ``agent, episodes, success, spl, soft_spl, distance_to_goal, steps,
+    llm_calls, llm_tokens`` and ``per_category`` (category -> ``episodes, success, spl``)."""
+    full = summarize_variant(records, agent)
     return {
         "agent": agent,
-        "episodes": len(records),
-        "success": mean([float(r["success"]) for r in records]),
-        "spl": mean([r["spl"] for r in records]),
-        "soft_spl": mean([r["soft_spl"] for r in records]),
-        "distance_to_goal": mean(dtgs),
-        "steps": mean([float(r["steps"]) for r in records]),
-        "llm_calls": mean([float(r.get("llm_calls", 0)) for r in records]),
-        "llm_tokens": mean(
-            [
-                float(r.get("llm_prompt_tokens", 0) + r.get("llm_completion_tokens", 0))
-                for r in records
-            ]
-        ),
-        "per_category": per_category,
+        "episodes": full["episodes"],
+        **{k: full[k]["mean"] for k in ("success", "spl", "soft_spl", "distance_to_goal")},
+        **{k: full[k] for k in ("steps", "llm_calls", "llm_tokens")},
+        "per_category": {
+            cat: {k: row[k] for k in ("episodes", "success", "spl")}
+            for cat, row in full["per_category"].items()
+        },
     }
 
 

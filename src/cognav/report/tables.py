@@ -22,10 +22,12 @@ A results folder is what ``cognav eval --out DIR`` (or ``cognav run``) writes:
 * :func:`timing_table` — the paper's time table (milliseconds per step per component);
 * :func:`failure_table` — the failure breakdown, with the detection/other split.
 
-Confidence intervals come from ``summary.json`` when its mean for the variant agrees with
-``results.jsonl``; otherwise they are computed here: Wilson score interval for the success
-rate, Student-t interval of the mean (clipped to the metric's range) for SPL, SoftSPL and
-DTG. SR, SPL and SoftSPL are shown in percent, DTG in metres.
+Every statistic (means, confidence intervals, timings) is computed by
+:mod:`cognav.eval.aggregate`, the same functions that write ``summary.json``: the Wilson score
+interval for the success rate, the seeded percentile bootstrap of the mean (clipped to the
+metric's range) for SPL, SoftSPL and DTG. Intervals are read from ``summary.json`` when its
+mean for the variant agrees with ``results.jsonl``, else computed from the records. SR, SPL
+and SoftSPL are shown in percent, DTG in metres.
 """
 
 from __future__ import annotations
@@ -33,18 +35,15 @@ from __future__ import annotations
 import html
 import json
 import logging
-import math
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from scipy import stats
-
 from cognav.core.errors import InputFileError
 from cognav.core.redact import redact
+from cognav.eval.aggregate import Estimate, Timing, mean, mean_ci, success_ci, timing_stats
 
 log = logging.getLogger(__name__)
 
@@ -112,7 +111,6 @@ _REQUIRED: Mapping[str, type | tuple[type, ...]] = {
     "soft_spl": (int, float),
     "steps": int,
 }
-_Z95 = 1.959963984540054
 
 
 # --------------------------------------------------------------------------- loading
@@ -360,75 +358,12 @@ def _variant_info(name: str, agent: str, entry: Mapping[str, Any] | None) -> Var
 # --------------------------------------------------------------------------- statistics
 
 
-@dataclass(frozen=True)
-class Estimate:
-    """A mean with its 95 % confidence interval (all None without data)."""
-
-    mean: float | None
-    lo: float | None = None
-    hi: float | None = None
-
-
-def success_ci(successes: Sequence[bool]) -> Estimate:
-    """Success rate with its Wilson score 95 % interval (fractions in [0, 1])."""
-    n = len(successes)
-    if n == 0:
-        return Estimate(None)
-    k = int(sum(bool(s) for s in successes))
-    ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
-    return Estimate(k / n, float(ci.low), float(ci.high))
-
-
-def mean_ci(values: Sequence[float], lo: float = -math.inf, hi: float = math.inf) -> Estimate:
-    """Mean with its percentile-bootstrap 95 % interval (the method and seed of
-    ``summary.json``, :func:`cognav.eval.aggregate.bootstrap_interval`), clipped to the
-    metric's range [lo, hi] (a single value: a zero-width interval)."""
-    from cognav.eval.aggregate import bootstrap_interval
-
-    x = [float(v) for v in values if v is not None and math.isfinite(v)]
-    if not x:
-        return Estimate(None)
-    m = float(np.mean(x))
-    ci = bootstrap_interval(x)
-    assert ci is not None
-    return Estimate(m, max(lo, ci[0]), min(hi, ci[1]))
-
-
-@dataclass(frozen=True)
-class Timing:
-    """One component's time: mean seconds per call, mean calls per episode (the paper's
-    "frequency"), mean seconds per episode and per step. Without ``timing_calls`` in the
-    records a call is a step."""
-
-    per_call_s: float
-    calls_per_episode: float
-    per_episode_s: float
-    per_step_s: float
-
-
 def _timings(rs: Sequence[Mapping[str, Any]]) -> dict[str, Timing]:
-    timed = [r for r in rs if isinstance(r.get("timings"), Mapping)]
-    names = {str(c) for r in timed for c in r["timings"]}
-    comps = [c for c in TIMING_COMPONENTS if c in names] + sorted(names - set(TIMING_COMPONENTS))
-    steps = sum(max(1, int(r["steps"])) for r in timed)
-    out: dict[str, Timing] = {}
-    for c in comps:
-        secs, calls = 0.0, 0.0
-        for r in timed:
-            v = r["timings"].get(c)
-            if not isinstance(v, int | float):
-                continue
-            secs += float(v)
-            counts = r.get("timing_calls")
-            n = counts.get(c) if isinstance(counts, Mapping) else None
-            calls += float(n) if isinstance(n, int | float) else float(max(1, int(r["steps"])))
-        out[c] = Timing(
-            per_call_s=secs / calls if calls > 0 else 0.0,
-            calls_per_episode=calls / len(timed),
-            per_episode_s=secs / len(timed),
-            per_step_s=secs / steps,
-        )
-    return out
+    """:func:`cognav.eval.aggregate.timing_stats` in table order (:data:`TIMING_COMPONENTS`
+    first, then the others by name)."""
+    stats = timing_stats(rs)
+    order = [c for c in TIMING_COMPONENTS if c in stats]
+    return {c: stats[c] for c in order + [c for c in stats if c not in TIMING_COMPONENTS]}
 
 
 @dataclass(frozen=True)
@@ -491,16 +426,15 @@ def variant_metrics(results: Results, variant: str) -> VariantMetrics:
     success = success_ci([bool(r["success"]) for r in rs])
     spl = mean_ci([float(r["spl"]) for r in rs], 0.0, 1.0)
     soft = mean_ci([float(r["soft_spl"]) for r in rs], 0.0, 1.0)
-    dtgs = [float(r["distance_to_goal"]) for r in rs if r.get("distance_to_goal") is not None]
-    dtg = mean_ci(dtgs, 0.0)
+    dtg = mean_ci((r.get("distance_to_goal") for r in rs), 0.0)
     s = results.summary
     per_category: dict[str, tuple[int, float, float]] = {}
     for cat in sorted({str(r["object_category"]) for r in rs}):
         cr = [r for r in rs if r["object_category"] == cat]
         per_category[cat] = (
             len(cr),
-            float(np.mean([bool(r["success"]) for r in cr])),
-            float(np.mean([float(r["spl"]) for r in cr])),
+            sum(1 for r in cr if r["success"]) / len(cr),
+            mean(float(r["spl"]) for r in cr) or 0.0,
         )
     failures = Counter(k for r in rs if (k := failure_of(r)) is not None)
     return VariantMetrics(
@@ -511,18 +445,13 @@ def variant_metrics(results: Results, variant: str) -> VariantMetrics:
         spl=_from_summary(s, variant, "spl", spl, n),
         soft_spl=_from_summary(s, variant, "soft_spl", soft, n),
         distance_to_goal=_from_summary(s, variant, "distance_to_goal", dtg, n),
-        steps=float(np.mean([int(r["steps"]) for r in rs])) if rs else 0.0,
-        llm_calls=float(np.mean([float(r.get("llm_calls", 0) or 0) for r in rs])) if rs else 0.0,
-        llm_tokens=float(
-            np.mean(
-                [
-                    float((r.get("llm_prompt_tokens") or 0) + (r.get("llm_completion_tokens") or 0))
-                    for r in rs
-                ]
-            )
+        steps=mean(float(r["steps"]) for r in rs) or 0.0,
+        llm_calls=mean(float(r.get("llm_calls", 0) or 0) for r in rs) or 0.0,
+        llm_tokens=mean(
+            float(r.get("llm_prompt_tokens") or 0) + float(r.get("llm_completion_tokens") or 0)
+            for r in rs
         )
-        if rs
-        else 0.0,
+        or 0.0,
         per_category=per_category,
         failures=dict(failures),
         timings=_timings(rs),
@@ -780,7 +709,7 @@ def category_table(results: Results, variants: Sequence[str] | None = None) -> T
             m.per_category[c][1] if c in m.per_category else None for c in cats
         ]
         known = [v for v in row if v is not None]
-        row.append(float(np.mean(known)) if known else None)
+        row.append(mean(known))
         grid.append(row)
     best_cols = [_best([grid[i][j] for i in range(len(ms))]) for j in range(len(cats) + 1)]
     rows = []
