@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import io
 import json
+import logging
 import os
 import shutil
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -309,8 +311,29 @@ def test_ray_backend_without_ray_is_one_line(
     assert len(err) == 1 and "cognav[ray]" in err[0]
 
 
-def test_ray_backend_gives_the_serial_results(serial: tuple[Path, Path], tmp_path: Path) -> None:
-    pytest.importorskip("ray")
+@pytest.fixture
+def local_ray() -> Iterator[Any]:
+    """A local Ray instance on two CPUs, shut down afterwards (skipped where the ``[ray]``
+    extra is not installed). The runner finds it started and uses it as it is."""
+    ray = pytest.importorskip("ray", reason="Ray not installed (pip install -e '.[ray]')")
+    assert not ray.is_initialized()
+    ray.init(
+        num_cpus=2,
+        object_store_memory=128 * 1024**2,
+        include_dashboard=False,
+        logging_level=logging.WARNING,
+        log_to_driver=False,
+        configure_logging=True,
+    )
+    try:
+        yield ray
+    finally:
+        ray.shutdown()
+
+
+def test_ray_backend_gives_the_serial_results(
+    serial: tuple[Path, Path], tmp_path: Path, local_ray: Any
+) -> None:
     cfg, done = serial
     out = tmp_path / "out"
     run_suite(load_suite(cfg), out, workers=2, backend="ray", quiet=True)
@@ -318,6 +341,7 @@ def test_ray_backend_gives_the_serial_results(serial: tuple[Path, Path], tmp_pat
     assert set(got) == set(want)
     for key, line in want.items():
         assert {k: got[key][k] for k in KEYS} == {k: line[k] for k in KEYS}, key
+    assert local_ray.is_initialized()  # the runner used this instance and left it running
 
 
 def test_run_is_a_one_variant_suite(tmp_path: Path) -> None:
