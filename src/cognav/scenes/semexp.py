@@ -115,8 +115,35 @@ SMALL_OBJECT_HEIGHTS: dict[str, float] = {
 }
 #: Top (m) of the unlabelled support below a small object with no labelled object beneath.
 SMALL_SUPPORT_HEIGHT = 0.8
-#: Height (m) of structure columns (walls, unlabelled obstacles); also the ceiling height.
+#: Height (m) of walls (full-height structure columns); also the ceiling height.
 STRUCTURE_HEIGHT = 2.6
+#: Height (m) of unlabelled furniture standing in a recess of the floor along a wall
+#: (kitchen and bathroom counters, base cabinets, dressers: the 0.9 m counter standard).
+WALL_FURNITURE_HEIGHT = 0.9
+#: Height (m) of unlabelled furniture standing free in a room (tables, desks, islands,
+#: nightstands: the 0.72-0.76 m table and desk standard).
+FREE_FURNITURE_HEIGHT = 0.75
+#: Obstacle cells within this distance (m) of both an object footprint and the closed floor
+#: are the clearance ring the navmesh leaves around the object (agent radius 0.18 m plus
+#: about a cell of rasterisation on either side): they are left empty.
+CLEARANCE_RING = 0.25
+#: Structure bands at most this wide (m) are walls: a wall up to ~0.34 m thick (drywall
+#: 0.10-0.15 m, brick 0.23-0.30 m) plus the 2 x 0.08 m of navmesh margin the default
+#: ``wall_gap`` leaves on its two sides. Furniture bands are wider: a 0.6 m counter or a
+#: 0.4 m nightstand plus its margins.
+MAX_WALL_BAND = 0.5
+#: Structure farther than this (m) from any floor or object is wall (or outside the house):
+#: furniture is reached from the floor and is at most ~0.8 m deep (desks, counters 0.6 m,
+#: wardrobes 0.6 m) beyond the 0.18 m navmesh margin.
+MAX_FURNITURE_REACH = 1.0
+#: A stretch of non-floor cells along a row or column with floor at both ends, at most this
+#: long (m) and with floor in front of it (across, within :data:`MAX_FURNITURE_REACH`), is a
+#: recess of the floor's edge: furniture along a wall (a kitchen run is 2-4 m long), where
+#: the floor beside it reaches further, up to the wall.
+MAX_RECESS_LENGTH = 4.0
+#: A free-standing thin structure piece at least this long (m; the bounding box diagonal) is
+#: a wall (a partition); shorter thin pieces are parts of furniture.
+MIN_WALL_LENGTH = 1.0
 #: Components with fewer cells are dropped as noise.
 MIN_COMPONENT_CELLS = 2
 #: Default width (m) of the empty band between the closed floor and the structure.
@@ -397,6 +424,140 @@ def semexp_frame(origin_cm: npt.ArrayLike, shape: tuple[int, int]) -> GridFrame:
     )
 
 
+def _disk_fits(mask: npt.NDArray[np.bool_], radius_cells: float) -> npt.NDArray[np.bool_]:
+    """(H, W) bool: cells of ``mask`` covered by a disk of ``radius_cells`` lying inside it
+    (a morphological opening by a disk, through two distance transforms)."""
+    if not mask.any():
+        return np.zeros(mask.shape, dtype=np.bool_)
+    centres = np.asarray(
+        ndimage.distance_transform_edt(np.pad(mask, 1)) > radius_cells, dtype=np.bool_
+    )[1:-1, 1:-1]
+    if not centres.any():
+        return np.zeros(mask.shape, dtype=np.bool_)
+    reach = ndimage.distance_transform_edt(~centres)
+    return np.asarray(mask & (reach <= radius_cells), dtype=np.bool_)
+
+
+def _runs(grid: npt.NDArray[np.bool_]) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """Per cell of ``grid`` (H, W) bool, along its row: ``(gap, near)``, the length (cells) of
+    the stretch of False cells it lies in when True cells close it at both ends (else a
+    large number), and its distance (cells) to the nearest True cell of the row."""
+    n = grid.shape[1]
+    big = 4 * n + 4
+    idx = np.broadcast_to(np.arange(n), grid.shape)
+    prev = np.maximum.accumulate(np.where(grid, idx, -big), axis=1)
+    nxt = np.minimum.accumulate(np.where(grid, idx, big)[:, ::-1], axis=1)[:, ::-1]
+    closed_both = (prev >= 0) & (nxt < n)
+    gap = np.where(closed_both, nxt - prev - 1, big)
+    near = np.minimum(idx - prev, nxt - idx)
+    return gap.astype(np.int64), near.astype(np.int64)
+
+
+def _recessed(
+    floor: npt.NDArray[np.bool_], max_length: int, max_depth: int
+) -> npt.NDArray[np.bool_]:
+    """(H, W) bool: non-floor cells in a recess of the floor's edge: on a stretch of at most
+    ``max_length`` non-floor cells along a row (column) with floor at both ends, at most
+    ``max_depth`` cells from the floor along the column (row), i.e. in front of it, and on a
+    column (row) stretch longer than ``2 * max_depth`` cells, i.e. backed by a wall, not in
+    a band between two floors."""
+    gap_r, near_r = _runs(floor)
+    gap_c, near_c = (a.T for a in _runs(np.ascontiguousarray(floor.T)))
+    # in front: floor within max_depth across; behind: no floor within 2 * max_depth across
+    # (a band between two floors is a wall, or a wall with built-ins on both sides)
+    along_rows = (gap_r <= max_length) & (near_c <= max_depth) & (gap_c > 2 * max_depth)
+    along_cols = (gap_c <= max_length) & (near_r <= max_depth) & (gap_r > 2 * max_depth)
+    return np.asarray(~floor & (along_rows | along_cols), dtype=np.bool_)
+
+
+def structure_layers(
+    closed: npt.NDArray[np.bool_],
+    objects: npt.NDArray[np.bool_],
+    wall_gap: float = DEFAULT_WALL_GAP,
+    resolution: float = SEMEXP_RESOLUTION,
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+    """Split a SemExp map's unlabelled obstacles into walls and furniture.
+
+    Args:
+        closed: (H, W) bool, the closed navigable floor.
+        objects: (H, W) bool, the kept object footprints.
+        wall_gap: width (m) of the empty band left between the closed floor and structure.
+        resolution: cell size (m).
+
+    Returns:
+        ``(walls, wall_furniture, free_furniture)``, three disjoint (H, W) bool masks, for
+        columns of :data:`STRUCTURE_HEIGHT`, :data:`WALL_FURNITURE_HEIGHT` and
+        :data:`FREE_FURNITURE_HEIGHT`. Obstacle cells (neither floor nor object) that are in
+        none of them are empty: the ``wall_gap`` band along the floor's edge and the
+        clearance ring (:data:`CLEARANCE_RING`) around objects.
+
+    The rule (heights in the docs' *Structure* section): a structure cell is wall when it
+    lies in a band at most :data:`MAX_WALL_BAND` wide (a wall between two floors), farther
+    than :data:`MAX_FURNITURE_REACH` from any floor or object, or in a structure component
+    joined to those (the house's walls and outside) but not in a recess of the floor
+    (:data:`MAX_RECESS_LENGTH`); such a recess is furniture along a wall. A component away
+    from the walls is free-standing furniture unless it is a long thin partition
+    (:data:`MIN_WALL_LENGTH`). Thin bits of furniture shorter than that stay furniture.
+    """
+    h, w = closed.shape
+    empty = np.zeros((h, w), dtype=np.bool_)
+    obstacle = ~closed & ~objects
+    if not obstacle.any():
+        return empty, empty.copy(), empty.copy()
+    stand = closed | objects
+    if not stand.any():
+        return obstacle.copy(), empty, empty.copy()
+    d_floor = ndimage.distance_transform_edt(~closed) * resolution
+    structure = obstacle & (d_floor > wall_gap + 1e-9) if wall_gap > 0 else obstacle.copy()
+    if objects.any():
+        d_obj = ndimage.distance_transform_edt(~objects) * resolution
+        ring = (d_obj <= CLEARANCE_RING + 1e-9) & (d_floor <= CLEARANCE_RING + 1e-9)
+        structure &= ~ring
+    d_stand = ndimage.distance_transform_edt(~stand) * resolution
+    deep = structure & (d_stand > MAX_FURNITURE_REACH + 1e-9)
+    thick = _disk_fits(structure, 0.5 * MAX_WALL_BAND / resolution)
+    thin = structure & ~thick
+    recess = _recessed(
+        stand,
+        int(round(MAX_RECESS_LENGTH / resolution)),
+        int(round(MAX_FURNITURE_REACH / resolution)),
+    )
+
+    labels, n = ndimage.label(structure, structure=_EIGHT)
+    border = np.zeros(n + 1, dtype=np.bool_)
+    for edge in (labels[0], labels[-1], labels[:, 0], labels[:, -1]):
+        border[edge] = True
+    border[np.unique(labels[deep])] = True
+    border[0] = False
+    walled = border[labels]  # components joined to the outside or to deep structure
+
+    walls = deep | (walled & thick & ~recess)
+    wall_furniture = walled & thick & recess & ~deep
+    free_furniture = ~walled & thick
+    # thin pieces: walls when long or touching a wall, else part of the furniture they touch
+    tlabels, tn = ndimage.label(thin, structure=_EIGHT)
+    if tn:
+        grown = ndimage.grey_dilation(tlabels, footprint=_EIGHT)
+        touches_wall = np.zeros(tn + 1, dtype=np.bool_)
+        touches_wall[np.unique(grown[walls])] = True
+        touches_wall[0] = False
+        long_piece = np.zeros(tn + 1, dtype=np.bool_)
+        for lab, sl in enumerate(ndimage.find_objects(tlabels), start=1):
+            if sl is not None:
+                ext = math.hypot(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start)
+                long_piece[lab] = ext * resolution >= MIN_WALL_LENGTH
+        is_wall = (touches_wall | long_piece)[tlabels] & thin
+        walls |= is_wall
+        rest = thin & ~is_wall
+        wall_furniture |= rest & walled
+        free_furniture |= rest & ~walled
+    return (
+        np.asarray(walls, dtype=np.bool_),
+        np.asarray(wall_furniture, dtype=np.bool_),
+        np.asarray(free_furniture, dtype=np.bool_),
+    )
+
+
 def semexp_scene_from_map(
     name: str,
     sem_map: npt.ArrayLike,
@@ -447,13 +608,12 @@ def semexp_scene_from_map(
     navigable = np.asarray(closed & ~objects, dtype=np.bool_)
 
     col_lo, col_hi, col_id = empty_columns((h, w))
-    obstacle = ~closed & ~objects
-    if wall_gap > 0 and closed.any():
-        dist = ndimage.distance_transform_edt(~closed) * res
-        structure = obstacle & (dist > wall_gap + 1e-9)
-    else:
-        structure = obstacle
-    add_interval(col_lo, col_hi, col_id, structure, 0.0, STRUCTURE_HEIGHT, STRUCTURE_ID)
+    for mask, height in zip(
+        structure_layers(closed, objects, wall_gap, res),
+        (STRUCTURE_HEIGHT, WALL_FURNITURE_HEIGHT, FREE_FURNITURE_HEIGHT),
+        strict=True,
+    ):
+        add_interval(col_lo, col_hi, col_id, mask, 0.0, height, STRUCTURE_ID)
 
     instances: list[ObjectInstance] = []
     count: dict[int, int] = {}  # per channel, for source names

@@ -6,7 +6,9 @@ distance here is measured between **cell centres**, in metres.
 
 ObjectNav's goal is not the object itself but its *view points*: navigable places within
 ``radius`` (1 m) of an instance of the target category from which it can be seen
-(habitat-lab's ``DistanceToGoal`` with ``distance_to: VIEW_POINTS``). The episode's
+(habitat-lab's ``DistanceToGoal`` with ``distance_to: VIEW_POINTS``). "Seen" is tested in
+3-D: a segment from the eye (camera height above the cell) to points of the object's
+surface, cut by the scene's occupancy columns (structure and other instances). The episode's
 *shortest path length* (Habitat's ``info.geodesic_distance``) is the geodesic from the start
 to the nearest view point of any instance of the category; :class:`GoalDistance` holds
 that field for one (scene, category).
@@ -15,10 +17,13 @@ that field for one (scene, category).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any, TypeVar, cast
 
+import numba
 import numpy as np
+import numpy.typing as npt
 import skfmm
 from scipy import ndimage
 
@@ -29,8 +34,16 @@ from cognav.scenes.scene import STRUCTURE_ID, Scene
 
 #: Radius (m) around an object's footprint within which a navigable cell is a view point.
 VIEW_POINT_RADIUS = 1.0
-#: Height (m) of the line of sight used to test whether walls hide an object.
+#: Height (m) of the eye (the camera) from which view points must see the object.
 EYE_HEIGHT = Camera().height_m
+#: At most this many footprint cells of an instance are targets of the visibility test.
+MAX_SURFACE_CELLS = 64
+#: Target heights in each target cell, as fractions of the instance's interval there.
+SURFACE_HEIGHT_FRACTIONS: tuple[float, ...] = (0.05, 0.5, 0.95)
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+_I64 = npt.NDArray[np.int64]
+_F64 = npt.NDArray[np.float64]
 
 # 4-connectivity: Fast Marching propagates along grid axes only.
 _FOUR = ndimage.generate_binary_structure(2, 1)
@@ -93,36 +106,178 @@ def structure_occluders(scene: Scene, eye_height: float = EYE_HEIGHT) -> BoolArr
     return np.asarray(occ.any(axis=2), dtype=np.bool_)
 
 
+def _jit(fn: _F) -> _F:
+    """``numba.njit(cache=True)`` keeping the function's type for mypy."""
+    return cast(_F, numba.njit(cache=True)(fn))
+
+
+@_jit
+def _visible_kernel(
+    cand_r: npt.NDArray[np.int64],
+    cand_c: npt.NDArray[np.int64],
+    tgt_r: npt.NDArray[np.int64],
+    tgt_c: npt.NDArray[np.int64],
+    tgt_z: npt.NDArray[np.float64],
+    col_lo: npt.NDArray[np.float32],
+    col_hi: npt.NDArray[np.float32],
+    col_id: npt.NDArray[np.int32],
+    self_id: int,
+    eye: float,
+) -> npt.NDArray[np.bool_]:
+    """For each candidate cell: is any target point seen from the eye above its centre?
+
+    Walks each segment cell by cell (Amanatides-Woo traversal over the grid, in cell units)
+    and tests, in every cell strictly between the two ends, the height range the segment
+    spans there against that cell's intervals, skipping those owned by ``self_id``.
+    """
+    n = cand_r.shape[0]
+    m = tgt_r.shape[0]
+    h = col_id.shape[0]
+    w = col_id.shape[1]
+    k_slots = col_id.shape[2]
+    out = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        r0 = cand_r[i]
+        c0 = cand_c[i]
+        for j in range(m):
+            r1 = tgt_r[j]
+            c1 = tgt_c[j]
+            z1 = tgt_z[j]
+            dr = float(r1 - r0)
+            dc = float(c1 - c0)
+            step_r = 1 if dr > 0 else -1
+            step_c = 1 if dc > 0 else -1
+            inv_r = 1.0 / abs(dr) if dr != 0 else 1e30
+            inv_c = 1.0 / abs(dc) if dc != 0 else 1e30
+            t_r = 0.5 * inv_r  # segment from cell centre to cell centre
+            t_c = 0.5 * inv_c
+            r = r0
+            c = c0
+            t_prev = 0.0
+            blocked = False
+            while True:
+                t_next = min(t_r, t_c)
+                if r != r0 or c != c0:
+                    if r == r1 and c == c1:
+                        break
+                    if 0 <= r < h and 0 <= c < w:
+                        za = eye + (z1 - eye) * t_prev
+                        zb = eye + (z1 - eye) * min(t_next, 1.0)
+                        zlo = min(za, zb)
+                        zhi = max(za, zb)
+                        for k in range(k_slots):
+                            owner = col_id[r, c, k]
+                            if owner < 0 or owner == self_id:
+                                continue
+                            if col_lo[r, c, k] <= zhi and col_hi[r, c, k] > zlo:
+                                blocked = True
+                                break
+                    if blocked:
+                        break
+                if t_next >= 1.0:
+                    break
+                t_prev = t_next
+                if t_r < t_c:
+                    t_r += inv_r
+                    r += step_r
+                else:
+                    t_c += inv_c
+                    c += step_c
+            if not blocked:
+                out[i] = True
+                break
+    return out
+
+
+def _surface_samples(
+    scene: Scene, instance_id: int, rows: _I64, cols: _I64
+) -> tuple[_I64, _I64, _F64]:
+    """Target points of an instance: its footprint cells' edge (and, for objects below the
+    eye, a spread of its top), at the bottom, middle and top of its intervals there.
+
+    Returns (rows, cols, heights in metres above the floor); at most
+    :data:`MAX_SURFACE_CELLS` cells, evenly spread.
+    """
+    fp = np.zeros(scene.frame.shape, dtype=np.bool_)
+    fp[rows, cols] = True
+    edge = fp & ~ndimage.binary_erosion(fp, structure=_FOUR)
+    er, ec = np.nonzero(edge)
+    tr, tc = er, ec
+    inner = fp & ~edge
+    if inner.any():
+        ir, ic = np.nonzero(inner)
+        tr, tc = np.concatenate([er, ir]), np.concatenate([ec, ic])
+    if len(tr) > MAX_SURFACE_CELLS:
+        # edge cells first; both sets are spread evenly over their own order
+        n_edge = min(len(er), MAX_SURFACE_CELLS * 3 // 4)
+        n_inner = MAX_SURFACE_CELLS - n_edge
+        sel_e = np.linspace(0, len(er) - 1, n_edge).round().astype(np.int64)
+        parts_r, parts_c = [er[sel_e]], [ec[sel_e]]
+        if len(tr) > len(er) and n_inner > 0:
+            ir, ic = tr[len(er) :], tc[len(er) :]
+            sel_i = np.linspace(0, len(ir) - 1, n_inner).round().astype(np.int64)
+            parts_r.append(ir[sel_i])
+            parts_c.append(ic[sel_i])
+        tr, tc = np.concatenate(parts_r), np.concatenate(parts_c)
+    own = scene.col_id[tr, tc] == instance_id  # (N, K)
+    lo = np.where(own, scene.col_lo[tr, tc], np.inf).min(axis=1)
+    hi = np.where(own, scene.col_hi[tr, tc], -np.inf).max(axis=1)
+    out_r, out_c, out_z = [], [], []
+    for frac in SURFACE_HEIGHT_FRACTIONS:
+        out_r.append(tr)
+        out_c.append(tc)
+        out_z.append(lo + frac * (hi - lo))
+    return (
+        np.concatenate(out_r).astype(np.int64),
+        np.concatenate(out_c).astype(np.int64),
+        np.concatenate(out_z).astype(np.float64),
+    )
+
+
 def _footprint_view_points(
-    frame: GridFrame,
-    navigable: BoolArray,
-    footprint: BoolArray,
+    scene: Scene,
+    instance_id: int,
+    rows: _I64,
+    cols: _I64,
     radius: float,
-    occluders: BoolArray | None,
+    line_of_sight: bool,
+    eye_height: float,
 ) -> BoolArray:
-    """View points of one footprint; see :func:`instance_view_points`."""
-    h, w = footprint.shape
+    """View points of one instance; see :func:`instance_view_points`."""
+    frame = scene.frame
+    h, w = frame.shape
     out = np.zeros((h, w), dtype=np.bool_)
-    rows, cols = np.nonzero(footprint)
     if len(rows) == 0:
         return out
     res = frame.resolution
     pad = int(math.ceil(radius / res)) + 1
     r0, r1 = max(int(rows.min()) - pad, 0), min(int(rows.max()) + pad + 1, h)
     c0, c1 = max(int(cols.min()) - pad, 0), min(int(cols.max()) + pad + 1, w)
-    sub_fp = footprint[r0:r1, c0:c1]
-    dist, (near_r, near_c) = ndimage.distance_transform_edt(~sub_fp, return_indices=True)
-    cand = navigable[r0:r1, c0:c1] & (dist * res <= radius + 1e-9)
-    if occluders is not None and cand.any():
+    sub_fp = np.zeros((r1 - r0, c1 - c0), dtype=np.bool_)
+    sub_fp[rows - r0, cols - c0] = True
+    _, (near_r, near_c) = ndimage.distance_transform_edt(~sub_fp, return_indices=True)
+    # distance (m) from a cell centre to the nearest footprint cell's square (its extent)
+    gr, gc = np.mgrid[0 : r1 - r0, 0 : c1 - c0]
+    dy = np.maximum(np.abs(gr - near_r) - 0.5, 0.0)
+    dx = np.maximum(np.abs(gc - near_c) - 0.5, 0.0)
+    dist = np.hypot(dx, dy) * res
+    cand = scene.navigable[r0:r1, c0:c1] & (dist <= radius + 1e-9)
+    if line_of_sight and cand.any():
         cr, cc = np.nonzero(cand)
-        tr, tc = near_r[cr, cc], near_c[cr, cc]
-        n_samples = int(math.ceil(4.0 * float(dist[cr, cc].max()))) + 2
-        t = np.linspace(0.0, 1.0, n_samples)[None, :]
-        sr = np.floor((cr[:, None] + 0.5) + t * (tr - cr)[:, None]).astype(np.int64)
-        sc = np.floor((cc[:, None] + 0.5) + t * (tc - cc)[:, None]).astype(np.int64)
-        blocking = occluders[r0:r1, c0:c1] & ~sub_fp
-        hidden = blocking[sr, sc].any(axis=1)
-        cand[cr[hidden], cc[hidden]] = False
+        tr, tc, tz = _surface_samples(scene, instance_id, rows, cols)
+        seen = _visible_kernel(
+            (cr + r0).astype(np.int64),
+            (cc + c0).astype(np.int64),
+            tr,
+            tc,
+            tz,
+            scene.col_lo,
+            scene.col_hi,
+            scene.col_id,
+            int(instance_id),
+            float(eye_height),
+        )
+        cand[cr[~seen], cc[~seen]] = False
     out[r0:r1, c0:c1] = cand
     return out
 
@@ -133,19 +288,21 @@ def instance_view_points(
     radius: float = VIEW_POINT_RADIUS,
     *,
     line_of_sight: bool = True,
+    eye_height: float = EYE_HEIGHT,
 ) -> BoolArray:
-    """(H, W) bool: navigable cells whose centre lies within ``radius`` metres (Euclidean,
-    centre to centre) of the instance's footprint.
+    """(H, W) bool: the instance's view points, habitat-lab's definition: navigable cells
+    whose centre lies within ``radius`` metres (Euclidean, to the nearest footprint cell's
+    square) of the instance's footprint, from which the instance can be seen.
 
-    With ``line_of_sight`` (the default) a cell is dropped when a wall
-    (:func:`structure_occluders`) stands on the segment to its nearest footprint cell, so that
-    the far side of a wall does not count as seeing the object (Habitat's view points are
-    filtered by visibility too).
+    With ``line_of_sight`` (the default) a cell is kept when at least one point of the
+    instance's surface (:func:`_surface_samples`: its footprint's edge cells and some of its
+    top, at the bottom, middle and top of its intervals) is seen in 3-D from the eye,
+    ``eye_height`` metres (the camera height) above the cell's centre: the segment between
+    them crosses no column interval of structure or of another instance. Without it, every
+    navigable cell within ``radius`` counts (the plain 1 m rule).
     """
-    occluders = structure_occluders(scene) if line_of_sight else None
-    return _footprint_view_points(
-        scene.frame, scene.navigable, scene.footprint(instance_id), radius, occluders
-    )
+    rows, cols = np.nonzero(scene.footprint(instance_id))
+    return _footprint_view_points(scene, instance_id, rows, cols, radius, line_of_sight, eye_height)
 
 
 def goal_view_points(
@@ -154,6 +311,7 @@ def goal_view_points(
     radius: float = VIEW_POINT_RADIUS,
     *,
     line_of_sight: bool = True,
+    eye_height: float = EYE_HEIGHT,
 ) -> BoolArray:
     """(H, W) bool: view points of any instance of ``category`` (union of
     :func:`instance_view_points`); all False if the scene has none.
@@ -166,14 +324,12 @@ def goal_view_points(
     instances = scene.instances_of(cat)
     if not instances:
         return out
-    occluders = structure_occluders(scene) if line_of_sight else None
     footprints = scene.footprints()
     for inst in instances:
         if inst.id not in footprints:
             continue
-        fp = np.zeros(scene.frame.shape, dtype=np.bool_)
-        fp[footprints[inst.id]] = True
-        out |= _footprint_view_points(scene.frame, scene.navigable, fp, radius, occluders)
+        rows, cols = footprints[inst.id]
+        out |= _footprint_view_points(scene, inst.id, rows, cols, radius, line_of_sight, eye_height)
     return out
 
 
