@@ -19,6 +19,7 @@ import glob
 import gzip
 import io
 import json
+import logging
 import math
 import os
 import zlib
@@ -62,6 +63,8 @@ _SCENE_SUFFIXES = (".glb", ".basis", ".ply", ".obj", ".navmesh", ".house", ".jso
 _GOAL_IDS_KEY = "goal_object_ids"
 
 _Cells = npt.NDArray[np.int64]
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -111,6 +114,29 @@ def scene_name_from_id(scene_id: str) -> str:
 # --------------------------------------------------------------------------- sampling
 
 
+@dataclass(frozen=True)
+class SkippedGoal:
+    """A (scene, category) the sampler could not use: the scene holds the category but
+    ``reason`` says why no episode targets it (``"no view point"``: no instance is seen from
+    a navigable cell within the radius; ``"no start"``: view points exist but no start lies
+    within the geodesic bounds through passages 3 cells wide)."""
+
+    scene: str
+    category: str
+    reason: str
+
+
+class SampledEpisodes(list[Episode]):
+    """The episodes :func:`sample_episodes` drew (a plain list of :class:`Episode`), with
+    ``skipped``: the (scene, category) pairs it could not use, in category order."""
+
+    skipped: tuple[SkippedGoal, ...]
+
+    def __init__(self, episodes: Sequence[Episode], skipped: Sequence[SkippedGoal] = ()) -> None:
+        super().__init__(episodes)
+        self.skipped = tuple(skipped)
+
+
 def sample_episodes(
     scene: Scene,
     n: int,
@@ -120,7 +146,7 @@ def sample_episodes(
     max_geodesic: float = math.inf,
     categories: Sequence[str] | None = None,
     radius: float = VIEW_POINT_RADIUS,
-) -> list[Episode]:
+) -> SampledEpisodes:
     """``n`` seeded episodes in ``scene``, deterministic for ``(scene, n, seed)``.
 
     Starts must reach the goal through passages at least three cells wide (a morphological
@@ -135,6 +161,11 @@ def sample_episodes(
     category's pool lasts. The heading is uniform over multiples of 30 degrees (Habitat's
     starts are arbitrary; a grid of headings keeps files readable).
 
+    A wanted category that the scene holds but that has no view point or no valid start is
+    not silently dropped: it is logged as a warning (logger ``cognav.sim.episodes``) naming
+    the scene and category, and listed in the result's ``skipped``
+    (:class:`SampledEpisodes`, a list of episodes with that attribute).
+
     Raises:
         ValueError: if ``n`` is negative.
         UnknownCategoryError: if ``categories`` names an unknown category.
@@ -148,13 +179,17 @@ def sample_episodes(
         if cat not in wanted:
             wanted.append(cat)
     if n == 0:
-        return []
+        return SampledEpisodes([])
     present = scene.categories()
     pools: list[tuple[GoalDistance, _Cells]] = []
+    skipped: list[SkippedGoal] = []
     for cat in wanted:
         if cat not in present:
             continue
         goal = GoalDistance.build(scene, cat, radius)
+        if not goal.view_points.any():
+            skipped.append(SkippedGoal(scene.name, cat, "no view point"))
+            continue
         fld = goal.field
         ok = scene.navigable & np.isfinite(fld) & (fld >= min_geodesic) & (fld <= max_geodesic)
         # Only starts that reach the goal through passages at least 3 cells wide: a
@@ -165,6 +200,14 @@ def sample_episodes(
         cells = np.flatnonzero(ok)
         if len(cells):
             pools.append((goal, cells))
+        else:
+            skipped.append(SkippedGoal(scene.name, cat, "no start"))
+    if skipped:
+        _log.warning(
+            "scene %s: no episodes for %s",
+            scene.name,
+            ", ".join(f"{g.category} ({g.reason})" for g in skipped),
+        )
     if not pools:
         raise CognavError(
             f"scene {scene.name}: no navigable start between {min_geodesic} and "
@@ -204,7 +247,7 @@ def sample_episodes(
                 start_height=scene.floor_height,
             )
         )
-    return episodes
+    return SampledEpisodes(episodes, skipped)
 
 
 def validate_start(scene: Scene, episode: Episode, tolerance: float = 0.0) -> None:
