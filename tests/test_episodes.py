@@ -517,3 +517,28 @@ def test_decompressed_size_is_bounded(tmp_path: Path, monkeypatch: pytest.Monkey
             read_episodes(path)
     monkeypatch.setenv("COGNAV_MAX_DECOMPRESSED_MB", "4")
     assert read_episodes(bomb) == [] and read_episodes(plain) == []
+
+
+def test_sampler_reports_a_category_it_cannot_use(caplog: pytest.LogCaptureFixture) -> None:
+    """A chair boxed in by full walls has no view point: the sampler says so (warning and
+    ``skipped``) and samples only the bed."""
+    from cognav.sim.episodes import SampledEpisodes, SkippedGoal
+
+    scene = make_room("boxed")
+    box = np.zeros(scene.frame.shape, dtype=bool)
+    r0, c0 = scene.frame.to_cell(0.3, 0.3)
+    r1, c1 = scene.frame.to_cell(1.7, 1.7)
+    box[r0 : r1 + 1, c0 : c1 + 1] = True
+    box[r0 + 2 : r1 - 1, c0 + 2 : c1 - 1] = False  # a 0.1 m wall ring around the chair
+    add_interval(scene.col_lo, scene.col_hi, scene.col_id, box, 0.0, 2.6, STRUCTURE_ID)
+    floor = ~(scene.col_id == STRUCTURE_ID).any(axis=2)
+    nav = navigable_from_floor(floor, blocking_mask(scene.col_lo, scene.col_hi, scene.col_id), RES)
+    scene.navigable = largest_component(nav)
+    with caplog.at_level("WARNING", logger="cognav.sim.episodes"):
+        eps = sample_episodes(scene, 6, seed=0)
+    assert isinstance(eps, SampledEpisodes) and isinstance(eps, list)
+    assert {e.object_category for e in eps} == {"bed"} and len(eps) == 6
+    assert eps.skipped == (SkippedGoal("boxed", "chair", "no view point"),)
+    assert "boxed" in caplog.text and "chair" in caplog.text
+    # a scene where every category is usable reports nothing
+    assert sample_episodes(make_room(), 4, seed=0).skipped == ()

@@ -230,3 +230,53 @@ def test_goal_distance_unreachable_goal() -> None:
     assert np.isinf(goal2.field).all()
     assert math.isinf(goal2.distance(1.0, 1.0))
     assert math.isinf(sample_field(goal2.field, lone.frame, 1.0, 1.0))
+
+
+def _scene_with(blocks: list[tuple[tuple[float, float], tuple[float, float], float]]) -> Scene:
+    """A 6 m x 4 m walled room, a chair (0.9 m) at (3, 2), and structure boxes
+    ((centre), (size), height) that the agent cannot cross."""
+    frame = GridFrame(0.0, 0.0, RES, (80, 120))
+    lo, hi, ids = empty_columns(frame.shape)
+    border = np.ones(frame.shape, dtype=bool)
+    border[2:-2, 2:-2] = False
+    add_interval(lo, hi, ids, border, 0.0, 2.6, STRUCTURE_ID)
+    for centre, size, height in blocks:
+        add_interval(lo, hi, ids, box_mask(frame, centre, size, 0.0), 0.0, height, STRUCTURE_ID)
+    inst = chair(3.0, 2.0)
+    add_interval(lo, hi, ids, box_mask(frame, (3.0, 2.0), (0.5, 0.5), 0.0), 0.0, 0.9, 1)
+    nav = largest_component(navigable_from_floor(~border, blocking_mask(lo, hi, ids), RES))
+    return Scene("room", "test", frame, nav, lo, hi, ids, [inst])
+
+
+def test_object_seen_over_a_low_counter_not_through_a_wall() -> None:
+    # a 0.2 m thick, 2 m long block at x = 3.5-3.7 m, just beside the chair (x 2.75-3.25)
+    block = ((3.6, 2.0), (0.2, 2.0))
+    low = _scene_with([(block[0], block[1], 0.6)])
+    tall = _scene_with([(block[0], block[1], 2.6)])
+    far = low.frame.to_cell(4.05, 2.0)  # 0.8 m from the chair, beyond the block
+    assert low.navigable[far] and tall.navigable[far]
+    seen_low = instance_view_points(low, 1)
+    seen_tall = instance_view_points(tall, 1)
+    assert instance_view_points(low, 1, line_of_sight=False)[far]
+    assert seen_low[far]  # the chair's top shows over the 0.6 m counter
+    assert not seen_tall[far]  # a full wall hides it, though it is within 1 m
+    # the near side sees it either way
+    near = low.frame.to_cell(2.0, 2.0)
+    assert seen_low[near] and seen_tall[near]
+    # a 2-D ray at eye height to the nearest footprint cell, cut by any obstacle, is cut
+    ray_cells = [low.frame.to_cell(x, 2.0) for x in np.arange(3.3, 4.05, RES / 2)]
+    assert any((low.col_id[rr, cc] == STRUCTURE_ID).any() for rr, cc in ray_cells)
+
+
+def test_other_instances_occlude_and_the_target_does_not() -> None:
+    # a tall wardrobe-like instance between the viewer and the chair hides it
+    scene = _scene_with([])
+    lo, hi, ids = scene.col_lo, scene.col_hi, scene.col_id
+    mask = box_mask(scene.frame, (3.6, 2.0), (0.2, 2.0), 0.0)
+    add_interval(lo, hi, ids, mask, 0.0, 2.0, 2)
+    scene.instances.append(ObjectInstance(2, "bookshelf", (3.6, 2.0, 1.0), (0.2, 2.0, 2.0)))
+    far = scene.frame.to_cell(4.05, 2.0)
+    assert scene.navigable[far]
+    assert not instance_view_points(scene, 1)[far]
+    # the bookshelf itself is seen from there (its own columns do not hide it)
+    assert instance_view_points(scene, 2)[far]

@@ -379,3 +379,56 @@ def test_multi_stream_bz2_still_reads(pbz2: Path, tmp_path: Path) -> None:
     split.write_bytes(bz2.compress(raw)[:-10])
     with pytest.raises(InputFileError, match="split.pbz2: not a bz2 file"):
         load_semexp(split)
+
+
+def test_walls_and_furniture_get_their_heights() -> None:
+    """A 6 m x 4 m room: its boundary (and the outside) is wall; a long thin partition
+    between two floors is a wall; a compact blob inside the room is free furniture; the
+    clearance ring the navmesh leaves around a chair is empty."""
+    from cognav.scenes.semexp import (
+        FREE_FURNITURE_HEIGHT,
+        semexp_scene_from_map,
+        structure_layers,
+    )
+
+    h, w = 100, 140
+    sem = np.zeros((16, h, w))
+    sem[0, 10:90, 10:130] = 1.0
+    sem[0, 10:90, 68:74] = 0.0  # partition, 0.3 m band from row 10 to 70
+    sem[0, 70:90, 68:74] = 1.0  # a 1 m door below it
+    sem[0, 40:56, 25:41] = 0.0  # compact blob, 0.8 m x 0.8 m
+    sem[1, 30:40, 100:110] = 1.0  # chair
+    sem[0, 26:44, 96:114] = 0.0  # with a 0.2 m clearance ring around it
+    sem[1, 30:40, 100:110] = 1.0
+    scene = semexp_scene_from_map("Walls", sem, ORIGIN)
+
+    def top(r: int, c: int) -> float:
+        ids = scene.col_id[h - 1 - r, w - 1 - c]
+        sel = ids == STRUCTURE_ID
+        return float(scene.col_hi[h - 1 - r, w - 1 - c][sel].max()) if sel.any() else 0.0
+
+    assert top(2, 2) == pytest.approx(STRUCTURE_HEIGHT)  # outside the house
+    assert top(4, 60) == pytest.approx(STRUCTURE_HEIGHT)  # boundary wall
+    assert top(40, 70) == pytest.approx(STRUCTURE_HEIGHT)  # partition
+    assert top(48, 32) == pytest.approx(FREE_FURNITURE_HEIGHT)  # blob centre
+    assert top(27, 105) == 0.0 and not scene.navigable[h - 1 - 27, w - 1 - 105]  # ring
+    walls, along, free = structure_layers(np.ones((5, 5), dtype=bool), np.zeros((5, 5), dtype=bool))
+    assert not (walls.any() or along.any() or free.any())  # all floor: no structure
+
+
+def test_counter_in_a_recess_along_a_wall() -> None:
+    """Furniture in a notch of the floor's edge, with floor reaching the wall on both
+    sides of it, is a counter, not a wall."""
+    from cognav.scenes.semexp import WALL_FURNITURE_HEIGHT, semexp_scene_from_map
+
+    h, w = 80, 120
+    sem = np.zeros((16, h, w))
+    sem[0, 10:70, 10:110] = 1.0
+    sem[0, 10:24, 40:80] = 0.0  # a 2 m x 0.7 m counter against the wall at row 10
+    scene = semexp_scene_from_map("Kitchen", sem, ORIGIN)
+    r, c = h - 1 - 16, w - 1 - 60
+    sel = scene.col_id[r, c] == STRUCTURE_ID
+    assert scene.col_hi[r, c][sel].max() == pytest.approx(WALL_FURNITURE_HEIGHT)
+    r, c = h - 1 - 4, w - 1 - 60  # behind it: the wall
+    sel = scene.col_id[r, c] == STRUCTURE_ID
+    assert scene.col_hi[r, c][sel].max() == pytest.approx(STRUCTURE_HEIGHT)
