@@ -25,10 +25,11 @@ Layers built from the map:
   channel, with an axis-aligned box from the component's extent and an assumed vertical
   interval per category (:data:`SEMEXP_HEIGHTS`; small objects in :data:`SMALL_OBJECT_HEIGHTS`
   stand on the instance below them, or on an unlabelled 0.8 m support).
-* structure (id 0, ``[0, STRUCTURE_HEIGHT)``): every cell that is neither (closed) floor nor an
-  object and lies more than ``wall_gap`` metres from the closed floor. The gap stands for the
-  agent-radius margin the navmesh was shrunk by, so walls render where the real walls are
-  (about a radius beyond the navigable edge) rather than on the edge itself.
+* structure (id 0): every cell that is neither (closed) floor nor an object and lies more
+  than ``wall_gap`` metres from the closed floor (the agent-radius margin the navmesh was
+  shrunk by, so walls render where the real walls are), split by :func:`structure_layers`
+  into walls (``[0, STRUCTURE_HEIGHT)``), furniture along walls and free-standing furniture
+  (lower columns); the clearance ring around objects is left empty.
 """
 
 from __future__ import annotations
