@@ -36,13 +36,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Collection, Sequence
-from dataclasses import dataclass
-from typing import Any, Final, Literal
+from typing import Any, ClassVar, Final, Literal
 
 import numpy as np
+from pydantic import Field
 
 from cognav.agents.base import Detecting
-from cognav.core.errors import CognavError
+from cognav.core.config import Config
 from cognav.core.types import Detection, IntArray, Observation, Pose
 
 FailureKind = Literal["never_detected", "wrong_object", "timeout", "stuck", "unreachable"]
@@ -60,31 +60,21 @@ FAILURE_KINDS: Final[tuple[FailureKind, ...]] = (
 REFERENCE_PIXELS: Final = 640 * 480
 
 
-@dataclass(frozen=True)
-class FailureRules:
-    """Thresholds of the failure rules (module docstring). Lengths in metres."""
+class FailureRules(Config):
+    """Thresholds of the failure rules (module docstring). Lengths in metres.
 
-    visibility_every: int = 5
-    visible_pixels: float = 500.0
-    stuck_collision_share: float = 0.25
-    stuck_min_collisions: int = 20
-    stuck_window: int = 100
-    stuck_radius_m: float = 0.5
+    Raises:
+        ConfigError: a value out of range, naming ``failures.<field>``.
+    """
 
-    def __post_init__(self) -> None:
-        if self.visibility_every < 1:
-            raise CognavError(
-                f"failures.visibility_every: must be >= 1, got {self.visibility_every}"
-            )
-        if not self.visible_pixels > 0:
-            raise CognavError(f"failures.visible_pixels: must be > 0, got {self.visible_pixels}")
-        if not 0.0 < self.stuck_collision_share <= 1.0:
-            raise CognavError(
-                "failures.stuck_collision_share: must be in (0, 1], "
-                f"got {self.stuck_collision_share}"
-            )
-        if self.stuck_window < 2 or self.stuck_min_collisions < 0 or self.stuck_radius_m < 0:
-            raise CognavError("failures: stuck_window >= 2, stuck_min_collisions >= 0, radius >= 0")
+    _section: ClassVar[str] = "failures"
+
+    visibility_every: int = Field(default=5, ge=1)
+    visible_pixels: float = Field(default=500.0, gt=0.0)
+    stuck_collision_share: float = Field(default=0.25, gt=0.0, le=1.0)
+    stuck_min_collisions: int = Field(default=20, ge=0)
+    stuck_window: int = Field(default=100, ge=2)
+    stuck_radius_m: float = Field(default=0.5, ge=0.0)
 
 
 class TargetWatch:
