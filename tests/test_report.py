@@ -55,7 +55,11 @@ VARIANTS: list[tuple[str, dict[str, Any], list[bool]]] = [
     ),
     (
         "cognav_llm",
-        {"agent": "cognav", "engine": "llm", "llm": {"backend": "replay", "model": "gemma3"}},
+        {
+            "agent": "cognav",
+            "engine": "llm",
+            "llm": {"backend": "replay", "model": "gemma3", "cache_path": "llm_cache.jsonl"},
+        },
         [True, True, True, True, True, False],
     ),
     ("fbe", {"agent": "fbe"}, [False, True, False, False, True, False]),
@@ -238,6 +242,108 @@ def test_load_results_reads_variants_from_suite(results_dir: Path) -> None:
     assert res.variant("fbe").states is None
     assert res.episode_dir(res.of("cognav")[0]) is not None
     assert res.episode_dir(res.of("fbe")[0]) is None
+
+
+def _suite_dir(tmp_path: Path, entries: list[dict[str, Any]]) -> Path:
+    """A results folder with one record per suite entry and that suite.yaml."""
+    import yaml
+
+    lines = []
+    for i, e in enumerate(entries):
+        name = str(e.get("name") or e["agent"])
+        rec = {
+            "episode_id": f"e{i}",
+            "scene": "s",
+            "object_category": "chair",
+            "success": bool(i % 2),
+            "spl": 0.5 * (i % 2),
+            "soft_spl": 0.6,
+            "distance_to_goal": 0.3,
+            "steps": 40,
+            "agent": str(e["agent"]),
+            "variant": name,
+        }
+        lines.append(json.dumps(rec))
+    (tmp_path / "results.jsonl").write_text("\n".join(lines) + "\n")
+    doc = {"name": "s", "variants": entries}
+    (tmp_path / "suite.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    return tmp_path
+
+
+def test_variant_info_comes_from_the_agent_spec(tmp_path: Path) -> None:
+    # old-format entries (top-level engine/states/decide_every, empty policy/llm/vlm) validate
+    d = _suite_dir(
+        tmp_path,
+        [
+            {"name": "full", "agent": "cognav", "policy": {}, "llm": {}, "vlm": {}},
+            {
+                "name": "two",
+                "agent": "cognav",
+                "policy": {},
+                "llm": {},
+                "vlm": {},
+                "states": "OT,BS",
+            },
+            {"name": "ab", "agent": "cognav", "decide_every": 5, "prompt_ablation": "no_edges"},
+            {"name": "sc", "agent": "cognav", "scorer": "llm"},
+            {"name": "rnd", "agent": "random"},
+        ],
+    )
+    res = load_results(d)
+    full, two, ab, sc, rnd = (res.variant(n) for n in ("full", "two", "ab", "sc", "rnd"))
+    assert full.states == STATES and full.engine == "evidence" and full.scorer == "embedded"
+    assert full.prompt_ablation == "full" and full.llm == "evidence engine (no LLM)"
+    assert two.states == ("BS", "OT")  # in the paper's order
+    assert ab.prompt_ablation == "no_edges"
+    assert sc.llm == "evidence engine (no LLM); scorer llm"
+    assert (rnd.agent, rnd.engine, rnd.states, rnd.prompt_ablation, rnd.llm) == (
+        "random",
+        None,
+        None,
+        None,
+        None,
+    )
+    st = state_ablation_table(res)  # full and two differ only in their states
+    assert st is not None and [r[0].text for r in st.rows] == ["two", "full"]
+
+
+def test_a_suite_entry_that_does_not_validate_is_shown_by_name(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    d = _suite_dir(
+        tmp_path,
+        [
+            {"name": "full", "agent": "cognav"},
+            {"name": "edited", "agent": "cognav", "states": ["BS", "XX"]},
+            {"name": "gone", "agent": "greedy"},
+        ],
+    )
+    with caplog.at_level("WARNING", logger="cognav.report.tables"):
+        res = load_results(d)
+    edited, gone = res.variant("edited"), res.variant("gone")
+    assert (edited.agent, edited.states, edited.engine, edited.llm) == ("cognav", None, None, None)
+    assert edited.config["states"] == ["BS", "XX"]
+    assert gone.agent == "greedy" and gone.states is None
+    warned = [r.getMessage() for r in caplog.records]
+    assert any("edited" in m and "states" in m and "agent name only" in m for m in warned)
+    assert any("gone" in m and "greedy" in m for m in warned)
+    assert state_ablation_table(res) is None  # an unvalidated entry is no ablation row
+    assert [r[1].text for r in comparison_table(res).rows] == ["cognav", "cognav", "greedy"]
+
+
+def test_ablations_group_by_having_states_not_by_agent_name(results_dir: Path) -> None:
+    from dataclasses import replace
+
+    from cognav.report.tables import ablation_groups
+
+    res = load_results(results_dir)
+    renamed = replace(res, variants=tuple(replace(v, agent=f"my_{v.agent}") for v in res.variants))
+    groups = ablation_groups(renamed, ("states", "enabled_states"), "states")
+    assert [sorted(v.name for v in g) for g in groups] == [["cognav", "cognav_bs_ot"]]
+    st = state_ablation_table(renamed)
+    assert st is not None and [r[0].text for r in st.rows] == ["cognav_bs_ot", "cognav"]
+    stateless = replace(res, variants=tuple(replace(v, states=None) for v in res.variants))
+    assert ablation_groups(stateless, ("states", "enabled_states"), "states") == []
 
 
 def test_states_match_the_reasoning_package() -> None:

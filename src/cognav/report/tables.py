@@ -122,7 +122,7 @@ class VariantInfo:
 
     ``states``: enabled cognitive states in :data:`STATES` order, None for agents without
     a state machine; ``prompt_ablation``: a :data:`PROMPT_ABLATION_LABELS` key or another
-    name (None for non-CogNav agents); ``llm``: a short label of the engine/LLM/VLM;
+    name (None for agents without prompts); ``llm``: a short label of the engine/LLM/VLM;
     ``config``: the variant's suite entry (empty when there is no suite.yaml).
     """
 
@@ -301,14 +301,6 @@ def _suite_variants(suite: Mapping[str, Any] | None, path: Path) -> list[Mapping
     return out
 
 
-def _states_of(value: Any) -> tuple[str, ...] | None:
-    if value is None:
-        return None
-    items = value.split(",") if isinstance(value, str) else list(value)
-    chosen = {str(s).strip().upper() for s in items if str(s).strip()}
-    return tuple(s for s in STATES if s in chosen)
-
-
 def _llm_label(engine: str | None, llm: Any, vlm: Any, scorer: str | None) -> str:
     def describe(cfg: Any, default_backend: str) -> str:
         if isinstance(cfg, Mapping):
@@ -320,37 +312,51 @@ def _llm_label(engine: str | None, llm: Any, vlm: Any, scorer: str | None) -> st
             return ":".join(parts) if parts else "default"
         return str(cfg)
 
-    if engine in (None, "evidence"):
+    if engine == "evidence":
         label = "evidence engine (no LLM)"
+    elif engine is None:  # an agent without a decision engine that calls models
+        label = describe(llm, "llamacpp") if llm else ""
     else:
         label = f"{engine}: {describe(llm or {}, 'llamacpp')}"
     if vlm:
-        label += f"; VLM {describe(vlm, 'openai')}"
+        label += f"{'; ' if label else ''}VLM {describe(vlm, 'openai')}"
     if scorer and scorer != "embedded":
         label += f"; scorer {scorer}"
     return label
 
 
 def _variant_info(name: str, agent: str, entry: Mapping[str, Any] | None) -> VariantInfo:
+    """What the variant ``name`` is: its suite entry (or, without one, the ``agent`` of its
+    records with that agent's defaults) validated into its agent spec, whose
+    :meth:`~cognav.agents.specs.AgentSpec.describe` gives engine, scorer, states, prompt
+    ablation and models. An entry that does not validate (an unknown agent, an old or
+    hand-edited suite.yaml) is shown by its agent's name alone, with a warning."""
+    from cognav.agents.specs import spec_from_mapping
+    from cognav.core.errors import CognavError
+
     cfg = dict(entry or {})
     agent = str(cfg.get("agent", agent))
-    if agent != "cognav":
+    try:
+        # the row's name is the report's label, not part of what the agent is
+        spec = spec_from_mapping({**{k: v for k, v in cfg.items() if k != "name"}, "agent": agent})
+    except CognavError as exc:
+        source = "its suite.yaml entry" if entry is not None else f"agent {agent!r}"
+        log.warning(
+            "variant %s: %s does not validate (%s); shown by agent name only", name, source, exc
+        )
         return VariantInfo(name=name, agent=agent, config=cfg)
-    policy = cfg.get("policy") if isinstance(cfg.get("policy"), Mapping) else {}
-    prompts = cfg.get("prompts") if isinstance(cfg.get("prompts"), Mapping) else {}
-    assert isinstance(policy, Mapping) and isinstance(prompts, Mapping)
-    states = _states_of(cfg.get("states", policy.get("enabled_states"))) or STATES
-    ablation = cfg.get("prompt_ablation", prompts.get("ablation")) or "full"
-    engine = str(cfg.get("engine") or "evidence")
-    scorer = str(cfg.get("scorer") or "embedded")
+    d = spec.describe()
+    models: Mapping[str, Any] = d["models"]
+    engine, scorer = d["engine"], d["scorer"]
+    llm = _llm_label(engine, models.get("llm"), models.get("vlm"), scorer)
     return VariantInfo(
         name=name,
-        agent=agent,
+        agent=spec.agent,
         engine=engine,
         scorer=scorer,
-        states=states,
-        prompt_ablation=str(ablation),
-        llm=_llm_label(engine, cfg.get("llm"), cfg.get("vlm"), scorer),
+        states=tuple(s for s in STATES if s in d["states"]) if d["states"] is not None else None,
+        prompt_ablation=d["prompt_ablation"],
+        llm=llm if engine is not None or models else None,
         config=cfg,
     )
 
@@ -755,11 +761,12 @@ def _signature(v: VariantInfo, drop: Iterable[str]) -> str:
 
 
 def ablation_groups(results: Results, keys: Sequence[str], attr: str) -> list[list[VariantInfo]]:
-    """CogNav variants grouped by everything but ``keys``; the groups whose ``attr``
-    takes at least two values (these are an ablation over ``attr``)."""
+    """The variants of agents with a state machine (``states`` not None, from their spec's
+    ``describe()``) grouped by everything but ``keys``; the groups whose ``attr`` takes at
+    least two values (these are an ablation over ``attr``)."""
     groups: dict[str, list[VariantInfo]] = {}
     for v in results.variants:
-        if v.agent != "cognav":
+        if v.states is None:  # agents without a state machine are no ablation of one
             continue
         groups.setdefault(_signature(v, keys), []).append(v)
     return [g for g in groups.values() if len({getattr(v, attr) for v in g}) >= 2]
