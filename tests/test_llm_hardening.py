@@ -14,12 +14,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from cognav.core.breaker import CircuitBreaker, CircuitOpenError
 from cognav.core.redact import redact_text
 from cognav.reasoning.commonsense import CommonsenseScorer, PriorScorer
 from cognav.reasoning.knowledge import offline_scorer
 from cognav.reasoning.llm import CallLog, LLMCall, LLMConfig, LLMConfigError, LLMError
 from cognav.reasoning.llm.base import MAX_LOGGED_CHARS, clip_text, redact_urls
-from cognav.reasoning.llm.breaker import CircuitBreaker, CircuitOpenError
 from cognav.reasoning.llm.openai_client import REASK_QUOTE_CHARS, OpenAIClient
 from cognav.reasoning.vlm import VLMClient
 from cognav.testing.fake_openai_server import FakeOpenAIServer, Reply

@@ -9,10 +9,15 @@ the circuit, a failure opens it again for another cool-down. Each opening is log
 (``logging.warning``, the endpoint redacted by :func:`cognav.core.redact.redact_url`).
 
 It knows nothing about HTTP: any client (the OpenAI-compatible LLM client, the VLM through
-it, a remote detector) calls :meth:`~CircuitBreaker.allow` before an attempt and
-:meth:`~CircuitBreaker.record_success` / :meth:`~CircuitBreaker.record_failure` after it.
-The clock is injectable (``clock() -> seconds``, monotonic), so tests need no sleeps.
-Thread-safe.
+it, :class:`cognav.perception.remote.RemoteDetector`) calls :meth:`~CircuitBreaker.allow`
+before an attempt and :meth:`~CircuitBreaker.record_success` /
+:meth:`~CircuitBreaker.record_failure` after it. The clock is injectable (``clock() ->
+seconds``, monotonic), so tests need no sleeps. Thread-safe.
+
+It lives in :mod:`cognav.core` so that every layer may use it (perception depends on core
+only). :meth:`~CircuitBreaker.refusal` builds the breaker's ``error`` class, a
+:class:`CircuitOpenError` by default; a client whose callers expect its own error family
+passes a subclass (the LLM client's is also an ``LLMError``).
 """
 
 from __future__ import annotations
@@ -23,8 +28,8 @@ import time
 from collections.abc import Callable
 from typing import Literal
 
+from cognav.core.errors import CognavError
 from cognav.core.redact import redact_text, redact_url
-from cognav.reasoning.llm.base import LLMError
 
 __all__ = ["BreakerState", "CircuitBreaker", "CircuitOpenError"]
 
@@ -33,7 +38,7 @@ logger = logging.getLogger(__name__)
 BreakerState = Literal["closed", "open", "half_open"]
 
 
-class CircuitOpenError(LLMError):
+class CircuitOpenError(CognavError):
     """A call refused without contacting the server: its circuit is open (cooling down)."""
 
 
@@ -47,6 +52,7 @@ class CircuitBreaker:
         cooldown_s: seconds the circuit stays open before a trial attempt (> 0).
         clock: monotonic time in seconds (default :func:`time.monotonic`).
         what: the kind of server, for the log line (``"LLM server"``, ``"VLM server"``).
+        error: the class :meth:`refusal` builds (a :class:`CircuitOpenError` subclass).
 
     Raises:
         ValueError: a negative threshold or a cool-down that is not > 0.
@@ -60,6 +66,7 @@ class CircuitBreaker:
         cooldown_s: float = 60.0,
         clock: Callable[[], float] = time.monotonic,
         what: str = "LLM server",
+        error: type[CircuitOpenError] = CircuitOpenError,
     ) -> None:
         if failure_threshold < 0:
             raise ValueError(f"failure_threshold must be >= 0, got {failure_threshold}")
@@ -69,6 +76,7 @@ class CircuitBreaker:
         self.failure_threshold = int(failure_threshold)
         self.cooldown_s = float(cooldown_s)
         self.what = what
+        self.error = error
         self._clock = clock
         self._lock = threading.Lock()
         self._failures = 0
@@ -166,7 +174,7 @@ class CircuitBreaker:
 
     def refusal(self) -> CircuitOpenError:
         """The error a refused attempt raises (names the endpoint and the wait)."""
-        return CircuitOpenError(
+        return self.error(
             f"{self.endpoint}: circuit open after {self.consecutive_failures} consecutive "
             f"failures; not calling the {self.what} for another {self.retry_in():.0f} s"
         )

@@ -34,11 +34,11 @@ from typing import Any, Literal, Protocol, cast
 import cv2
 import numpy as np
 
+from cognav.core.breaker import CircuitOpenError
 from cognav.core.errors import CognavError
 from cognav.core.redact import redact_text
 from cognav.core.types import BoolArray, ByteArray
 from cognav.reasoning.llm.base import LLMCall
-from cognav.reasoning.llm.breaker import CircuitOpenError
 from cognav.reasoning.llm.config import LLMConfig
 from cognav.reasoning.llm.jsonparse import coerce_choice
 from cognav.reasoning.som import render_som

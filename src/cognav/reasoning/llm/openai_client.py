@@ -19,10 +19,10 @@
   :class:`~cognav.reasoning.llm.base.LLMCall` with the server's token usage (or an estimate of
   about four characters per token) and its latency. An attempt that never reached a server
   (connection refused, circuit open) is logged ``ok=False`` with its error and 0 tokens;
-* **a circuit breaker** (:class:`~cognav.reasoning.llm.breaker.CircuitBreaker`): after
+* **a circuit breaker** (:class:`~cognav.core.breaker.CircuitBreaker`): after
   ``breaker_failures`` consecutive failed attempts the server is skipped for
   ``breaker_cooldown_s`` -- calls raise
-  :class:`~cognav.reasoning.llm.breaker.CircuitOpenError` at once, so a dead or hung server
+  :class:`~cognav.core.breaker.CircuitOpenError` at once, so a dead or hung server
   costs one call's retries, not ``(retries + 1) x timeout`` at every decision;
 * **bounded answers**: at most ``max_answer_bytes`` of a body are read (an HTTP client that
   stops reading there; the body must also arrive within ``timeout_s`` once its headers have);
@@ -50,6 +50,7 @@ from typing import Any
 import httpx2
 import openai
 
+from cognav.core.breaker import CircuitBreaker, CircuitOpenError
 from cognav.core.redact import redact_text, redact_url, url_has_credentials
 from cognav.reasoning.llm.base import (
     CallLog,
@@ -59,7 +60,6 @@ from cognav.reasoning.llm.base import (
     estimate_tokens,
     render_messages,
 )
-from cognav.reasoning.llm.breaker import CircuitBreaker
 from cognav.reasoning.llm.config import LLMConfig, LLMConfigError
 from cognav.reasoning.llm.jsonparse import AnswerError, parse_answer
 
@@ -194,6 +194,10 @@ def _check_choices(resp: Any) -> None:
     list (a text body, a JSON list, an object without ``choices``)."""
     if isinstance(resp, str | bytes) or not isinstance(getattr(resp, "choices", None), list):
         raise _BadResponse("the answer is not a completion object (no 'choices' list)")
+
+
+class LLMCircuitOpenError(CircuitOpenError, LLMError):
+    """A call refused because the server's circuit is open: an LLMError, like every failure."""
 
 
 class _Rejected(LLMError):
@@ -370,6 +374,7 @@ class OpenAIClient:
             cooldown_s=config.breaker_cooldown_s,
             clock=clock,
             what=what,
+            error=LLMCircuitOpenError,
         )
         self._json_mode = 0
         self._scoring_ok: bool | None = None
