@@ -195,6 +195,8 @@ def variant_mapping(args: argparse.Namespace) -> dict[str, Any]:
         value = getattr(args, flag)
         if value is not None:
             variant[flag] = value
+    if getattr(args, "detector", None) is not None:
+        variant["detector"] = {"kind": args.detector}
     if args.states:
         variant["states"] = [s.strip().upper() for s in args.states.split(",") if s.strip()]
     llm: dict[str, Any] = {}
@@ -246,6 +248,13 @@ def _add_agent_flags(p: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="set a field of the agent's spec (dotted, YAML value), e.g. score_threshold=0.9, "
         "detector.false_positive_rate=0.02, planner.turn_angle=30; repeatable",
+    )
+    g.add_argument(
+        "--detector",
+        choices=["sim", "gt"],
+        default=None,
+        help="the agent's detector: sim (the calibrated noisy one, default) or gt (perfect "
+        "labels, for ablations; same as --set detector.kind=gt)",
     )
     g.add_argument(
         "--engine",

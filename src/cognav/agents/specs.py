@@ -29,7 +29,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from cognav.core.config import Config, ConfigError, FieldProblem, one_line
 from cognav.core.errors import CognavError, SpecError
-from cognav.perception.sim_detector import SimDetectorConfig
+from cognav.perception.sim_detector import GTDetectorConfig, SimDetectorConfig
 from cognav.reasoning.llm.config import LLMConfig
 from cognav.reasoning.policy import PolicyConfig
 from cognav.reasoning.prompts import PROMPT_ABLATIONS, STATES, PromptOptions
@@ -50,6 +50,8 @@ __all__ = [
     "AgentSpec",
     "BuildContext",
     "CogNavSpec",
+    "DetectorSpec",
+    "GTDetectorSpec",
     "FBESpec",
     "OracleSpec",
     "RandomSpec",
@@ -108,6 +110,66 @@ class SimDetectorSpec(SimDetectorConfig):
             **{k: getattr(self, k) for k in SimDetectorConfig.model_fields}
         )
         return SimDetector.from_truth(ctx.truth, config, seed=ctx.seed)
+
+
+class GTDetectorSpec(GTDetectorConfig):
+    """Perfect labels for ablations (``kind: gt``,
+    :class:`~cognav.perception.sim_detector.GTDetector`): the same visibility rule
+    (``min_area_px``), no misses above it, no confusions, no false positives."""
+
+    kind: Literal["gt"] = "gt"
+
+    def build(self, ctx: BuildContext, where: str = "detector") -> Detector:
+        """The detector for one episode's world."""
+        from cognav.perception.sim_detector import GTDetector
+
+        if ctx.truth is None:
+            raise CognavError(
+                f"{where}.kind: the gt detector needs a world with ground truth "
+                "(the embedded simulator); this world has none"
+            )
+        config = GTDetectorConfig.model_construct(
+            **{k: getattr(self, k) for k in GTDetectorConfig.model_fields}
+        )
+        return GTDetector.from_truth(ctx.truth, config)
+
+
+#: Detector kinds, by the value of their ``kind`` field.
+DETECTOR_KINDS: dict[str, type[SimDetectorSpec | GTDetectorSpec]] = {
+    "sim": SimDetectorSpec,
+    "gt": GTDetectorSpec,
+}
+
+#: The ``detector`` field of agent specs: one of :data:`DETECTOR_KINDS`, keyed on ``kind``.
+DetectorSpec = SimDetectorSpec | GTDetectorSpec
+
+
+def detector_spec(value: Any) -> Any:
+    """A ``detector`` value validated by the spec its ``kind`` names (``sim`` when it names
+    none); specs pass through. Used as the ``detector`` fields' before-validator.
+
+    Raises:
+        FieldProblem: an unknown kind (``.kind``), or the first problem inside the
+        detector's own fields (``.p_max``, ...), so the message names ``detector.<field>``.
+    """
+    if isinstance(value, SimDetectorSpec | GTDetectorSpec):
+        return value
+    if not isinstance(value, Mapping):
+        raise FieldProblem("", f"must be a mapping with a 'kind' (got {value!r})")
+    kind = value.get("kind", "sim")
+    if not isinstance(kind, str) or kind not in DETECTOR_KINDS:
+        raise FieldProblem(
+            ".kind", f"unknown detector kind {kind!r}; use one of {', '.join(DETECTOR_KINDS)}"
+        )
+    cls = DETECTOR_KINDS[kind]
+    try:
+        return cls.model_validate(dict(value))
+    except ValidationError as exc:
+        path, _, problem = one_line(exc, "", model=cls).partition(": ")
+        if exc.errors(include_url=False)[0]["type"] == "extra_forbidden":
+            problem += f" for a detector of kind {kind!r}"
+        subpath = "" if path == "config" else ("" if path[:1] == "[" else ".") + path
+        raise FieldProblem(subpath, problem or "invalid value") from None
 
 
 # -------------------------------------------------------------------------------- base
@@ -247,7 +309,9 @@ class FBESpec(AgentSpec, FBEConfig):
     _section: ClassVar[str] = "fbe"
     description: ClassVar[str] = "frontier exploration, approach the first detection, stop"
     agent: Literal["fbe"] = "fbe"
-    detector: SimDetectorSpec = Field(default_factory=SimDetectorSpec)
+    detector: DetectorSpec = Field(default_factory=SimDetectorSpec)
+
+    _detector = field_validator("detector", mode="before")(detector_spec)
 
     def build(self, ctx: BuildContext) -> Agent:
         from .fbe import FBEAgent
@@ -277,7 +341,9 @@ class CogNavSpec(AgentSpec, CogNavConfig):
     description: ClassVar[str] = "CogNav: cognitive map + five-state policy"
     traces_by_default: ClassVar[bool] = True
     agent: Literal["cognav"] = "cognav"
-    detector: SimDetectorSpec = Field(default_factory=SimDetectorSpec)
+    detector: DetectorSpec = Field(default_factory=SimDetectorSpec)
+
+    _detector = field_validator("detector", mode="before")(detector_spec)
     scorer: Scorer = "embedded"
     policy: PolicyConfig = Field(default_factory=PolicyConfig)
     prompts: PromptOptions = Field(default_factory=PromptOptions)

@@ -4,8 +4,10 @@
   agents call; real open-vocabulary backends implement it from ``observation.rgb``,
   ``depth`` and ``camera``.
 * :class:`SimDetector` reads the simulator's instance buffer through a seeded, calibrated
-  noise model (misses, confusions, false positives, eroded masks); see
-  :mod:`cognav.perception.sim_detector` and ``docs/perception.md``.
+  noise model whose errors persist like a real segmenter's (misses per frame; confusions
+  held per instance and view; false positives anchored on objects and surfaces; eroded
+  masks); see :mod:`cognav.perception.sim_detector` and ``docs/perception.md``.
+* :class:`GTDetector` gives perfect labels (the ``gt`` ablation).
 * :class:`DetectionEvaluator` measures per-category precision and recall of any detector.
 """
 
@@ -15,6 +17,8 @@ from cognav.perception.sim_detector import (
     REFERENCE_PIXELS,
     CategoryCounts,
     DetectionEvaluator,
+    GTDetector,
+    GTDetectorConfig,
     SimDetector,
     SimDetectorConfig,
 )
@@ -25,6 +29,8 @@ __all__ = [
     "CategoryCounts",
     "DetectionEvaluator",
     "Detector",
+    "GTDetector",
+    "GTDetectorConfig",
     "SimDetector",
     "SimDetectorConfig",
 ]

@@ -1,30 +1,61 @@
-"""The simulated detector: the simulator's instance buffer seen through a calibrated noise model.
+"""The simulated detector: the world's instance buffer seen through a persistent noise model.
 
-:class:`SimDetector` stands in for an open-vocabulary segmenter (Grounded-SAM and the like).
-It reads the privileged ``observation.instance_ids`` buffer (int32 (H, W), 0 = no object,
-``k > 0`` = the scene's instance ``k``) and, per frame, with a random stream seeded by
-``(episode seed, observation.step)``:
+:class:`SimDetector` stands in for an open-vocabulary segmenter (Grounded-SAM, YOLO-World
+and the like). It reads the world's int32 (H, W) instance buffer (0 = no object, ``k > 0`` =
+the scene's instance ``k``) and reports :class:`~cognav.core.types.Detection` objects.
 
-1. **misses**: every visible instance with pixel area ``A`` and median valid depth ``d`` (m)
-   is detected with probability
-   ``p = p_max * (1 - exp(-A' / area_scale_px)) * exp(-max(0, d - near_range_m) / range_decay_m)``
-   where ``A' = A * reference_pixels / (H * W)`` is the area rescaled to a 640x480 image.
-   Big objects close by are nearly always found; small ones at 4-5 m are often missed.
-2. **confusions**: a detected instance of category ``c`` gets label ``c'`` with probability
-   ``confusions[c][c'] * (1 + confusion_hardness_gain * h)``, ``h = 1 - p / p_max`` (harder
-   views, i.e. small or far, are confused more), the row rescaled to at most 1.
-3. **false positives**: with probability ``false_positive_rate`` per frame, one hallucinated
-   detection with a label from ``false_positive_categories`` (the goal categories by
-   default) on an elliptic blob of structure pixels (walls, floor) or of another object.
+A real segmenter's errors are not independent per frame: they are properties of the
+*object and the view*. The picture it calls "tv" is called "tv" again from the next pose,
+often with a high score; the rug it reads as a "bed" stays a bed while it is in view. The
+model is therefore built on *latent draws* keyed by the episode seed and a world anchor
+(never by the step), so the same mistakes come back whenever the same thing is seen from
+a similar pose:
+
+* **view bins**: an instance seen from the camera falls in the bin ``(aspect, range)``
+  — the world bearing from the camera to the instance's image centre in
+  ``view_sector_deg`` sectors, its median depth in ``view_range_m`` steps. Nearby views
+  share a bin, a walk around the object or towards it changes it.
+* **latent draws**: ``z_inst`` (one per instance and episode) and ``z_view`` (one per
+  instance, bin and episode), standard normal; a decision with marginal probability ``p``
+  is taken when ``Phi(rho * z_inst + sqrt(1 - rho^2) * z_view) < p`` with
+  ``rho = instance_correlation``: an instance that is misread from one view is likely
+  misread from the others (its appearance is the cause), yet a new view can fix it.
+
+Per frame:
+
+1. **misses** (per frame, independent): a visible instance with pixel area ``A`` and median
+   valid depth ``d`` (m) is detected with probability
+   ``p = p_max * (1 - exp(-A' / area_scale_px)) * exp(-max(0, d - near_range_m) / range_decay_m)``,
+   ``A' = A * reference_pixels / (H * W)`` (the area at 640x480). Instances under
+   ``min_area_px`` are never detected.
+2. **confusions** (persistent): each instance of category ``c`` has one look-alike label
+   ``c'`` per episode, drawn from ``confusions[c]``; in a view bin it is reported as ``c'``
+   when its latent draw is below ``sum(confusions[c]) * (1 + confusion_hardness_gain * h)``,
+   ``h = 1 - p / p_max`` (small or far views are misread more).
+3. **false positives** (anchored): (a) an instance seen from a view bin carries, with
+   probability ``false_positive_rate`` (same latent scheme), a second detection with a
+   hallucinated label — one per instance and episode, uniform over
+   ``false_positive_categories`` (every detector class by default) minus its own — on its
+   mask; (b) the walls and floor are cut into ``false_positive_patch_m`` cubes of the world
+   frame; a cube is a hallucination anchor with probability
+   ``false_positive_rate * false_positive_surface_factor``, with one label, one blob size
+   (semi-axes in ``false_positive_radius_px``) and one score level per episode; while its
+   structure pixels are in view (at least ``min_area_px``) it is reported there. Both
+   kinds go through the miss model like any detection.
 4. **masks**: the instance's pixels eroded (``cv2.erode``, elliptic kernel of radius 1-3 px
    growing with the area); masks smaller than ``min_area_px`` after erosion are dropped.
-5. **scores**: ``base + gain * q + noise`` with ``q = p / p_max``, higher for correct labels than
-   for confusions; false positives draw from a lower distribution. The distributions overlap,
-   so no score threshold separates right from wrong perfectly.
+5. **scores**: ``base + gain * q + score_noise * (sqrt(s) * z_anchor + sqrt(1 - s) * z_frame)``
+   with ``q = p / p_max``, ``s = score_view_share`` (a view's score level persists),
+   nearly the same distribution for correct and confused labels, hallucinations from
+   ``N(score_false_positive_mean, score_false_positive_sd)`` per anchor plus frame noise:
+   no threshold separates right from wrong.
+
+:class:`GTDetector` is the ablation: perfect labels, the same visibility rule (instances of
+at least ``min_area_px``), recall 1, no confusions, no false positives.
 
 :class:`DetectionEvaluator` measures per-category, per-frame precision and recall of any
-detector against the instance buffer (``benchmarks/bench_detector.py`` uses it to calibrate
-the defaults; the figures are in ``docs/perception.md``).
+detector against the instance buffer (``benchmarks/bench_detector.py``; the calibration
+rule and figures are in ``docs/perception.md``).
 """
 
 from __future__ import annotations
@@ -32,6 +63,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
+from statistics import NormalDist
 from typing import Annotated, ClassVar
 
 import cv2
@@ -42,15 +74,16 @@ from scipy import ndimage
 
 from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.errors import CognavError, UnknownCategoryError
+from cognav.core.geometry import camera_axes, camera_centre, camera_rays
 from cognav.core.types import BoolArray, Detection, FloatArray, IntArray, Observation
 from cognav.perception.base import InstanceTruth
-from cognav.scenes.categories import GOAL_CATEGORIES, canonical_category
+from cognav.scenes.categories import ALL_CATEGORIES, GOAL_CATEGORIES, canonical_category
 
 #: Image area (pixels) that the pixel quantities of :class:`SimDetectorConfig` refer to.
 REFERENCE_PIXELS = 640 * 480
 
-#: Default category confusions: true category -> {reported category: probability per
-#: detection} for an easy view (``h = 0``); look-alikes in both directions.
+#: Default category confusions: true category -> {look-alike label: probability that an
+#: instance seen from one view bin is misread so, for an easy view (``h = 0``)}.
 DEFAULT_CONFUSIONS: Mapping[str, Mapping[str, float]] = {
     "sofa": {"bed": 0.05, "chair": 0.05},
     "bed": {"sofa": 0.04},
@@ -99,10 +132,24 @@ _Category = Annotated[str, AfterValidator(_canonical)]
 _Probability = Annotated[float, Field(ge=0, le=1)]
 
 
+class GTDetectorConfig(Config):
+    """Parameters of :class:`GTDetector` (perfect labels): ``min_area_px`` — instances
+    smaller than this (px at 640x480, scaled with the image area) are not reported, the
+    same visibility rule as :class:`SimDetectorConfig`'s.
+
+    Raises:
+        ConfigError: naming the field (``detector.<field>``).
+    """
+
+    _section: ClassVar[str] = "detector"
+
+    min_area_px: float = Field(default=60.0, gt=0)
+
+
 class SimDetectorConfig(Config):
-    """Parameters of :class:`SimDetector`'s noise model; the defaults are the calibrated ones
-    documented in ``docs/perception.md``. Pixel quantities (``*_px``) refer to a 640x480
-    image and scale with the image area (radii with its square root).
+    """Parameters of :class:`SimDetector`'s noise model (see the module docstring); the
+    defaults are the ones calibrated in ``docs/perception.md``. Pixel quantities (``*_px``)
+    refer to a 640x480 image and scale with the image area (radii with its square root).
 
     Category names (keys and values of ``confusions``, ``false_positive_categories``) must be
     canonical; each ``confusions`` row sums to at most 1 and never names its own category.
@@ -123,32 +170,45 @@ class SimDetectorConfig(Config):
     range_decay_m: float = Field(default=3.5, gt=0)
     #: Instances (before erosion) and masks (after erosion) smaller than this are dropped (px).
     min_area_px: float = Field(default=60.0, gt=0)
-    #: True category -> {reported category: probability} for an easy view.
+    #: True category -> {look-alike label: probability per instance and view bin}, easy view.
     confusions: Mapping[_Category, Mapping[_Category, _Probability]] = Field(
         default_factory=_default_confusions
     )
     #: Confusion probabilities are multiplied by ``1 + gain * h``, ``h = 1 - p / p_max``.
     confusion_hardness_gain: float = Field(default=2.0, ge=0)
-    #: Probability per frame of one hallucinated detection.
+    #: Correlation of an instance's latent draws across its view bins (0: every bin
+    #: independent; near 1: an instance is misread from every view or from none).
+    instance_correlation: float = Field(default=0.8, ge=0, lt=1)
+    #: Width (degrees) of the aspect sectors of a view bin.
+    view_sector_deg: float = Field(default=45.0, gt=0, le=360)
+    #: Depth step (m) of the range part of a view bin.
+    view_range_m: float = Field(default=1.5, gt=0)
+    #: Probability that an instance seen from a view bin also carries a hallucinated label.
     false_positive_rate: float = Field(default=0.05, ge=0, le=1)
-    #: Labels that hallucinations take (uniformly).
-    false_positive_categories: tuple[_Category, ...] = GOAL_CATEGORIES
-    #: Fraction of hallucinations placed on another object (the rest on walls/floor).
-    false_positive_on_object: float = Field(default=0.5, ge=0, le=1)
-    #: Semi-axes (px) of the hallucinated blob, drawn uniformly in this range.
+    #: A structure patch is a hallucination anchor with probability
+    #: ``false_positive_rate * false_positive_surface_factor`` (capped at 1).
+    false_positive_surface_factor: float = Field(default=0.1, ge=0)
+    #: Edge (m) of the world cubes that cut walls and floor into structure patches.
+    false_positive_patch_m: float = Field(default=1.0, gt=0)
+    #: Labels that hallucinations take (uniformly; never the object's own).
+    false_positive_categories: tuple[_Category, ...] = ALL_CATEGORIES
+    #: Semi-axes (px) of a structure hallucination's blob, drawn per anchor in this range.
     false_positive_radius_px: tuple[float, float] = (15.0, 60.0)
     #: Erosion radius 1 px below the first area (px), 2 px below the second, 3 px above.
     erosion_area_px: tuple[float, float] = (2500.0, 25000.0)
-    #: Score of a correct label: ``base + gain * q + N(0, score_noise)``, ``q = p / p_max``.
+    #: Score of a correct label: ``base + gain * q + score_noise * z``, ``q = p / p_max``.
     score_true_base: float = 0.40
     score_true_gain: float = 0.45
-    #: Score of a confused label: ``base + gain * q + N(0, score_noise)``.
-    score_confused_base: float = 0.35
-    score_confused_gain: float = 0.40
+    #: Score of a confused label: ``base + gain * q + score_noise * z``.
+    score_confused_base: float = 0.38
+    score_confused_gain: float = 0.42
+    #: Standard deviation of the score noise ``z``.
     score_noise: float = Field(default=0.12, ge=0)
-    #: Score of a hallucination: ``N(mean, sd)``.
-    score_false_positive_mean: float = 0.48
-    score_false_positive_sd: float = Field(default=0.12, ge=0)
+    #: Share of the score noise's variance that is fixed per anchor and view bin.
+    score_view_share: float = Field(default=0.6, ge=0, le=1)
+    #: Score level of a hallucination anchor: ``N(mean, sd)``, plus the frame noise.
+    score_false_positive_mean: float = 0.55
+    score_false_positive_sd: float = Field(default=0.15, ge=0)
 
     @field_validator("confusions")
     @classmethod
@@ -197,6 +257,68 @@ class SimDetectorConfig(Config):
         """Erosion radius in pixels (at 640x480) for an instance of ``area_px`` pixels."""
         e1, e2 = self.erosion_area_px
         return 1 if area_px < e1 else (2 if area_px < e2 else 3)
+
+
+# -------------------------------------------------------------------------- latent draws
+
+_MASK64 = (1 << 64) - 1
+_GOLDEN = 0x9E3779B97F4A7C15
+_STD_NORMAL = NormalDist()
+
+# Tags of the latent streams (so that no two decisions share a draw).
+_T_FRAME_DET = 1
+_T_FRAME_SCORE = 2
+_T_INST = 3
+_T_VIEW_CONF = 4
+_T_LOOKALIKE = 5
+_T_VIEW_FP = 6
+_T_FP_LABEL = 7
+_T_VIEW_SCORE = 8
+_T_INST_FP = 9
+_T_PATCH = 10
+_T_PATCH_ATTR = 11
+
+
+def _mix64(x: int) -> int:
+    """The splitmix64 finaliser of a 64-bit integer."""
+    x &= _MASK64
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return x ^ (x >> 31)
+
+
+def _hash(*keys: int) -> int:
+    h = 0
+    for k in keys:
+        h = _mix64(h ^ ((int(k) * _GOLDEN) & _MASK64))
+    return h
+
+
+def _unit(*keys: int) -> float:
+    """A uniform draw in (0, 1) that is a pure function of ``keys``."""
+    return ((_hash(*keys) >> 11) + 0.5) / float(1 << 53)
+
+
+def _normal(*keys: int) -> float:
+    """A standard-normal draw that is a pure function of ``keys``."""
+    return _STD_NORMAL.inv_cdf(_unit(*keys))
+
+
+def _mix64_array(x: npt.NDArray[np.uint64]) -> npt.NDArray[np.uint64]:
+    x = x ^ (x >> np.uint64(30))
+    x = x * np.uint64(0xBF58476D1CE4E5B9)
+    x = x ^ (x >> np.uint64(27))
+    x = x * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+def _hash_cells(base: int, cells: npt.NDArray[np.int64]) -> npt.NDArray[np.uint64]:
+    """``_hash(base, ix, iy, iz)`` for every row of ``cells`` (N, 3), vectorised."""
+    h = np.full(len(cells), np.uint64(base), dtype=np.uint64)
+    golden = np.uint64(_GOLDEN)
+    for j in range(3):
+        h = _mix64_array(h ^ (cells[:, j].astype(np.uint64) * golden))
+    return h
 
 
 # ------------------------------------------------------------------------ instance regions
@@ -276,6 +398,23 @@ def _clip01(v: float) -> float:
     return float(min(0.99, max(0.01, v)))
 
 
+def _canonical_categories(categories: Mapping[int, str], who: str) -> dict[int, str]:
+    out: dict[int, str] = {}
+    for key, name in categories.items():
+        if isinstance(key, bool) or not isinstance(key, int | np.integer) or key <= 0:
+            raise CognavError(f"{who}.categories: instance id {key!r} is not an int > 0")
+        try:
+            out[int(key)] = canonical_category(name)
+        except UnknownCategoryError as exc:
+            raise CognavError(f"{who}.categories[{key}]: {exc}") from None
+    return out
+
+
+def _camera_matches(observation: Observation, shape: tuple[int, int]) -> bool:
+    cam = observation.camera
+    return (cam.height, cam.width) == shape
+
+
 # ------------------------------------------------------------------------------- detector
 
 
@@ -283,15 +422,18 @@ class SimDetector:
     """The embedded :class:`~cognav.perception.base.Detector` (see the module docstring).
 
     Args:
-        categories: the simulator's instance id -> category name (the evaluation harness
-            builds it from ``scene.instances``; the agent never sees the scene). Aliases
-            are canonicalised. Ids in the buffer that are not in the mapping are ignored.
+        categories: the simulator's instance id -> category name (aliases are
+            canonicalised). Ids in the buffer that are not in the mapping are ignored.
         config: the noise model.
         seed: the initial episode seed; :meth:`reset` replaces it.
         frames: where each frame's int32 (H, W) instance buffer comes from (the world's
             :meth:`~cognav.perception.base.InstanceTruth.instance_ids`); None: from
             ``observation.instance_ids`` (hand-made observations in tests and benchmarks).
             :meth:`from_truth` builds the detector of a world.
+
+    Detections are a pure function of ``(seed, observation, buffer)``: the persistent
+    errors come from latent draws keyed by the seed and world anchors (instances and their
+    view bins, structure patches), the per-frame noise from ``(seed, observation.step)``.
 
     Raises:
         CognavError: for a non-positive id or an unknown category name.
@@ -306,20 +448,14 @@ class SimDetector:
     ) -> None:
         self.config = config or SimDetectorConfig()
         self._frames = frames
-        self.categories: dict[int, str] = {}
-        for key, name in categories.items():
-            if isinstance(key, bool) or not isinstance(key, int | np.integer) or key <= 0:
-                raise CognavError(f"SimDetector.categories: instance id {key!r} is not an int > 0")
-            try:
-                self.categories[int(key)] = canonical_category(name)
-            except UnknownCategoryError as exc:
-                raise CognavError(f"SimDetector.categories[{key}]: {exc}") from None
+        self.categories = _canonical_categories(categories, "SimDetector")
         self._seed = int(seed)
         self._rows: dict[str, tuple[tuple[str, ...], npt.NDArray[np.float64]]] = {}
         for src, row in self.config.confusions.items():
             if row:
                 names = tuple(row)
                 self._rows[src] = (names, np.cumsum([row[n] for n in names], dtype=np.float64))
+        self._inst_cache: dict[tuple[int, int], float] = {}
 
     @classmethod
     def from_truth(
@@ -335,19 +471,53 @@ class SimDetector:
         return self._seed
 
     def reset(self, seed: int) -> None:
-        """Start an episode: detections are a function of ``(seed, step, buffers)`` only."""
+        """Start an episode: new latent draws (new persistent errors) from ``seed``."""
         self._seed = int(seed)
+        self._inst_cache.clear()
 
-    def _rng(self, step: int) -> np.random.Generator:
-        seq = np.random.SeedSequence([self._seed % (1 << 64), int(step) % (1 << 64), 0x5D37EC7])
-        return np.random.default_rng(seq)
+    # ------------------------------------------------------------ latent draws
+    def _z_inst(self, inst: int, tag: int) -> float:
+        key = (inst, tag)
+        z = self._inst_cache.get(key)
+        if z is None:
+            z = _normal(self._seed, tag, inst)
+            self._inst_cache[key] = z
+        return z
 
+    def _view_unit(self, inst: int, view: tuple[int, int], tag_inst: int, tag_view: int) -> float:
+        """``Phi(rho z_inst + sqrt(1 - rho^2) z_view)``: uniform, correlated across views."""
+        rho = self.config.instance_correlation
+        z = rho * self._z_inst(inst, tag_inst)
+        z += math.sqrt(1.0 - rho * rho) * _normal(self._seed, tag_view, inst, *view)
+        return _STD_NORMAL.cdf(z)
+
+    def _view_bin(
+        self, observation: Observation, reg: _Region, dist: float, rays: FloatArray | None
+    ) -> tuple[int, int]:
+        """(aspect sector, range step) of the view of ``reg``."""
+        bearing = observation.pose.yaw
+        if rays is not None:
+            rs, cs = reg.box
+            ray = rays[(rs.start + rs.stop - 1) // 2, (cs.start + cs.stop - 1) // 2]
+            world = ray.astype(np.float64) @ camera_axes(observation.pose.yaw, observation.tilt)
+            if abs(world[0]) + abs(world[1]) > 1e-9:
+                bearing = math.atan2(float(world[1]), float(world[0]))
+        sector = math.radians(self.config.view_sector_deg)
+        aspect = int(math.floor((bearing % (2.0 * math.pi)) / sector))
+        return aspect, int(math.floor(dist / self.config.view_range_m))
+
+    def _score(self, base: float, view_z: float, frame_z: float) -> float:
+        s = self.config.score_view_share
+        noise = math.sqrt(s) * view_z + math.sqrt(1.0 - s) * frame_z
+        return _clip01(base + self.config.score_noise * noise)
+
+    # ------------------------------------------------------------------ detect
     def detect(self, observation: Observation) -> list[Detection]:
         """Detections in one frame, highest score first; masks are bool (H, W).
 
         Raises:
-            CognavError: if ``observation.instance_ids`` is missing or its shape does not
-            match the depth image.
+            CognavError: if there is no instance buffer or its shape does not match the
+            depth image.
         """
         frame_ids = self._frames() if self._frames is not None else None
         ids, depth = _check_buffers(observation, "SimDetector", frame_ids)
@@ -357,55 +527,156 @@ class SimDetector:
         min_area = max(1.0, cfg.min_area_px * scale)
         labels, regions = _regions(ids, depth)
         max_range = float(observation.camera.max_depth)
-        rng = self._rng(observation.step)
-        uniforms = rng.random((len(regions), 2))
-        normals = rng.standard_normal(len(regions))
-        fp_draws = rng.random(7)
-        fp_noise = float(rng.standard_normal())
+        rays = camera_rays(observation.camera) if _camera_matches(observation, (h, w)) else None
+        seed, step = self._seed, int(observation.step)
 
         out: list[Detection] = []
-        visible: list[_Region] = []
-        for reg, (u_det, u_conf), z in zip(regions, uniforms, normals, strict=True):
+        for reg in regions:
             if reg.area < min_area:
                 continue
-            visible.append(reg)
             true_cat = self.categories.get(reg.instance_id)
             if true_cat is None:
                 continue
+            inst = reg.instance_id
             area_ref = reg.area / scale
             dist = reg.depth if math.isfinite(reg.depth) else max_range
             p = cfg.detection_probability(area_ref, dist)
-            if u_det >= p:
-                continue
             q = p / cfg.p_max
-            label, confused = self._label(true_cat, float(u_conf), 1.0 - q)
+            view = self._view_bin(observation, reg, dist, rays)
+            hit = _unit(seed, _T_FRAME_DET, step, inst) < p
+            fp_label = self._object_false_positive(inst, true_cat, view)
+            fp_hit = fp_label is not None and _unit(seed, _T_FRAME_DET, step, inst, 1) < p
+            if not hit and not fp_hit:
+                continue
             mask = self._eroded_mask(labels, reg, area_ref, scale)
             if np.count_nonzero(mask) < min_area:
                 continue
-            if confused:
-                score = cfg.score_confused_base + cfg.score_confused_gain * q
-            else:
-                score = cfg.score_true_base + cfg.score_true_gain * q
-            out.append(Detection(mask, label, _clip01(score + cfg.score_noise * float(z))))
+            if hit:
+                label, confused = self._label(inst, true_cat, view, 1.0 - q)
+                if confused:
+                    base = cfg.score_confused_base + cfg.score_confused_gain * q
+                else:
+                    base = cfg.score_true_base + cfg.score_true_gain * q
+                view_z = _normal(seed, _T_VIEW_SCORE, inst, *view)
+                frame_z = _normal(seed, _T_FRAME_SCORE, step, inst)
+                out.append(Detection(mask, label, self._score(base, view_z, frame_z)))
+            if fp_hit and fp_label is not None:
+                level = cfg.score_false_positive_mean + cfg.score_false_positive_sd * _normal(
+                    seed, _T_VIEW_SCORE, inst, *view, 1
+                )
+                frame_z = _normal(seed, _T_FRAME_SCORE, step, inst, 1)
+                score = _clip01(
+                    level + cfg.score_noise * math.sqrt(1.0 - cfg.score_view_share) * frame_z
+                )
+                out.append(Detection(mask, fp_label, score))
 
-        fp = self._false_positive(ids, depth, labels, visible, fp_draws, fp_noise, scale, min_area)
-        if fp is not None:
-            out.append(fp)
+        if rays is not None:
+            out.extend(self._surface_false_positives(observation, ids, depth, scale, min_area))
         out.sort(key=lambda d: -d.score)
         return out
 
-    def _label(self, true_cat: str, u: float, hardness: float) -> tuple[str, bool]:
-        """The reported label for one detection (``u`` uniform in [0, 1))."""
+    def _label(
+        self, inst: int, true_cat: str, view: tuple[int, int], hardness: float
+    ) -> tuple[str, bool]:
+        """The reported label of instance ``inst`` seen from ``view``: its look-alike when
+        its latent draw for that view falls under the confusion probability."""
         row = self._rows.get(true_cat)
         if row is None:
             return true_cat, False
         names, cum = row
         total = float(cum[-1])
-        p_conf = min(1.0, total * (1.0 + self.config.confusion_hardness_gain * hardness))
-        if total <= 0.0 or u >= p_conf:
+        if total <= 0.0:
             return true_cat, False
-        k = int(np.searchsorted(cum, u / p_conf * total, side="right"))
+        p_conf = min(1.0, total * (1.0 + self.config.confusion_hardness_gain * hardness))
+        if self._view_unit(inst, view, _T_INST, _T_VIEW_CONF) >= p_conf:
+            return true_cat, False
+        u = _unit(self._seed, _T_LOOKALIKE, inst) * total
+        k = int(np.searchsorted(cum, u, side="right"))
         return names[min(k, len(names) - 1)], True
+
+    def _object_false_positive(self, inst: int, true_cat: str, view: tuple[int, int]) -> str | None:
+        """The hallucinated label instance ``inst`` carries from ``view``, if any."""
+        cfg = self.config
+        if cfg.false_positive_rate <= 0.0:
+            return None
+        if self._view_unit(inst, view, _T_INST_FP, _T_VIEW_FP) >= cfg.false_positive_rate:
+            return None
+        choices = [c for c in cfg.false_positive_categories if c != true_cat]
+        if not choices:
+            return None
+        u = _unit(self._seed, _T_FP_LABEL, inst)
+        return choices[min(int(u * len(choices)), len(choices) - 1)]
+
+    def _surface_false_positives(
+        self,
+        observation: Observation,
+        ids: IntArray,
+        depth: FloatArray,
+        scale: float,
+        min_area: float,
+    ) -> list[Detection]:
+        """Hallucinations anchored on structure patches (walls, floor) in view."""
+        cfg = self.config
+        rate = min(1.0, cfg.false_positive_rate * cfg.false_positive_surface_factor)
+        if rate <= 0.0:
+            return []
+        stride = 2
+        sub_ids = ids[::stride, ::stride]
+        sub_depth = depth[::stride, ::stride]
+        vs, us = np.nonzero((sub_ids <= 0) & (sub_depth > 0.0))
+        if vs.size * stride * stride < min_area:
+            return []
+        rays = camera_rays(observation.camera)[vs * stride, us * stride].astype(np.float64)
+        dirs = rays @ camera_axes(observation.pose.yaw, observation.tilt)
+        pts = camera_centre(observation.pose, observation.camera)[None, :]
+        pts = pts + sub_depth[vs, us].astype(np.float64)[:, None] * dirs
+        cells = np.floor(pts / cfg.false_positive_patch_m).astype(np.int64)
+        hashed = _hash_cells(_hash(self._seed, _T_PATCH), cells)
+        units = ((hashed >> np.uint64(11)).astype(np.float64) + 0.5) / float(1 << 53)
+        anchored = units < rate
+        if not anchored.any():
+            return []
+        h, w = ids.shape
+        out: list[Detection] = []
+        step = int(observation.step)
+        keys, inverse = np.unique(cells[anchored], axis=0, return_inverse=True)
+        av, au = vs[anchored], us[anchored]
+        for j, key in enumerate(keys):
+            sel = np.asarray(inverse).reshape(-1) == j
+            if int(sel.sum()) * stride * stride < min_area:
+                continue
+            cell = tuple(int(c) for c in key)
+            rv, ru = av[sel], au[sel]
+            cv, cu = float(rv.mean()), float(ru.mean())
+            lo, hi = cfg.false_positive_radius_px
+            ra = (lo + (hi - lo) * _unit(self._seed, _T_PATCH_ATTR, 1, *cell)) * math.sqrt(scale)
+            rb = (lo + (hi - lo) * _unit(self._seed, _T_PATCH_ATTR, 2, *cell)) * math.sqrt(scale)
+            ra, rb = max(1.0, ra / stride), max(1.0, rb / stride)
+            keep = ((rv - cv) / rb) ** 2 + ((ru - cu) / ra) ** 2 <= 1.0
+            rv, ru = rv[keep], ru[keep]
+            area = rv.size * stride * stride
+            if area < min_area:
+                continue
+            d = float(np.median(sub_depth[rv, ru]))
+            p = cfg.detection_probability(area / scale, d)
+            if _unit(self._seed, _T_FRAME_DET, step, *cell, 2) >= p:
+                continue
+            small = np.zeros(sub_ids.shape, dtype=np.bool_)
+            small[rv, ru] = True
+            mask = np.repeat(np.repeat(small, stride, axis=0), stride, axis=1)[:h, :w]
+            mask &= (ids <= 0) & (depth > 0.0)
+            if np.count_nonzero(mask) < min_area:
+                continue
+            names = cfg.false_positive_categories
+            u = _unit(self._seed, _T_PATCH_ATTR, 3, *cell)
+            label = names[min(int(u * len(names)), len(names) - 1)]
+            level = cfg.score_false_positive_mean + cfg.score_false_positive_sd * _normal(
+                self._seed, _T_PATCH_ATTR, 4, *cell
+            )
+            frame_z = _normal(self._seed, _T_FRAME_SCORE, step, *cell, 2)
+            noise = cfg.score_noise * math.sqrt(1.0 - cfg.score_view_share) * frame_z
+            out.append(Detection(mask, label, _clip01(level + noise)))
+        return out
 
     def _eroded_mask(
         self, labels: IntArray, reg: _Region, area_ref: float, scale: float
@@ -423,54 +694,50 @@ class SimDetector:
         mask[r0:r1, c0:c1] = eroded.astype(np.bool_)
         return mask
 
-    def _false_positive(
+
+class GTDetector:
+    """Perfect labels for ablations (:class:`~cognav.perception.base.Detector`): every
+    known instance covering at least ``config.min_area_px`` (640x480 equivalent) is reported
+    with its true category, its exact pixels as mask and score 1.0, largest first; no
+    misses above the minimum size, no confusions, no false positives. Arguments as
+    :class:`SimDetector`'s.
+    """
+
+    def __init__(
         self,
-        ids: IntArray,
-        depth: FloatArray,
-        labels: IntArray,
-        visible: Sequence[_Region],
-        u: npt.NDArray[np.float64],
-        z: float,
-        scale: float,
-        min_area: float,
-    ) -> Detection | None:
-        """At most one hallucinated detection (``u``: 7 uniforms, ``z`` a standard normal drawn
-        for this frame, whether or not a hallucination happens)."""
-        cfg = self.config
-        if u[0] >= cfg.false_positive_rate:
-            return None
-        valid = depth > 0.0
-        on_object = u[1] < cfg.false_positive_on_object and bool(visible)
-        true_cat: str | None = None
-        if on_object:
-            reg = visible[min(int(u[2] * len(visible)), len(visible) - 1)]
-            region = (labels == reg.label) & valid
-            true_cat = self.categories.get(reg.instance_id)
-        else:
-            region = (ids <= 0) & valid
-        pixels = np.flatnonzero(region)
-        if pixels.size == 0:
-            return None
+        categories: Mapping[int, str],
+        config: GTDetectorConfig | None = None,
+        frames: Callable[[], IntArray | None] | None = None,
+    ) -> None:
+        self.config = config or GTDetectorConfig()
+        self._frames = frames
+        self.categories = _canonical_categories(categories, "GTDetector")
+
+    @classmethod
+    def from_truth(cls, truth: InstanceTruth, config: GTDetectorConfig | None = None) -> GTDetector:
+        """The detector of a world (its categories and, every frame, its instance buffer)."""
+        return cls(truth.instance_categories(), config, frames=truth.instance_ids)
+
+    def reset(self, seed: int) -> None:
+        """Nothing to draw: the detector is deterministic."""
+
+    def detect(self, observation: Observation) -> list[Detection]:
+        """Every visible known instance with its true label (masks bool (H, W))."""
+        frame_ids = self._frames() if self._frames is not None else None
+        ids, depth = _check_buffers(observation, "GTDetector", frame_ids)
         h, w = ids.shape
-        seed_px = int(pixels[min(int(u[3] * pixels.size), pixels.size - 1)])
-        vr, vc = divmod(seed_px, w)
-        lo, hi = cfg.false_positive_radius_px
-        ra = max(1.0, (lo + (hi - lo) * float(u[4])) * math.sqrt(scale))
-        rb = max(1.0, (lo + (hi - lo) * float(u[5])) * math.sqrt(scale))
-        r0, r1 = max(0, int(vr - rb)), min(h, int(vr + rb) + 1)
-        c0, c1 = max(0, int(vc - ra)), min(w, int(vc + ra) + 1)
-        yy, xx = np.ogrid[r0:r1, c0:c1]
-        blob = ((yy - vr) / rb) ** 2 + ((xx - vc) / ra) ** 2 <= 1.0
-        mask = np.zeros((h, w), dtype=np.bool_)
-        mask[r0:r1, c0:c1] = blob & region[r0:r1, c0:c1]
-        if np.count_nonzero(mask) < min_area:
-            return None
-        choices = [c for c in cfg.false_positive_categories if c != true_cat]
-        if not choices:
-            return None
-        label = choices[min(int(u[6] * len(choices)), len(choices) - 1)]
-        score = cfg.score_false_positive_mean + cfg.score_false_positive_sd * z
-        return Detection(mask, label, _clip01(score))
+        min_area = max(1.0, self.config.min_area_px * (h * w) / REFERENCE_PIXELS)
+        labels, regions = _regions(ids, depth)
+        found: list[tuple[int, Detection]] = []
+        for reg in regions:
+            cat = self.categories.get(reg.instance_id)
+            if cat is None or reg.area < min_area:
+                continue
+            mask = np.zeros((h, w), dtype=np.bool_)
+            mask[reg.box] = labels[reg.box] == reg.label
+            found.append((reg.area, Detection(mask, cat, 1.0)))
+        found.sort(key=lambda t: -t[0])
+        return [d for _, d in found]
 
 
 # ----------------------------------------------------------------------------- evaluation
