@@ -60,6 +60,7 @@ rule and figures are in ``docs/perception.md``).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
@@ -75,7 +76,7 @@ from scipy import ndimage
 from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.errors import CognavError, UnknownCategoryError
 from cognav.core.geometry import camera_axes, camera_centre, camera_rays
-from cognav.core.types import BoolArray, Detection, FloatArray, IntArray, Observation
+from cognav.core.types import BoolArray, Camera, Detection, FloatArray, IntArray, Observation
 from cognav.perception.base import InstanceTruth
 from cognav.scenes.categories import ALL_CATEGORIES, GOAL_CATEGORIES, canonical_category
 
@@ -313,12 +314,23 @@ def _mix64_array(x: npt.NDArray[np.uint64]) -> npt.NDArray[np.uint64]:
 
 
 def _hash_cells(base: int, cells: npt.NDArray[np.int64]) -> npt.NDArray[np.uint64]:
-    """``_hash(base, ix, iy, iz)`` for every row of ``cells`` (N, 3), vectorised."""
-    h = np.full(len(cells), np.uint64(base), dtype=np.uint64)
-    golden = np.uint64(_GOLDEN)
-    for j in range(3):
-        h = _mix64_array(h ^ (cells[:, j].astype(np.uint64) * golden))
-    return h
+    """A 64-bit hash of ``(base, ix, iy, iz)`` for every row of ``cells`` (N, 3) (indices
+    taken modulo 2^21), vectorised; equal cells hash equally."""
+    low = np.uint64((1 << 21) - 1)
+    c = cells.astype(np.uint64) & low
+    key = c[:, 0] | (c[:, 1] << np.uint64(21)) | (c[:, 2] << np.uint64(42))
+    return _mix64_array(_mix64_array(key ^ np.uint64(base)) ^ np.uint64(_GOLDEN))
+
+
+#: Pixel stride of the grid on which structure patches are looked up.
+_PATCH_STRIDE = 4
+
+
+@functools.lru_cache(maxsize=8)
+def _grid_rays(camera: Camera, stride: int) -> FloatArray:
+    """Camera-frame rays (N, 3) float32 of the ``stride`` pixel grid, row-major."""
+    rays = camera_rays(camera)[::stride, ::stride]
+    return np.ascontiguousarray(rays.reshape(-1, 3))
 
 
 # ------------------------------------------------------------------------ instance regions
@@ -620,33 +632,35 @@ class SimDetector:
         rate = min(1.0, cfg.false_positive_rate * cfg.false_positive_surface_factor)
         if rate <= 0.0:
             return []
-        stride = 2
+        stride = _PATCH_STRIDE
         sub_ids = ids[::stride, ::stride]
         sub_depth = depth[::stride, ::stride]
-        vs, us = np.nonzero((sub_ids <= 0) & (sub_depth > 0.0))
-        if vs.size * stride * stride < min_area:
+        gh, gw = sub_ids.shape
+        flat = np.flatnonzero((sub_ids <= 0) & (sub_depth > 0.0))
+        if flat.size * stride * stride < min_area:
             return []
-        rays = camera_rays(observation.camera)[vs * stride, us * stride].astype(np.float64)
-        dirs = rays @ camera_axes(observation.pose.yaw, observation.tilt)
-        pts = camera_centre(observation.pose, observation.camera)[None, :]
-        pts = pts + sub_depth[vs, us].astype(np.float64)[:, None] * dirs
-        cells = np.floor(pts / cfg.false_positive_patch_m).astype(np.int64)
+        axes = camera_axes(observation.pose.yaw, observation.tilt).astype(np.float32)
+        dirs = _grid_rays(observation.camera, stride)[flat] @ axes
+        centre = camera_centre(observation.pose, observation.camera).astype(np.float32)
+        pts = centre[None, :] + sub_depth.reshape(-1)[flat][:, None] * dirs
+        cells = np.floor(pts * np.float32(1.0 / cfg.false_positive_patch_m)).astype(np.int64)
         hashed = _hash_cells(_hash(self._seed, _T_PATCH), cells)
-        units = ((hashed >> np.uint64(11)).astype(np.float64) + 0.5) / float(1 << 53)
-        anchored = units < rate
+        anchored = (hashed >> np.uint64(11)) < np.uint64(int(rate * float(1 << 53)))
         if not anchored.any():
             return []
+        vs, us = np.divmod(flat[anchored], gw)
+        cells = cells[anchored]
         h, w = ids.shape
         out: list[Detection] = []
         step = int(observation.step)
-        keys, inverse = np.unique(cells[anchored], axis=0, return_inverse=True)
-        av, au = vs[anchored], us[anchored]
+        keys, inverse = np.unique(cells, axis=0, return_inverse=True)
+        inverse = np.asarray(inverse).reshape(-1)
         for j, key in enumerate(keys):
-            sel = np.asarray(inverse).reshape(-1) == j
+            sel = inverse == j
             if int(sel.sum()) * stride * stride < min_area:
                 continue
             cell = tuple(int(c) for c in key)
-            rv, ru = av[sel], au[sel]
+            rv, ru = vs[sel], us[sel]
             cv, cu = float(rv.mean()), float(ru.mean())
             lo, hi = cfg.false_positive_radius_px
             ra = (lo + (hi - lo) * _unit(self._seed, _T_PATCH_ATTR, 1, *cell)) * math.sqrt(scale)
@@ -661,7 +675,7 @@ class SimDetector:
             p = cfg.detection_probability(area / scale, d)
             if _unit(self._seed, _T_FRAME_DET, step, *cell, 2) >= p:
                 continue
-            small = np.zeros(sub_ids.shape, dtype=np.bool_)
+            small = np.zeros((gh, gw), dtype=np.bool_)
             small[rv, ru] = True
             mask = np.repeat(np.repeat(small, stride, axis=0), stride, axis=1)[:h, :w]
             mask &= (ids <= 0) & (depth > 0.0)
