@@ -189,8 +189,10 @@ def variant_mapping(args: argparse.Namespace) -> dict[str, Any]:
     from cognav.agents.specs import check_agent, spec_from_mapping
     from cognav.eval.suite import apply_override
 
-    check_agent(args.agent)
     variant: dict[str, Any] = {"agent": args.agent}
+    if args.agent.startswith("remote:"):  # remote:URL, an agent served by `cognav serve`
+        variant = {"agent": "remote", "url": args.agent[len("remote:") :]}
+    check_agent(variant["agent"])
     for flag in ("engine", "scorer", "decide_every", "prompt_ablation"):
         value = getattr(args, flag)
         if value is not None:
@@ -433,6 +435,37 @@ def _cmd_video(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from cognav.agents.specs import spec_from_mapping
+    from cognav.serve.app import TOKEN_ENV, RobotServer, ServerLimits
+
+    variant = variant_mapping(args)
+    limits = ServerLimits(
+        max_body_bytes=int(args.max_body_mb * 1024 * 1024),
+        max_sessions=args.max_sessions,
+        idle_timeout_s=args.idle_timeout,
+    )
+    server = RobotServer(
+        spec_from_mapping(variant),
+        os.environ.get(TOKEN_ENV),
+        args.host,
+        args.port,
+        seed=args.seed,
+        limits=limits,
+    )
+    if args.host not in ("127.0.0.1", "localhost", "::1"):
+        console.print(
+            f"[yellow]warning:[/] listening on {args.host}: plain HTTP, anyone on the network "
+            "sees the token and the images; prefer an SSH tunnel to 127.0.0.1"
+        )
+    print(f"serving agent {variant['agent']} on {server.url} (Ctrl-C stops)", flush=True)
+    try:
+        server.serve_forever()
+    finally:
+        server.shutdown()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="cognav", description="Zero-shot ObjectNav (CogNav).")
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -497,6 +530,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_worker_flags(ev)
     ev.set_defaults(func=_cmd_eval)
+
+    sv = sub.add_parser(
+        "serve", help="serve an agent over HTTP for a robot (token in COGNAV_TOKEN)"
+    )
+    sv.add_argument("--agent", default="cognav")
+    sv.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    sv.add_argument("--port", type=_int_at_least(0), default=8765, help="default 8765")
+    sv.add_argument("--seed", type=_int_at_least(0), default=0)
+    sv.add_argument(
+        "--idle-timeout", type=_positive_float, default=300.0, help="seconds (default 300)"
+    )
+    sv.add_argument("--max-sessions", type=_int_at_least(1), default=8)
+    sv.add_argument("--max-body-mb", type=_positive_float, default=16.0)
+    _add_agent_flags(sv)
+    sv.set_defaults(func=_cmd_serve)
 
     rep = sub.add_parser("report", help="static HTML report of a results folder")
     rep.add_argument("dir", help="results folder (cognav eval/run --out DIR)")

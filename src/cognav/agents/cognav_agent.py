@@ -217,6 +217,31 @@ class CogNavAgent:
         self.timings["planning"] += time.perf_counter() - t0
         return res
 
+    # ------------------------------------------------------------------ goal
+    @property
+    def goal_waypoint(self) -> tuple[float, float] | None:
+        """The world ``(x, y)`` the planner is currently heading for, read-only: the decided
+        point, the centroid of the approached instance's mapped cells, or the fallback
+        frontier when the decision has no goal; None before the first decision (the initial
+        look-around) or when nothing is mapped to go to."""
+        d = self._decision
+        if d is None:
+            return None
+        if d.goal_is_instance and d.instance is not None:
+            cells = self.map.instance_footprint(d.instance)
+            if cells is not None and len(cells[0]):
+                x, y = self.map.frame.to_world(float(np.mean(cells[0])), float(np.mean(cells[1])))
+                return (float(x), float(y))
+        if d.goal_xy is not None:
+            return (float(d.goal_xy[0]), float(d.goal_xy[1]))
+        pose = self.map.agent_pose
+        best: tuple[float, tuple[float, float]] | None = None
+        for fr in self.map.frontiers():
+            dist = math.hypot(fr.anchor[0] - pose.x, fr.anchor[1] - pose.y)
+            if dist >= self.config.min_frontier_distance and (best is None or dist < best[0]):
+                best = (dist, fr.anchor)
+        return None if best is None else (float(best[1][0]), float(best[1][1]))
+
     # ----------------------------------------------------------------- usage
     def llm_usage(self) -> dict[str, int]:
         """LLM calls and tokens spent since :meth:`reset` (zeros for the evidence engine)."""

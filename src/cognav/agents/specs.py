@@ -55,6 +55,7 @@ __all__ = [
     "FBESpec",
     "OracleSpec",
     "RandomSpec",
+    "RemoteSpec",
     "SimDetectorSpec",
     "agent_names",
     "check_agent",
@@ -475,6 +476,48 @@ class CogNavSpec(AgentSpec, CogNavConfig):
         )
 
 
+class RemoteSpec(AgentSpec):
+    """An agent served over HTTP by ``cognav serve`` (``--agent remote:URL``): ``url`` the
+    server's root, ``timeout_s`` per request, ``send_instances`` whether the world's
+    instance table and buffers go along (simulated perception, when the world has them).
+    The token comes from ``COGNAV_TOKEN``. See :mod:`cognav.serve.client`."""
+
+    _section: ClassVar[str] = "remote"
+    description: ClassVar[str] = "an agent served by `cognav serve` over HTTP (remote:URL)"
+    agent: Literal["remote"] = "remote"
+    url: str
+    timeout_s: float = Field(default=30.0, gt=0.0, le=600.0)
+    send_instances: bool = True
+
+    @field_validator("url")
+    @classmethod
+    def _url(cls, v: str) -> str:
+        from cognav.serve.protocol import check_server_url
+
+        return check_server_url(v)
+
+    def check_setup(self, where: str = "") -> None:
+        """The token is set and the server answers ``GET /health`` (one request)."""
+        import os
+
+        from cognav.serve.client import ServerClient
+
+        ServerClient(self.url, os.environ.get("COGNAV_TOKEN"), self.timeout_s).health()
+
+    def build(self, ctx: BuildContext) -> Agent:
+        import os
+
+        from cognav.serve.client import RemoteAgent
+
+        return RemoteAgent(
+            self.url,
+            os.environ.get("COGNAV_TOKEN"),
+            timeout_s=self.timeout_s,
+            truth=ctx.truth if self.send_instances else None,
+            seed=ctx.seed,
+        )
+
+
 # ---------------------------------------------------------------- shared clients, scorers
 
 
@@ -532,6 +575,7 @@ AGENT_SPECS: dict[str, type[AgentSpec]] = {
     "fbe": FBESpec,
     "oracle": OracleSpec,
     "random": RandomSpec,
+    "remote": RemoteSpec,
 }
 
 
