@@ -305,24 +305,26 @@ def _run(
     backend: str = "local",
     address: str | None = None,
     quiet: bool = False,
+    protocol: str | None = None,
 ) -> dict[str, object]:
-    """``cognav run``: a one-variant suite through :func:`cognav.eval.runner.run_suite`."""
+    """``cognav run``: a one-variant suite through :func:`cognav.eval.runner.run_suite`
+    (``protocol``: the measurement protocol, ``sim.protocol``; None: the default)."""
     from cognav.eval.runner import run_suite
     from cognav.eval.suite import suite_from_mapping
 
     agent = str(variant["agent"])
-    suite = suite_from_mapping(
-        {
-            "name": f"run-{agent}",
-            "scenes": scenes_spec,
-            "episodes": episodes_spec,
-            "seed": seed,
-            "max_episodes": max_episodes,
-            "workers": workers,
-            "variants": [{"name": agent, **variant}],
-        },
-        where="cognav run",
-    )
+    data: dict[str, Any] = {
+        "name": f"run-{agent}",
+        "scenes": scenes_spec,
+        "episodes": episodes_spec,
+        "seed": seed,
+        "max_episodes": max_episodes,
+        "workers": workers,
+        "variants": [{"name": agent, **variant}],
+    }
+    if protocol is not None:
+        data["sim"] = {"protocol": protocol}
+    suite = suite_from_mapping(data, where="cognav run")
     return run_suite(suite, out, backend=backend, address=address, quiet=quiet, console=console)
 
 
@@ -375,6 +377,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         backend=args.backend,
         address=args.address,
         quiet=args.quiet,
+        protocol=args.protocol,
     )
     print(
         f"{summary['agent']}: {summary['episodes']} episodes, success {summary['success']:.3f}, "
@@ -507,6 +510,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--max-episodes", type=_int_at_least(1), default=None)
     r.add_argument("--seed", type=_int_at_least(0), default=0)
     r.add_argument("--out", required=True)
+    r.add_argument(
+        "--protocol",
+        default=None,
+        help="measures: habitat (default; view points, 0.1 m) or semexp (SemExp's Gibson rule)",
+    )
     _add_agent_flags(r)
     _add_worker_flags(r)
     r.set_defaults(func=_cmd_run)

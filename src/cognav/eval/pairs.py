@@ -3,6 +3,8 @@
 * :func:`load_episodes`: ``sample:N`` (N seeded episodes per scene) or a path/glob of
   Habitat ``.json.gz`` / SemExp episode files;
 * :func:`scene_key`: the scene name an episode's ``scene_id`` refers to;
+* :func:`episode_scene_name`: that name on the episode's floor (SemExp's ``floor_id``:
+  floors > 0 are the scenes ``f"{scene}_{floor}"``, as the SemExp importer names them);
 * :func:`match_episodes`: (scene, episode) pairs, checked before anything runs (every
   episode's scene is loaded, its start is navigable, its goal category is in the scene, and
   no (scene, episode id) appears twice — results are keyed by it).
@@ -42,15 +44,46 @@ def scene_key(scene_id: str) -> str:
     return base
 
 
+def _floor(ep: Episode) -> int:
+    """The episode's ``floor_id`` (``info``), 0 when absent."""
+    raw = ep.info.get("floor_id")
+    if raw is None:
+        return 0
+    if isinstance(raw, str) and raw.strip().isdigit():
+        return int(raw)
+    if isinstance(raw, int) and not isinstance(raw, bool) and raw >= 0:
+        return raw
+    if isinstance(raw, float) and raw.is_integer() and raw >= 0:
+        return int(raw)
+    where = f" ({ep.source})" if ep.source else ""
+    raise CognavError(
+        f"episode {ep.episode_id}{where}: floor_id: expected a floor index >= 0, got {raw!r}"
+    )
+
+
+def episode_scene_name(ep: Episode) -> str:
+    """The scene an episode runs in: :func:`scene_key` of its ``scene_id``, with
+    ``f"_{floor}"`` appended for a ``floor_id`` > 0 (``Allensville`` floor 1 ->
+    ``Allensville_1``).
+
+    Raises:
+        CognavError: a ``floor_id`` that is not a non-negative integer.
+    """
+    key = scene_key(ep.scene_id)
+    floor = _floor(ep)
+    return key if floor == 0 else f"{key}_{floor}"
+
+
 def match_episodes(
     scenes: Sequence[Scene], episodes: Iterable[Episode]
 ) -> list[tuple[Scene, Episode]]:
-    """Pair each episode with its scene by name; episodes for absent scenes are an error."""
+    """Pair each episode with its scene by name (and floor, :func:`episode_scene_name`);
+    episodes for absent scenes are an error."""
     by_name = {s.name: s for s in scenes}
     pairs: list[tuple[Scene, Episode]] = []
     missing: set[str] = set()
     for ep in episodes:
-        key = scene_key(ep.scene_id)
+        key = episode_scene_name(ep)
         if key in by_name:
             pairs.append((by_name[key], ep))
         else:

@@ -11,6 +11,8 @@ A suite file (examples under ``configs/``)::
     workers: 1                      # parallel workers, 0 = one per CPU (--workers wins)
     sim:                            # cognav.sim.env.SimConfig fields
       max_steps: 500
+      protocol: habitat             # habitat | semexp (SemExp's Gibson measures, sliding on)
+      allow_sliding: null           # null: the protocol's (habitat no, semexp yes)
       camera: {width: 640, height: 480}
     save_traces: null               # trace.json per episode (null: for cognav variants)
     save_frames: false              # first-person JPEGs and cognitive-map PNGs
@@ -104,16 +106,44 @@ class CameraSettings(_Strict):
 
 
 class SimSettings(_Strict):
-    """:class:`cognav.sim.env.SimConfig` fields (metres, degrees, steps)."""
+    """:class:`cognav.sim.env.SimConfig` fields (metres, degrees, steps).
+
+    ``protocol``: the measurement protocol, ``habitat`` (default) or ``semexp``
+    (:mod:`cognav.sim.protocols`). ``allow_sliding``: whether a blocked forward step slides
+    along the wall; None (default) takes the protocol's (off for habitat, on for semexp).
+    Both are left out of the fingerprint at their defaults (habitat, no sliding), so results
+    recorded before they existed still resume.
+    """
 
     forward_step: float = Field(default=0.25, gt=0.0)
     turn_angle: float = Field(default=30.0, gt=0.0, le=180.0)
     tilt_angle: float = Field(default=30.0, gt=0.0, le=90.0)
     max_tilt: float = Field(default=90.0, ge=0.0, le=90.0)
     max_steps: int = Field(default=500, ge=1)
-    success_distance: float = Field(default=0.1, ge=0.0)
+    success_distance: float = Field(default=0.1, gt=0.0)
     view_point_radius: float = Field(default=1.0, gt=0.0)
     camera: CameraSettings = Field(default_factory=CameraSettings)
+    protocol: str = "habitat"
+    allow_sliding: bool | None = None
+
+    @field_validator("protocol")
+    @classmethod
+    def _protocol(cls, v: str) -> str:
+        from cognav.sim.protocols import check_protocol
+
+        try:
+            return check_protocol(v)
+        except CognavError as e:
+            raise ValueError(str(e).removeprefix("protocol: ")) from None
+
+    @property
+    def sliding(self) -> bool:
+        """Whether forward steps slide: ``allow_sliding``, else the protocol's default."""
+        from cognav.sim.protocols import default_sliding
+
+        if self.allow_sliding is not None:
+            return self.allow_sliding
+        return default_sliding(self.protocol)
 
     def to_config(self) -> SimConfig:
         from cognav.core.types import Camera
@@ -121,7 +151,19 @@ class SimSettings(_Strict):
 
         fields = self.model_dump()
         camera = Camera(**fields.pop("camera"))
+        fields["allow_sliding"] = self.sliding
         return SimConfig(camera=camera, **fields)
+
+    def fingerprint_fields(self) -> dict[str, Any]:
+        """The settings as the fingerprint sees them: every field, with ``protocol`` and
+        ``allow_sliding`` left out when they change nothing (habitat, no sliding)."""
+        data = self.model_dump(mode="json")
+        if data["protocol"] == "habitat":
+            del data["protocol"]
+        data["allow_sliding"] = self.sliding
+        if not data["allow_sliding"]:
+            del data["allow_sliding"]
+        return data
 
 
 def _variants(value: Any) -> Any:
@@ -235,7 +277,7 @@ class SuiteConfig(_Strict):
         """A short hash of everything that changes ``variant``'s episodes here (its agent's
         semantics, the simulator settings, the seed); results recorded under another
         fingerprint are not resumed."""
-        return variant.fingerprint(sim=self.sim.model_dump(mode="json"), seed=self.seed)
+        return variant.fingerprint(sim=self.sim.fingerprint_fields(), seed=self.seed)
 
     def fingerprints(self) -> dict[str, str]:
         return {v.label: self.fingerprint(v) for v in self.variants}
@@ -260,6 +302,10 @@ class SuiteConfig(_Strict):
                     raise SuiteError(f"scenes: two scenes are named {scene.name!r} ({spec})")
                 names.add(scene.name)
                 scenes.append(scene)
+        from cognav.sim.protocols import check_scene
+
+        for scene in scenes:  # before any episode runs
+            check_scene(self.sim.protocol, scene)
         episodes = load_episodes(self.episodes, scenes, self.seed)
         if self.categories is not None:
             keep = set(self.categories)

@@ -8,7 +8,9 @@ A :class:`Scene` is a 2-D grid over the floor plan (``frame``, 5 cm cells by def
   ``[lo, hi)`` in metres above the floor per cell, each owned by ``col_id`` (0 = structure:
   walls and unlabelled obstacles; k > 0 = ``instances[k - 1]``; -1 = empty slot);
 * object instances with category, oriented 3-D box, what they stand on and their room;
-* room polygons with types, where the source knows them.
+* room polygons with types, where the source knows them;
+* for scenes imported from a SemExp map, the raw map layers SemExp's own measures use
+  (``semexp``, a :class:`SemexpLayers`; None for every other source).
 
 The renderer ray-casts the columns; collision and geodesics use ``navigable``.
 """
@@ -16,6 +18,7 @@ The renderer ray-casts the columns; collision and geodesics use ``navigable``.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -69,6 +72,29 @@ class Room:
     polygon: npt.NDArray[np.float64]
 
 
+@dataclass(frozen=True, eq=False)
+class SemexpLayers:
+    """The raw layers of a SemExp map, kept for SemExp's own measurement protocol
+    (:mod:`cognav.sim.protocols`), in the scene's grid orientation (the SemExp map flipped on
+    both axes, see :mod:`cognav.scenes.semexp`).
+
+    ``floor``: (H, W) bool, channel 0 as stored (speckled, neither closed nor cut by
+    objects). ``channels``: canonical category -> (H, W) bool, the raw object channels 1-15,
+    every set cell (one-cell noise included, as SemExp's goal maps use them).
+    """
+
+    floor: BoolArray
+    channels: Mapping[str, BoolArray]
+
+    def category(self, category: str) -> BoolArray:
+        """(H, W) bool: the cells of a canonical category's channel (all False if the map
+        has no channel for it)."""
+        found = self.channels.get(category)
+        if found is None:
+            return np.zeros(self.floor.shape, dtype=np.bool_)
+        return found
+
+
 @dataclass
 class Scene:
     """A single-floor indoor scene; see the module docstring for the layers."""
@@ -85,6 +111,8 @@ class Scene:
     ceiling_height: float = 2.6
     #: Habitat y of this floor (metres), used when writing/reading episode files.
     floor_height: float = 0.0
+    #: The raw SemExp map layers (scenes imported from a SemExp ``*.pbz2`` only).
+    semexp: SemexpLayers | None = None
 
     def instance(self, instance_id: int) -> ObjectInstance:
         """The instance with this id (ids start at 1)."""

@@ -30,6 +30,9 @@ Layers built from the map:
   shrunk by, so walls render where the real walls are), split by :func:`structure_layers`
   into walls (``[0, STRUCTURE_HEIGHT)``), furniture along walls and free-standing furniture
   (lower columns); the clearance ring around objects is left empty.
+* ``Scene.semexp``: the raw channel 0 and object channels, flipped like the rest
+  (:class:`~cognav.scenes.scene.SemexpLayers`), for SemExp's own measurement protocol
+  (:mod:`cognav.sim.protocols`).
 """
 
 from __future__ import annotations
@@ -64,6 +67,7 @@ from cognav.scenes.scene import (
     STRUCTURE_ID,
     ObjectInstance,
     Scene,
+    SemexpLayers,
     add_interval,
     empty_columns,
 )
@@ -668,7 +672,18 @@ def semexp_scene_from_map(
         rooms=[],
         ceiling_height=STRUCTURE_HEIGHT,
         floor_height=float(floor_height),
+        semexp=_raw_layers(ours),
     )
+
+
+def _raw_layers(ours: npt.NDArray[np.bool_]) -> SemexpLayers:
+    """The raw channels of a flipped map (``ours``, (16, H, W) bool) as :class:`SemexpLayers`:
+    channel 0 and each object channel by canonical category."""
+    channels = {
+        canonical_category(raw_name): np.ascontiguousarray(ours[ch])
+        for ch, raw_name in enumerate(SEMEXP_CHANNELS, start=1)
+    }
+    return SemexpLayers(floor=np.ascontiguousarray(ours[0]), channels=channels)
 
 
 def _make_instance(

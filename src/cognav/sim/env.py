@@ -3,7 +3,9 @@
 ``Simulator(scene).reset(episode)`` returns the first :class:`~cognav.core.types.Observation`;
 ``step(action)`` applies one of the six actions and returns the next one. The episode ends
 when the agent calls ``stop`` or after ``max_steps`` actions; :meth:`Simulator.result` then
-gives the Habitat measures (Success, SPL, SoftSPL, DistanceToGoal).
+gives the measures (Success, SPL, SoftSPL, DistanceToGoal) of the configured measurement
+protocol (:attr:`SimConfig.protocol`: habitat-lab's by default, or SemExp's; see
+:mod:`cognav.sim.protocols`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,13 @@ from cognav.sim.episodes import Episode, validate_start
 from cognav.sim.geodesic import GoalDistance
 from cognav.sim.kinematics import step_forward
 from cognav.sim.measures import EpisodeMeasures, EpisodeResult
+from cognav.sim.protocols import (
+    SEMEXP_INSIDE,
+    check_protocol,
+    check_scene,
+    semexp_goal,
+    semexp_navigation_goal,
+)
 from cognav.sim.render import Frame, RenderScene, prepare_scene, render
 
 
@@ -35,6 +44,14 @@ class SimConfig:
     success_distance: float = 0.1
     view_point_radius: float = 1.0
     camera: Camera = field(default_factory=Camera)
+    #: A blocked forward step slides along the wall (:mod:`cognav.sim.kinematics`).
+    allow_sliding: bool = False
+    #: Measurement protocol: ``habitat`` or ``semexp`` (:mod:`cognav.sim.protocols`; the
+    #: suite settings turn sliding on with ``semexp`` unless told otherwise).
+    protocol: str = "habitat"
+
+    def __post_init__(self) -> None:
+        check_protocol(self.protocol)
 
 
 class Simulator:
@@ -43,13 +60,19 @@ class Simulator:
     Implements both :class:`~cognav.sim.base.Env` (what the runner drives) and
     :class:`~cognav.sim.base.GroundTruth` (what only the oracle and the simulated detector
     are handed).
+
+    Raises:
+        CognavError: the protocol cannot measure this scene (``semexp`` on a scene that is not
+            a SemExp map).
     """
 
     def __init__(self, scene: Scene, config: SimConfig | None = None) -> None:
         self.scene = scene
         self.config = config or SimConfig()
+        check_scene(self.config.protocol, scene)
         self._render_scene: RenderScene = prepare_scene(scene)
         self._goal_fields: dict[str, GoalDistance] = {}
+        self._measure_fields: dict[str, GoalDistance] = {}
         self._episode: Episode | None = None
         self._measures: EpisodeMeasures | None = None
         self.pose = Pose(0.0, 0.0, 0.0)
@@ -78,7 +101,11 @@ class Simulator:
 
     @property
     def success_distance(self) -> float:
-        """Success radius (m) around the goal's view points."""
+        """Success radius (m) around :meth:`goal_distance`'s goal: the view points'
+        ``success_distance`` (habitat), or :data:`~cognav.sim.protocols.SEMEXP_INSIDE`
+        (semexp: the field is 0 inside the goal region)."""
+        if self.config.protocol == "semexp":
+            return SEMEXP_INSIDE
         return self.config.success_distance
 
     def instance_categories(self) -> Mapping[int, str]:
@@ -90,25 +117,49 @@ class Simulator:
         return self._last_ids
 
     def forward(self, pose: Pose) -> Pose:
-        """Where one forward step from ``pose`` ends (the simulator's no-sliding rule)."""
-        moved, _ = step_forward(
-            self.scene.navigable, self.scene.frame, pose, self.config.forward_step
-        )
+        """Where one forward step from ``pose`` ends (the simulator's own rule, sliding when
+        ``allow_sliding``)."""
+        moved, _ = self._forward(pose)
         return moved
+
+    def _forward(self, pose: Pose) -> tuple[Pose, bool]:
+        cfg = self.config
+        return step_forward(
+            self.scene.navigable,
+            self.scene.frame,
+            pose,
+            cfg.forward_step,
+            slide=cfg.allow_sliding,
+        )
 
     # ------------------------------------------------------------------ goals
     def goal_distance(self, category: str) -> GoalDistance:
-        """The geodesic field to the view points of every instance of ``category`` (cached)."""
+        """The geodesic field on the navigable grid to the protocol's goal of ``category``
+        (cached): the view points of every instance (habitat), or the navigable cells of the
+        goal region (semexp, :func:`~cognav.sim.protocols.semexp_navigation_goal`)."""
         if category not in self._goal_fields:
-            self._goal_fields[category] = GoalDistance.build(
-                self.scene, category, radius=self.config.view_point_radius
-            )
+            if self.config.protocol == "semexp":
+                self._goal_fields[category] = semexp_navigation_goal(self.scene, category)
+            else:
+                self._goal_fields[category] = GoalDistance.build(
+                    self.scene, category, radius=self.config.view_point_radius
+                )
         return self._goal_fields[category]
 
+    def measure_field(self, category: str) -> GoalDistance:
+        """The field DistanceToGoal is measured on (cached): :meth:`goal_distance` (habitat),
+        or the FMM distance on SemExp's traversable map to the goal region (semexp,
+        :func:`~cognav.sim.protocols.semexp_goal`)."""
+        if self.config.protocol != "semexp":
+            return self.goal_distance(category)
+        if category not in self._measure_fields:
+            self._measure_fields[category] = semexp_goal(self.scene, category)
+        return self._measure_fields[category]
+
     def distance_to_goal(self) -> float:
-        """Habitat DistanceToGoal for the current pose (metres; inf if unreachable)."""
+        """The protocol's DistanceToGoal for the current pose (metres; inf if unreachable)."""
         episode = self._require_episode()
-        return self.goal_distance(episode.object_category).distance(self.pose.x, self.pose.y)
+        return self.measure_field(episode.object_category).distance(self.pose.x, self.pose.y)
 
     # ---------------------------------------------------------------- episode
     @property
@@ -136,9 +187,10 @@ class Simulator:
         self.called_stop = False
         self.collisions = 0
         self.path = [self.pose]
-        goal = self.goal_distance(episode.object_category)
-        dtg = goal.distance(self.pose.x, self.pose.y)
-        self._measures = EpisodeMeasures()
+        dtg = self.distance_to_goal()
+        self._measures = EpisodeMeasures(
+            self.config.success_distance, protocol=self.config.protocol
+        )
         self._measures.reset((self.pose.x, self.pose.y), dtg)
         return self._observe(collided=False)
 
@@ -158,9 +210,7 @@ class Simulator:
         if act is Action.STOP:
             self.called_stop = True
         elif act is Action.MOVE_FORWARD:
-            self.pose, collided = step_forward(
-                self.scene.navigable, self.scene.frame, self.pose, cfg.forward_step
-            )
+            self.pose, collided = self._forward(self.pose)
         elif act is Action.TURN_LEFT:
             self.pose = self.pose.rotated(math.radians(cfg.turn_angle))
         elif act is Action.TURN_RIGHT:
@@ -177,7 +227,7 @@ class Simulator:
         return self._observe(collided)
 
     def result(self) -> EpisodeResult:
-        """The Habitat measures of the episode so far (final once :attr:`done`)."""
+        """The protocol's measures of the episode so far (final once :attr:`done`)."""
         self._require_episode()
         assert self._measures is not None
         return self._measures.finish(self.called_stop, self.distance_to_goal())
