@@ -469,6 +469,21 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_data_fetch(args: argparse.Namespace) -> int:
+    from cognav.data import data_dir, describe, fetch
+
+    if args.list:
+        print("\n".join(describe()))
+        return 0
+    if args.name is None:
+        raise CognavError("data fetch: name a dataset (see `cognav data fetch --list`)")
+    root = Path(args.dir) if args.dir is not None else data_dir()
+    source = Path(args.source) if args.source is not None else None
+    dest = fetch(args.name, source=source, dest_root=root, progress=sys.stderr.isatty())
+    print(f"{args.name}: installed in {dest}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="cognav", description="Zero-shot ObjectNav (CogNav).")
     p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -567,6 +582,15 @@ def build_parser() -> argparse.ArgumentParser:
     vid.add_argument("--fps", type=_positive_float, default=8.0)
     vid.add_argument("--every", type=_int_at_least(1), default=1, help="keep every N-th step")
     vid.set_defaults(func=_cmd_video)
+
+    data = sub.add_parser("data", help="datasets in the data directory ($COGNAV_DATA)")
+    datas = data.add_subparsers(dest="data_command", required=True)
+    fetch = datas.add_parser("fetch", help="download (resumable) or copy a dataset, checked")
+    fetch.add_argument("name", nargs="?", default=None, help="dataset, e.g. semexp-gibson")
+    fetch.add_argument("--from", dest="source", default=None, help="local mirror folder or zip")
+    fetch.add_argument("--dir", default=None, help="data directory (default: $COGNAV_DATA)")
+    fetch.add_argument("--list", action="store_true", help="list the datasets and their files")
+    fetch.set_defaults(func=_cmd_data_fetch)
     return p
 
 

@@ -1,11 +1,15 @@
-"""Scene SPEC strings: ``procedural:SEED:COUNT``, ``semexp:FILE.pbz2``, ``procthor:DIR``."""
+"""Scene SPEC strings: ``procedural:SEED:COUNT``, ``semexp:FILE.pbz2``, ``procthor:DIR``.
+
+A FILE or DIR written ``data:REL`` lies in cognav's data directory (``$COGNAV_DATA``, see
+:mod:`cognav.data`), e.g. ``semexp:data:semexp-gibson/train/train_info.pbz2``; a missing one
+is a one-line error naming ``cognav data fetch``."""
 
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 from cognav.core.errors import SpecError
+from cognav.data import resolve_data_path
 from cognav.scenes.scene import Scene
 
 SCENE_SPEC_HELP = "procedural:SEED:COUNT, semexp:FILE.pbz2 or procthor:DIR"
@@ -34,9 +38,9 @@ def load_scenes(spec: str) -> list[Scene]:
     if kind == "semexp" and rest:
         from cognav.scenes.semexp import load_semexp
 
-        return load_semexp(Path(rest))
+        return load_semexp(resolve_data_path(rest))
     if kind == "procthor" and rest:
         from cognav.scenes.procthor import load_procthor_dir
 
-        return load_procthor_dir(Path(rest))
+        return load_procthor_dir(resolve_data_path(rest))
     raise SpecError(f"unknown scene spec {shown!r}; expected {SCENE_SPEC_HELP}")
