@@ -542,3 +542,58 @@ def test_sampler_reports_a_category_it_cannot_use(caplog: pytest.LogCaptureFixtu
     assert "boxed" in caplog.text and "chair" in caplog.text
     # a scene where every category is usable reports nothing
     assert sample_episodes(make_room(), 4, seed=0).skipped == ()
+
+
+def test_episodes_are_matched_to_their_floor() -> None:
+    from cognav.eval.pairs import episode_scene_name, match_episodes
+
+    ground, upper = make_room("Two", floor_height=0.1), make_room("Two_1", floor_height=3.1)
+    start = sample_episodes(ground, 1, seed=0)[0].start
+
+    def ep(eid: str, floor: object) -> Episode:
+        info = {} if floor is None else {"floor_id": floor}
+        return Episode(eid, "gibson_semantic/Two.glb", start, "chair", info=info)
+
+    assert episode_scene_name(ep("a", None)) == "Two"
+    assert episode_scene_name(ep("a", 0)) == "Two"
+    assert episode_scene_name(ep("a", 1)) == "Two_1"
+    assert episode_scene_name(ep("a", "2")) == "Two_2"
+    pairs = match_episodes([ground, upper], [ep("a", 0), ep("b", 1), ep("c", None)])
+    assert [(s.name, e.episode_id) for s, e in pairs] == [
+        ("Two", "a"),
+        ("Two_1", "b"),
+        ("Two", "c"),
+    ]
+    # the same id on two floors is two episodes
+    assert len(match_episodes([ground, upper], [ep("a", 0), ep("a", 1)])) == 2
+    with pytest.raises(CognavError, match=r"Two_2 \(loaded: Two, Two_1\)"):
+        match_episodes([ground, upper], [ep("a", 2)])
+    with pytest.raises(CognavError, match="floor_id"):
+        match_episodes([ground, upper], [ep("a", -1)])
+    with pytest.raises(CognavError, match="floor_id"):
+        match_episodes([ground, upper], [ep("a", True)])
+
+
+def test_semexp_file_floor_ids_pick_the_floor_scene(tmp_path: Path) -> None:
+    from cognav.eval.pairs import match_episodes
+
+    ground, upper = make_room("Two", floor_height=0.1), make_room("Two_1", floor_height=3.1)
+    start = sample_episodes(upper, 1, seed=3)[0].start
+    hx, _, hz = world_to_habitat((start.x, start.y, 3.1))
+    rows = [
+        {
+            "episode_id": i,
+            "scene_id": "gibson_semantic/Two.glb",
+            "start_position": [hx, 3.1, hz],
+            "start_rotation": [1.0, 0.0, 0.0, 0.0],
+            "object_category": "chair",
+            "object_id": 0,
+            "floor_id": floor,
+        }
+        for i, floor in enumerate((1, 0))
+    ]
+    path = tmp_path / "semexp.json.gz"
+    with gzip.open(path, "wt") as f:
+        json.dump({"episodes": rows}, f)
+    pairs = match_episodes([ground, upper], read_episodes(str(path)))
+    assert [s.name for s, _ in pairs] == ["Two_1", "Two"]

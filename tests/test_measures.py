@@ -10,9 +10,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from cognav.sim.measures import (
+    SEMEXP_OBJECT_BOUNDARY,
     SUCCESS_DISTANCE,
     EpisodeMeasures,
     is_success,
+    semexp_spl,
+    semexp_start_distance,
+    semexp_success,
     soft_spl,
     spl,
 )
@@ -125,3 +129,63 @@ def test_episode_measures_misuse() -> None:
     m.reset((0.0, 0.0), 1.0)
     with pytest.raises(ValueError):
         m.finish(True, -1.0)
+
+
+# ------------------------------------------------------------------ SemExp's protocol
+
+
+def test_semexp_success_is_stop_inside_the_region() -> None:
+    assert semexp_success(True, 0.0)
+    assert not semexp_success(True, 0.01)  # outside the region, however close
+    assert not semexp_success(False, 0.0)  # no STOP, no success
+    assert not semexp_success(True, INF)
+
+
+def test_semexp_start_distance_adds_the_object_boundary() -> None:
+    assert SEMEXP_OBJECT_BOUNDARY == 1.0
+    assert semexp_start_distance(3.05) == pytest.approx(4.05)
+    assert semexp_start_distance(0.0) == 1.0
+    assert semexp_start_distance(INF) == INF
+    with pytest.raises(ValueError):
+        semexp_start_distance(-1.0)
+
+
+def test_semexp_spl_is_clipped_at_one() -> None:
+    assert semexp_spl(True, 4.0, 8.0) == pytest.approx(0.5)
+    assert semexp_spl(True, 4.05, 3.25) == 1.0  # d0 includes the 1 m: it can exceed p
+    assert semexp_spl(False, 4.0, 4.0) == 0.0
+    assert semexp_spl(True, 1.0, 0.0) == 1.0  # started inside, never moved: the limit
+    assert semexp_spl(True, INF, 3.0) == 0.0
+    # habitat's SPL never lets the ratio exceed 1 either, but through max(d0, p)
+    assert spl(True, 4.05, 3.25) == 1.0
+
+
+@given(
+    d0=st.floats(0.0, 50.0),
+    p=st.floats(0.0, 100.0),
+    success=st.booleans(),
+)
+def test_semexp_spl_is_in_the_unit_interval(d0: float, p: float, success: bool) -> None:
+    value = semexp_spl(success, semexp_start_distance(d0), p)
+    assert 0.0 <= value <= 1.0
+    if not success:
+        assert value == 0.0
+
+
+def test_episode_measures_under_semexp() -> None:
+    m = EpisodeMeasures(protocol="semexp")
+    m.reset((0.0, 0.0), 2.0)  # 2 m from the region
+    for i in range(1, 9):
+        m.update((0.25 * i, 0.0))
+    res = m.finish(True, 0.0)
+    assert res.protocol == "semexp" and res.success
+    assert res.shortest_path_length == pytest.approx(3.0)
+    assert res.spl == 1.0  # min(3.0 / 2.0, 1)
+    assert res.soft_spl == pytest.approx(1.0)  # habitat's formula over the region distance
+    assert EpisodeMeasures().protocol == "habitat"
+    m = EpisodeMeasures()
+    m.reset((0.0, 0.0), 2.0)
+    assert m.finish(True, 0.0).protocol == "habitat"
+    with pytest.raises(ValueError, match="protocol"):
+        EpisodeMeasures(protocol="gibson")
+    assert json.loads(json.dumps(res.to_dict()))["protocol"] == "semexp"
