@@ -10,10 +10,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cognav.core.errors import CognavError
+from cognav.core.geometry import backproject
 from cognav.core.types import Camera, Detection, Observation, Pose
 from cognav.perception import (
     DetectionEvaluator,
     Detector,
+    GTDetector,
+    GTDetectorConfig,
     SimDetector,
     SimDetectorConfig,
 )
@@ -25,13 +28,17 @@ NO_FP = SimDetectorConfig(false_positive_rate=0.0)
 
 
 def make_obs(
-    ids: np.ndarray | None, depth: np.ndarray, step: int = 0, camera: Camera = CAM
+    ids: np.ndarray | None,
+    depth: np.ndarray,
+    step: int = 0,
+    camera: Camera = CAM,
+    pose: Pose | None = None,
 ) -> Observation:
     h, w = depth.shape
     return Observation(
         rgb=np.zeros((h, w, 3), dtype=np.uint8),
         depth=depth.astype(np.float32),
-        pose=Pose(0.0, 0.0, 0.0),
+        pose=pose or Pose(0.0, 0.0, 0.4),
         tilt=0.0,
         collided=False,
         step=step,
@@ -154,12 +161,17 @@ def test_full_confusion_relabels_every_detection() -> None:
 
 
 def test_confusion_rate_matches_config() -> None:
+    """The confusion probability is per instance and view: over episodes (seeds) the share
+    of misread instances matches the config."""
     cfg = SimDetectorConfig(
         false_positive_rate=0.0, confusions={"sofa": {"bed": 0.3}}, confusion_hardness_gain=0.0
     )
-    ids, depth = block_scene(60, 1.5)
-    det = SimDetector({1: "sofa"}, cfg)
-    labels = [d.label for s in range(600) for d in det.detect(make_obs(ids, depth, s))]
+    ids, depth = block_scene(60, 2.2)
+    labels = [
+        d.label
+        for seed in range(600)
+        for d in SimDetector({1: "sofa"}, cfg, seed=seed).detect(make_obs(ids, depth))
+    ]
     assert len(labels) > 500
     frac = labels.count("bed") / len(labels)
     assert 0.24 < frac < 0.36
@@ -168,30 +180,161 @@ def test_confusion_rate_matches_config() -> None:
 
 def test_confusions_grow_with_difficulty() -> None:
     cfg = SimDetectorConfig(false_positive_rate=0.0, confusions={"sofa": {"bed": 0.1}})
-    det = SimDetector({1: "sofa"}, cfg)
 
     def bed_fraction(size: int, dist: float) -> float:
         ids, depth = block_scene(size, dist)
-        labels = [d.label for s in range(1500) for d in det.detect(make_obs(ids, depth, s))]
+        labels = [
+            d.label
+            for seed in range(1500)
+            for d in SimDetector({1: "sofa"}, cfg, seed=seed).detect(make_obs(ids, depth))
+        ]
         return labels.count("bed") / max(1, len(labels))
 
     assert bed_fraction(12, 4.0) > bed_fraction(70, 1.0) + 0.05
 
 
-def test_false_positive_rate_on_empty_buffer() -> None:
-    cfg = SimDetectorConfig(false_positive_rate=0.2)
-    det = SimDetector({}, cfg, seed=3)
+def nearby_views(n: int, yaw: float = 0.4) -> list[Pose]:
+    """``n`` poses a few centimetres and degrees apart (one walk past the object)."""
+    return [Pose(0.03 * k, 0.01 * k, yaw + np.radians(1.5) * k) for k in range(n)]
+
+
+def test_confused_instance_stays_confused_over_nearby_views() -> None:
+    cfg = SimDetectorConfig(
+        false_positive_rate=0.0, confusions={"sofa": {"bed": 0.4}}, confusion_hardness_gain=0.0
+    )
+    ids, depth = block_scene(60, 2.2)
+    per_episode: list[str] = []
+    for seed in range(120):
+        det = SimDetector({1: "sofa"}, cfg, seed=seed)
+        labels = {
+            d.label
+            for step, pose in enumerate(nearby_views(10))
+            for d in det.detect(make_obs(ids, depth, step, pose=pose))
+        }
+        # Within one episode the instance keeps one label over the nearby views ...
+        assert len(labels) == 1, (seed, labels)
+        per_episode.append(labels.pop())
+    # ... and the draw is made again in every episode: both outcomes occur.
+    assert 0.25 < per_episode.count("bed") / len(per_episode) < 0.55
+    # Same episode seed again: the same mistakes.
+    again = SimDetector({1: "sofa"}, cfg, seed=3)
+    assert {d.label for d in again.detect(make_obs(ids, depth, 99))} == {per_episode[3]}
+
+
+def test_confusions_are_correlated_across_views_of_an_instance() -> None:
+    """A different view (the other side of the object) is a new, correlated draw: an
+    instance misread from one side is misread from the other more often than at random."""
+    cfg = SimDetectorConfig(
+        false_positive_rate=0.0, confusions={"sofa": {"bed": 0.3}}, confusion_hardness_gain=0.0
+    )
+    ids, depth = block_scene(60, 2.2)
+    both = front_only = back = 0
+    n = 600
+    for seed in range(n):
+        det = SimDetector({1: "sofa"}, cfg, seed=seed)
+        a = {d.label for d in det.detect(make_obs(ids, depth, 0, pose=Pose(0, 0, 0.4)))}
+        b = {d.label for d in det.detect(make_obs(ids, depth, 1, pose=Pose(5, 0, 0.4 + np.pi)))}
+        back += "bed" in b
+        if "bed" in a:
+            front_only += 1
+            both += "bed" in b
+    assert front_only > 100
+    assert both / front_only > back / n + 0.15
+    assert both < front_only  # not identical: a new view can fix the mistake
+
+
+def test_true_and_wrong_scores_overlap() -> None:
+    cfg = SimDetectorConfig(false_positive_rate=0.0, confusions={"sofa": {"bed": 0.5}})
+    true_scores: list[float] = []
+    wrong_scores: list[float] = []
+    for seed in range(400):
+        size, dist = (60, 1.2) if seed % 2 else (25, 3.2)
+        ids, depth = block_scene(size, dist)
+        for d in SimDetector({1: "sofa"}, cfg, seed=seed).detect(make_obs(ids, depth)):
+            (true_scores if d.label == "sofa" else wrong_scores).append(d.score)
+    assert len(true_scores) > 100 and len(wrong_scores) > 100
+    median_true = float(np.median(true_scores))
+    above = np.mean(np.asarray(wrong_scores) >= median_true)
+    assert above > 0.25  # many wrong labels score above half of the right ones
+    # No threshold separates them: the best one still gets more than 20 % wrong.
+    scores = np.asarray(true_scores + wrong_scores)
+    right = np.asarray([True] * len(true_scores) + [False] * len(wrong_scores))
+    best = max(float(np.mean((scores >= t) == right)) for t in np.linspace(0, 1, 101))
+    assert best < 0.8
+
+
+def test_surface_false_positive_is_anchored() -> None:
+    """A hallucination on a wall patch comes back at the same place with the same label in
+    every frame, and after a small move; other seeds, other anchors and labels."""
+    cfg = SimDetectorConfig(false_positive_rate=1.0, false_positive_surface_factor=0.05)
     ids = np.zeros((H, W), dtype=np.int32)
-    depth = np.full((H, W), 2.0, dtype=np.float32)
-    n_frames, n_fp = 1000, 0
-    for step in range(n_frames):
-        dets = det.detect(make_obs(ids, depth, step))
-        assert len(dets) <= 1
-        for d in dets:
-            assert d.label in GOAL_CATEGORIES
-            assert d.score < 0.99
-        n_fp += len(dets)
-    assert 0.16 < n_fp / n_frames < 0.24
+    depth = np.full((H, W), 2.0, dtype=np.float32)  # a wall 2 m ahead, at world x = 2
+    here, moved = Pose(0.0, 0.0, 0.0), Pose(0.0, 0.02, 0.0)
+    anchored_seeds = 0
+    labels_seen: set[str] = set()
+    for seed in range(40):
+        det = SimDetector({}, cfg, seed=seed)
+        frames = [det.detect(make_obs(ids, depth, step, pose=here)) for step in range(10)]
+        if not frames[0]:
+            assert not any(frames)
+            continue
+        anchored_seeds += 1
+        first = frames[0][0]
+        labels_seen.add(first.label)
+        for dets in frames:  # persistent while in view: same label, same pixels
+            assert [d.label for d in dets] == [d.label for d in frames[0]]
+            assert np.array_equal(dets[0].mask, first.mask)
+            assert not (ids[dets[0].mask] > 0).any()
+        after = [
+            d for d in det.detect(make_obs(ids, depth, 10, pose=moved)) if d.label == first.label
+        ]
+        assert after, "a 2 cm move keeps the anchor in view"
+        a = backproject(depth, CAM, here, 0.0, mask=first.mask).mean(axis=0)
+        b = backproject(depth, CAM, moved, 0.0, mask=after[0].mask).mean(axis=0)
+        assert np.linalg.norm(a - b) < 0.3  # the same place in the world
+    assert 5 <= anchored_seeds <= 38
+    assert len(labels_seen) > 3
+
+
+def test_object_false_positive_is_anchored_with_any_label() -> None:
+    cfg = SimDetectorConfig(
+        false_positive_rate=1.0, false_positive_surface_factor=0.0, confusions={}
+    )
+    ids, depth = block_scene(60, 2.2)
+    labels: list[str] = []
+    for seed in range(80):
+        det = SimDetector({1: "chair"}, cfg, seed=seed)
+        wrong = {
+            d.label
+            for step, pose in enumerate(nearby_views(8))
+            for d in det.detect(make_obs(ids, depth, step, pose=pose))
+            if d.label != "chair"
+        }
+        assert len(wrong) <= 1  # one hallucinated label per instance and episode
+        labels.extend(wrong)
+    assert len(labels) > 70  # every view bin is an anchor here; misses are rare up close
+    assert "chair" not in labels
+    # Over every detector class, not only the goal categories.
+    assert len(set(labels) - set(GOAL_CATEGORIES)) > 10
+
+
+def test_false_positive_labels_follow_the_config() -> None:
+    cfg = SimDetectorConfig(
+        false_positive_rate=1.0,
+        false_positive_surface_factor=0.2,
+        false_positive_categories=("chair", "bed"),
+        confusions={},
+    )
+    ids, depth = block_scene(60, 2.0)
+    for seed in range(30):
+        det = SimDetector({1: "chair"}, cfg, seed=seed)
+        for step in range(5):
+            for d in det.detect(make_obs(ids, depth, step)):
+                on_object = bool((ids[d.mask] == 1).all())
+                if on_object and d.label != "chair":
+                    assert d.label == "bed"
+                if not on_object:
+                    assert d.label in ("chair", "bed")
 
 
 def test_empty_buffer_without_false_positives_gives_nothing() -> None:
@@ -206,21 +349,6 @@ def test_no_false_positive_without_depth() -> None:
     ids = np.zeros((H, W), dtype=np.int32)
     depth = np.zeros((H, W), dtype=np.float32)
     assert det.detect(make_obs(ids, depth)) == []
-
-
-def test_false_positive_on_object_never_takes_its_true_label() -> None:
-    cfg = SimDetectorConfig(
-        false_positive_rate=1.0,
-        false_positive_on_object=1.0,
-        false_positive_categories=("chair", "bed"),
-        p_max=1e-9,
-    )
-    ids, depth = block_scene(60, 2.0)
-    det = SimDetector({1: "chair"}, cfg)
-    for step in range(100):
-        for d in det.detect(make_obs(ids, depth, step)):
-            assert d.label == "bed"
-            assert bool((ids[d.mask] == 1).all())
 
 
 def test_masks_are_eroded_subsets_of_the_instance() -> None:
@@ -344,9 +472,50 @@ def test_detections_are_well_formed(frame: tuple[np.ndarray, np.ndarray, int, in
         assert d.label in ALL_CATEGORIES
         assert 0.0 <= d.score <= 1.0
         owners = np.unique(ids[d.mask])
-        if len(owners) != 1 or owners[0] == 0:
+        if len(owners) != 1:
             not_single_instance += 1
-    # Only the (at most one) hallucination may lie on structure pixels.
-    assert not_single_instance <= 1
+    # Detections on more than one instance do not exist; off-instance ones lie only on
+    # structure pixels (the surface hallucinations).
+    assert not_single_instance == 0
     again = SimDetector(cats, cfg, seed=seed).detect(make_obs(ids, depth, step, cam))
     assert [(d.label, d.score) for d in again] == [(d.label, d.score) for d in dets]
+
+
+def test_gt_detector_never_mislabels() -> None:
+    cats = {1: "sofa", 2: "picture", 3: "chair"}
+    ids, depth = block_scene(60, 2.0)
+    ids[5:25, 5:30] = 2
+    ids[100:101, 5:7] = 3  # tiny: under min_area_px, like the noisy detector's rule
+    det = GTDetector(cats)
+    assert isinstance(det, Detector)
+    for step, pose in enumerate(nearby_views(20)):
+        det.reset(step)
+        dets = det.detect(make_obs(ids, depth, step, pose=pose))
+        assert [d.label for d in dets] == ["sofa", "picture"]
+        for d in dets:
+            inst = next(k for k, c in cats.items() if c == d.label)
+            assert np.array_equal(d.mask, ids == inst)
+            assert d.score == 1.0
+    # Its minimum size is a setting, and it needs the instance buffer too.
+    assert (
+        len(GTDetector(cats, GTDetectorConfig(min_area_px=1.0)).detect(make_obs(ids, depth))) == 3
+    )
+    with pytest.raises(CognavError, match="no instance buffer"):
+        det.detect(make_obs(None, depth))
+
+
+def test_gt_detector_from_truth_reads_the_world_buffer() -> None:
+    ids, depth = block_scene(40, 1.5)
+
+    class Truth:
+        def instance_categories(self) -> dict[int, str]:
+            return {1: "bed"}
+
+        def instance_ids(self) -> np.ndarray:
+            return ids
+
+    det = GTDetector.from_truth(Truth())
+    dets = det.detect(make_obs(None, depth))
+    assert [d.label for d in dets] == ["bed"]
+    noisy = SimDetector.from_truth(Truth(), NO_FP, seed=1)
+    assert all(d.label in ALL_CATEGORIES for d in noisy.detect(make_obs(None, depth)))

@@ -41,7 +41,8 @@ Per frame:
    ``false_positive_rate * false_positive_surface_factor``, with one label, one blob size
    (semi-axes in ``false_positive_radius_px``) and one score level per episode; while its
    structure pixels are in view (at least ``min_area_px``) it is reported there. Both
-   kinds go through the miss model like any detection.
+   kinds go through the miss model with one draw per anchor (and view bin), not per
+   frame: a hallucination that is there stays there while its anchor is in view.
 4. **masks**: the instance's pixels eroded (``cv2.erode``, elliptic kernel of radius 1-3 px
    growing with the area); masks smaller than ``min_area_px`` after erosion are dropped.
 5. **scores**: ``base + gain * q + score_noise * (sqrt(s) * z_anchor + sqrt(1 - s) * z_frame)``
@@ -557,7 +558,8 @@ class SimDetector:
             view = self._view_bin(observation, reg, dist, rays)
             hit = _unit(seed, _T_FRAME_DET, step, inst) < p
             fp_label = self._object_false_positive(inst, true_cat, view)
-            fp_hit = fp_label is not None and _unit(seed, _T_FRAME_DET, step, inst, 1) < p
+            # A hallucination is as persistent as its anchor: one draw per view bin.
+            fp_hit = fp_label is not None and _unit(seed, _T_VIEW_FP, inst, *view, 1) < p
             if not hit and not fp_hit:
                 continue
             mask = self._eroded_mask(labels, reg, area_ref, scale)
@@ -673,7 +675,7 @@ class SimDetector:
                 continue
             d = float(np.median(sub_depth[rv, ru]))
             p = cfg.detection_probability(area / scale, d)
-            if _unit(self._seed, _T_FRAME_DET, step, *cell, 2) >= p:
+            if _unit(self._seed, _T_PATCH_ATTR, 5, *cell) >= p:  # one draw per anchor
                 continue
             small = np.zeros((gh, gw), dtype=np.bool_)
             small[rv, ru] = True
