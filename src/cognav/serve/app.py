@@ -254,7 +254,7 @@ class RobotServer:
         self._clock = clock
         self._sessions: dict[str, _Session] = {}
         self._expired: OrderedDict[str, str] = OrderedDict()
-        self._lock = threading.Lock()  # the session table
+        self._lock = threading.RLock()  # the session table
         self._compute = threading.Lock()  # agents' work, one at a time
         handler = type(
             "_BoundHandler", (_Handler,), {"app": self, "timeout": self.limits.request_timeout_s}
@@ -404,10 +404,7 @@ class RobotServer:
                 f"{cam.width}x{cam.height} is more than the server's {lim.max_pixels} pixels",
             )
         with self._lock:
-            if len(self._sessions) >= lim.max_sessions:
-                raise ProtocolError(
-                    "episodes", f"{lim.max_sessions} episodes are open; close one first", 503
-                )
+            self._check_room()
         from cognav.agents.specs import BuildContext
 
         truth = _RemoteTruth(req.instance_categories()) if req.instances is not None else None
@@ -432,10 +429,7 @@ class RobotServer:
             agent.reset(info)
         camera = cam.to_camera()
         with self._lock:
-            if len(self._sessions) >= lim.max_sessions:
-                raise ProtocolError(
-                    "episodes", f"{lim.max_sessions} episodes are open; close one first", 503
-                )
+            self._check_room()
             self._sessions[sid] = _Session(sid, agent, info, camera, truth, self._clock())
         log.info("episode %s opened (%s)", sid, info.object_category)
         return Reply(
@@ -460,6 +454,19 @@ class RobotServer:
             },
             {"Location": f"/episodes/{sid}"},
         )
+
+    def _check_room(self) -> None:
+        """Make room for one more session: ended episodes go first; 503 when all the
+        ``max_sessions`` are running."""
+        cap = self.limits.max_sessions
+        if len(self._sessions) < cap:
+            return
+        for sid, s in list(self._sessions.items()):
+            if s.ended and len(self._sessions) >= cap:
+                del self._sessions[sid]
+                self._forget(sid, "closed (it had ended and its place was needed)")
+        if len(self._sessions) >= cap:
+            raise ProtocolError("episodes", f"{cap} episodes are running; close one first", 503)
 
     def _status(self, s: _Session) -> dict[str, Any]:
         return {

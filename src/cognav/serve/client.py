@@ -242,6 +242,8 @@ class RemoteAgent:
                 f"agent remote: {self.client.url}: unknown action {answer.get('action')!r}"
             ) from None
         self.replies.append(answer)
+        if answer.get("done") is True:  # the server's episode is over: free its place
+            self.close()
         return action
 
     def trace(self) -> dict[str, Any]:
@@ -254,7 +256,7 @@ class RemoteAgent:
             "map_timings": {},
             "remote": {
                 "url": redact_url(self.client.url),
-                "episode": self._session,
+                "episode": self.replies[-1].get("episode") if self.replies else None,
                 "replies": list(self.replies),
             },
         }
