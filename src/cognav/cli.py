@@ -198,7 +198,8 @@ def variant_mapping(args: argparse.Namespace) -> dict[str, Any]:
         if value is not None:
             variant[flag] = value
     if getattr(args, "detector", None) is not None:
-        variant["detector"] = {"kind": args.detector}
+        kind, _, url = str(args.detector).partition(":")
+        variant["detector"] = {"kind": kind, "url": url} if kind == "remote" else {"kind": kind}
     if args.states:
         variant["states"] = [s.strip().upper() for s in args.states.split(",") if s.strip()]
     llm: dict[str, Any] = {}
@@ -241,6 +242,13 @@ def _read_yaml_mapping(path: Path) -> dict[str, object]:
     return {str(k): v for k, v in data.items()}
 
 
+def _detector_choice(text: str) -> str:
+    """``--detector``: ``sim``, ``gt`` or ``remote:URL``."""
+    if text in ("sim", "gt") or (text.startswith("remote:") and len(text) > len("remote:")):
+        return text
+    raise argparse.ArgumentTypeError(f"{text!r}: use sim, gt or remote:URL")
+
+
 def _add_agent_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("agent settings (any field of the agent's spec with --set)")
     g.add_argument(
@@ -253,10 +261,12 @@ def _add_agent_flags(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--detector",
-        choices=["sim", "gt"],
+        type=_detector_choice,
         default=None,
-        help="the agent's detector: sim (the calibrated noisy one, default) or gt (perfect "
-        "labels, for ablations; same as --set detector.kind=gt)",
+        metavar="sim|gt|remote:URL",
+        help="the agent's detector: sim (the calibrated noisy one, default), gt (perfect "
+        "labels, for ablations; same as --set detector.kind=gt) or remote:URL (an HTTP "
+        "segmentation server, wire format in docs/perception.md)",
     )
     g.add_argument(
         "--engine",

@@ -29,6 +29,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from cognav.core.config import Config, ConfigError, FieldProblem, one_line
 from cognav.core.errors import CognavError, SpecError
+from cognav.perception.remote import RemoteDetectorConfig
 from cognav.perception.sim_detector import GTDetectorConfig, SimDetectorConfig
 from cognav.reasoning.llm.config import LLMConfig
 from cognav.reasoning.policy import PolicyConfig
@@ -56,6 +57,7 @@ __all__ = [
     "OracleSpec",
     "RandomSpec",
     "RemoteSpec",
+    "RemoteDetectorSpec",
     "SimDetectorSpec",
     "agent_names",
     "check_agent",
@@ -135,14 +137,32 @@ class GTDetectorSpec(GTDetectorConfig):
         return GTDetector.from_truth(ctx.truth, config)
 
 
+class RemoteDetectorSpec(RemoteDetectorConfig):
+    """A segmentation server over HTTP (``kind: remote``,
+    :class:`~cognav.perception.remote.RemoteDetector`; wire format in docs/perception.md):
+    needs no ground truth, so it works in any world. A dead server is a logged empty frame."""
+
+    kind: Literal["remote"] = "remote"
+
+    def build(self, ctx: BuildContext, where: str = "detector") -> Detector:
+        """The client for one episode (its circuit breaker is per detector)."""
+        from cognav.perception.remote import RemoteDetector
+
+        config = RemoteDetectorConfig.model_construct(
+            **{k: getattr(self, k) for k in RemoteDetectorConfig.model_fields}
+        )
+        return RemoteDetector(config)
+
+
 #: Detector kinds, by the value of their ``kind`` field.
-DETECTOR_KINDS: dict[str, type[SimDetectorSpec | GTDetectorSpec]] = {
+DETECTOR_KINDS: dict[str, type[SimDetectorSpec | GTDetectorSpec | RemoteDetectorSpec]] = {
     "sim": SimDetectorSpec,
     "gt": GTDetectorSpec,
+    "remote": RemoteDetectorSpec,
 }
 
 #: The ``detector`` field of agent specs: one of :data:`DETECTOR_KINDS`, keyed on ``kind``.
-DetectorSpec = SimDetectorSpec | GTDetectorSpec
+DetectorSpec = SimDetectorSpec | GTDetectorSpec | RemoteDetectorSpec
 
 
 def detector_spec(value: Any) -> Any:
@@ -153,7 +173,7 @@ def detector_spec(value: Any) -> Any:
         FieldProblem: an unknown kind (``.kind``), or the first problem inside the
         detector's own fields (``.p_max``, ...), so the message names ``detector.<field>``.
     """
-    if isinstance(value, SimDetectorSpec | GTDetectorSpec):
+    if isinstance(value, SimDetectorSpec | GTDetectorSpec | RemoteDetectorSpec):
         return value
     if not isinstance(value, Mapping):
         raise FieldProblem("", f"must be a mapping with a 'kind' (got {value!r})")

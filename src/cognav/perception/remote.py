@@ -55,7 +55,7 @@ from pydantic import AfterValidator, Field, field_validator
 from cognav.core.breaker import CircuitBreaker
 from cognav.core.config import Config
 from cognav.core.errors import CognavError, UnknownCategoryError
-from cognav.core.redact import redact_text, redact_url
+from cognav.core.redact import redact_text, redact_url, url_has_credentials
 from cognav.core.types import BoolArray, Detection, Observation
 from cognav.scenes.categories import ALL_CATEGORIES, canonical_category
 
@@ -94,6 +94,8 @@ def _http_url(url: str) -> str:
     parts = urllib.parse.urlsplit(url)
     if parts.scheme not in ("http", "https") or not parts.netloc or any(c.isspace() for c in url):
         raise ValueError(f"must be an http:// or https:// URL, got {redact_url(url)!r}")
+    if url_has_credentials(url):
+        raise ValueError("credentials in the URL are not allowed")
     return url
 
 
