@@ -655,7 +655,13 @@ class _Handler(BaseHTTPRequestHandler):
     def _send(self, reply: Reply) -> None:
         import json
 
-        data = json.dumps(reply.body, allow_nan=False, separators=(",", ":")).encode()
+        try:
+            data = json.dumps(reply.body, allow_nan=False, separators=(",", ":")).encode()
+        except ValueError:  # a non-finite number from the agent: never invalid JSON out
+            log.error("an answer held a non-finite number: %r", reply.body)
+            err = ProtocolError("server", "internal error (non-finite number)", 500)
+            reply = Reply(500, err.to_json(), close=True)
+            data = json.dumps(reply.body).encode()
         try:
             self.send_response(reply.status)
             self.send_header("Content-Type", "application/json")
