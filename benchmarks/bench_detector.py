@@ -119,12 +119,19 @@ def _cognav() -> list[str]:
 
 
 def run_fbe(
-    name: str, flags: list[str], scenes: str, episodes: str, out: Path, seed: int
+    name: str,
+    flags: list[str],
+    scenes: str,
+    episodes: str,
+    out: Path,
+    seed: int,
+    workers: int = 1,
 ) -> list[dict[str, object]]:
     """One ``cognav run --agent fbe`` (resumable) into ``out/name``; its results lines."""
     folder = out / name
     cmd = [*_cognav(), "run", "--agent", "fbe", *flags, "--scenes", scenes]
-    cmd += ["--episodes", episodes, "--seed", str(seed), "--workers", "1", "--out", str(folder)]
+    cmd += ["--episodes", episodes, "--seed", str(seed), "--workers", str(workers)]
+    cmd += ["--out", str(folder)]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     lines = (folder / "results.jsonl").read_text().splitlines()
     return [json.loads(line) for line in lines if line.strip()]
@@ -137,17 +144,25 @@ def _rates(rows: list[dict[str, object]]) -> tuple[float, float]:
     return sr, wrong
 
 
-def navigation(scenes: str, episodes: str, thresholds: list[float], out: Path, seed: int) -> None:
+def navigation(
+    scenes: str, episodes: str, thresholds: list[float], out: Path, seed: int, workers: int = 1
+) -> None:
     """Print part 2 (module docstring): fbe with gt and with the noisy detector."""
     t0 = time.perf_counter()
-    gt = run_fbe("fbe-gt", ["--detector", "gt"], scenes, episodes, out, seed)
+    gt = run_fbe("fbe-gt", ["--detector", "gt"], scenes, episodes, out, seed, workers)
     sr_gt, wrong_gt = _rates(gt)
     print(f"fbe, {len(gt)} episodes ({scenes}, {episodes}, seed {seed}):")
     print(f"  gt detector               SR {sr_gt:.3f}  wrong-object stops {wrong_gt:.3f}")
     best: tuple[float, float, float] | None = None
     for t in thresholds:
         rows = run_fbe(
-            f"fbe-sim-t{t:g}", ["--set", f"score_threshold={t:g}"], scenes, episodes, out, seed
+            f"fbe-sim-t{t:g}",
+            ["--set", f"score_threshold={t:g}"],
+            scenes,
+            episodes,
+            out,
+            seed,
+            workers,
         )
         sr, wrong = _rates(rows)
         print(f"  sim, score_threshold {t:<4g} SR {sr:.3f}  wrong-object stops {wrong:.3f}")
@@ -212,12 +227,22 @@ def main() -> None:
     parser.add_argument(
         "--thresholds", default="0,0.5,0.7,0.9", help="fbe score_threshold values to sweep"
     )
+    parser.add_argument(
+        "--workers", type=int, default=1, help="workers per fbe run (cognav run --workers)"
+    )
     args = parser.parse_args()
     if args.frames > 0:
         frames(args.houses, args.frames, args.seed)
     if args.nav_scenes:
         thresholds = [float(t) for t in args.thresholds.split(",") if t.strip()]
-        navigation(args.nav_scenes, args.nav_episodes, thresholds, Path(args.nav_out), args.seed)
+        navigation(
+            args.nav_scenes,
+            args.nav_episodes,
+            thresholds,
+            Path(args.nav_out),
+            args.seed,
+            args.workers,
+        )
 
 
 if __name__ == "__main__":
