@@ -24,10 +24,13 @@ ENV_KINDS: tuple[str, ...] = ("sim",)
 
 
 def make_env(kind: str, scene: Scene, config: SimConfig) -> tuple[Env, GroundTruth | None]:
-    """The environment ``kind`` over ``scene`` with the task settings ``config``.
+    """The environment ``kind`` over ``scene`` with the task settings ``config`` (among them
+    the measurement protocol, ``config.protocol``, :mod:`cognav.sim.protocols`).
 
     Raises:
         SpecError: an unknown ``kind``.
+        CognavError: a protocol that cannot measure ``scene`` (``semexp`` on a scene that is
+            not a SemExp map; one line naming the scene).
     """
     if kind == "sim":
         from cognav.sim.env import Simulator
