@@ -28,8 +28,8 @@ import threading
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from typing import Any
+from http.server import BaseHTTPRequestHandler
+from typing import Any, ClassVar
 
 import cv2
 import numpy as np
@@ -38,6 +38,7 @@ from cognav.core.errors import CognavError
 from cognav.core.types import BoolArray, ByteArray
 from cognav.perception.remote import encode_rle
 from cognav.scenes.categories import canonical_category, category_colour
+from cognav.testing.loopback import LoopbackHTTPServer, LoopbackServer
 
 __all__ = [
     "DetectRequest",
@@ -146,7 +147,7 @@ def colour_segmenter(
 
 
 class _Handler(BaseHTTPRequestHandler):
-    server: _Server
+    server: LoopbackHTTPServer
 
     def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 (stdlib name)
         """Silent (tests read :attr:`FakeDetectorServer.requests` instead)."""
@@ -155,18 +156,15 @@ class _Handler(BaseHTTPRequestHandler):
         self.server.fake._handle(self)
 
 
-class _Server(ThreadingHTTPServer):
-    daemon_threads = True
-    fake: FakeDetectorServer
-
-
-class FakeDetectorServer:
+class FakeDetectorServer(LoopbackServer):
     """A scripted remote-detector server (see the module docstring).
 
     Args:
         script: replies in order, or a callable ``(DetectRequest) -> reply``.
         default: the reply once a queue script is exhausted (None: HTTP 500).
     """
+
+    handler: ClassVar[type[BaseHTTPRequestHandler]] = _Handler
 
     def __init__(
         self,
@@ -183,47 +181,12 @@ class FakeDetectorServer:
             self._queue.extend(script)
         self._lock = threading.Lock()
         self._requests: list[DetectRequest] = []
-        self._closing = threading.Event()
-        self._server: _Server | None = None
-        self._thread: threading.Thread | None = None
-        self._port: int | None = None
-
-    def start(self) -> FakeDetectorServer:
-        """Bind 127.0.0.1 on an ephemeral port and serve in a daemon thread."""
-        if self._server is None:
-            server = _Server(("127.0.0.1", 0), _Handler)
-            server.fake = self
-            self._server = server
-            self._port = int(server.server_address[1])
-            self._thread = threading.Thread(
-                target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True
-            )
-            self._thread.start()
-        return self
-
-    def close(self) -> None:
-        """Stop serving and free the port (hanging replies are released)."""
-        self._closing.set()
-        if self._server is not None:
-            self._server.shutdown()
-            self._server.server_close()
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
-        self._server = None
-        self._thread = None
-
-    def __enter__(self) -> FakeDetectorServer:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+        super().__init__()
 
     @property
     def url(self) -> str:
         """``http://127.0.0.1:PORT/detect``."""
-        if self._port is None:
-            raise RuntimeError("the fake server was never started")
-        return f"http://127.0.0.1:{self._port}/detect"
+        return f"http://127.0.0.1:{self.port}/detect"
 
     def push(self, *replies: ReplySpec) -> None:
         """Append replies to a queue script."""

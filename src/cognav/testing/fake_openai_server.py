@@ -37,8 +37,10 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from typing import Any, Literal
+from http.server import BaseHTTPRequestHandler
+from typing import Any, ClassVar, Literal
+
+from cognav.testing.loopback import LoopbackHTTPServer, LoopbackServer
 
 __all__ = ["FakeOpenAIServer", "RecordedRequest", "Reply", "ReplySpec", "tokenize"]
 
@@ -135,7 +137,7 @@ def default_token_logprob(context: str, token: str) -> float:
 
 
 class _Handler(BaseHTTPRequestHandler):
-    server: _Server
+    server: LoopbackHTTPServer
 
     def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 (stdlib name)
         """Silent (tests read :attr:`FakeOpenAIServer.requests` instead)."""
@@ -147,12 +149,7 @@ class _Handler(BaseHTTPRequestHandler):
         self.server.fake._handle(self, "POST")
 
 
-class _Server(ThreadingHTTPServer):
-    daemon_threads = True
-    fake: FakeOpenAIServer
-
-
-class FakeOpenAIServer:
+class FakeOpenAIServer(LoopbackServer):
     """A scripted OpenAI-compatible server (see the module docstring).
 
     Args:
@@ -168,6 +165,8 @@ class FakeOpenAIServer:
         token_logprob: ``(context, token) -> float`` for scoring (default: by word length).
         api_key: require ``Authorization: Bearer <api_key>`` (HTTP 401 otherwise).
     """
+
+    handler: ClassVar[type[BaseHTTPRequestHandler]] = _Handler
 
     def __init__(
         self,
@@ -203,50 +202,7 @@ class FakeOpenAIServer:
         #: Body bytes written for each chat answer, in order (a client that stops reading
         #: makes a huge answer's count stop short of its size).
         self.sent_bytes: list[int] = []
-        self._closing = threading.Event()
-        self._server: _Server | None = None
-        self._thread: threading.Thread | None = None
-        self._port: int | None = None
-
-    # -- lifecycle
-
-    def start(self) -> FakeOpenAIServer:
-        """Bind 127.0.0.1 on an ephemeral port and serve in a daemon thread."""
-        if self._server is not None:
-            return self
-        server = _Server(("127.0.0.1", 0), _Handler)
-        server.fake = self
-        self._server = server
-        self._port = int(server.server_address[1])
-        self._thread = threading.Thread(
-            target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True
-        )
-        self._thread.start()
-        return self
-
-    def close(self) -> None:
-        """Stop serving and free the port (delayed replies are cut short)."""
-        self._closing.set()
-        if self._server is not None:
-            self._server.shutdown()
-            self._server.server_close()
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
-        self._server = None
-        self._thread = None
-
-    def __enter__(self) -> FakeOpenAIServer:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    @property
-    def port(self) -> int:
-        """The port it serves on (kept after :meth:`close`, when nothing listens there)."""
-        if self._port is None:
-            raise RuntimeError("the fake server was never started")
-        return self._port
+        super().__init__()
 
     @property
     def base_url(self) -> str:
