@@ -252,6 +252,7 @@ def test_cli_protocol_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert main([*args, "--protocol", "semexp", "--out", str(out)]) == 0
     lines = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines()]
     assert len(lines) == 2 and all(line["success"] for line in lines)
+    assert {line["protocol"] for line in lines} == {"semexp"}  # the line says what scored it
     assert "protocol: semexp" in (out / "suite.yaml").read_text()
     capsys.readouterr()
     assert main([*args, "--protocol", "bogus", "--out", str(tmp_path / "b")]) == 2

@@ -37,7 +37,8 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class EpisodeRecord:
     """One finished episode. ``distance_to_goal`` is None when the goal was unreachable from
-    where the agent ended (JSON has no infinity)."""
+    where the agent ended (JSON has no infinity). ``protocol``: the measurement protocol
+    that scored it (``habitat`` | ``semexp``, :mod:`cognav.sim.protocols`)."""
 
     episode_id: str
     scene: str
@@ -56,6 +57,7 @@ class EpisodeRecord:
     llm_calls: int = 0
     llm_prompt_tokens: int = 0
     llm_completion_tokens: int = 0
+    protocol: str = "habitat"
 
 
 @dataclass
@@ -136,6 +138,7 @@ def run_episode(
         llm_calls=usage.get("llm_calls", 0),
         llm_prompt_tokens=usage.get("llm_prompt_tokens", 0),
         llm_completion_tokens=usage.get("llm_completion_tokens", 0),
+        protocol=res.protocol,
     )
     return EpisodeRun(
         record=record,
