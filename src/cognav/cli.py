@@ -489,7 +489,13 @@ def _cmd_data_fetch(args: argparse.Namespace) -> int:
         raise CognavError("data fetch: name a dataset (see `cognav data fetch --list`)")
     root = Path(args.dir) if args.dir is not None else data_dir()
     source = Path(args.source) if args.source is not None else None
-    dest = fetch(args.name, source=source, dest_root=root, progress=sys.stderr.isatty())
+    dest = fetch(
+        args.name,
+        source=source,
+        dest_root=root,
+        progress=sys.stderr.isatty(),
+        only=args.only,
+    )
     print(f"{args.name}: installed in {dest}")
     return 0
 
@@ -597,7 +603,21 @@ def build_parser() -> argparse.ArgumentParser:
     datas = data.add_subparsers(dest="data_command", required=True)
     fetch = datas.add_parser("fetch", help="download (resumable) or copy a dataset, checked")
     fetch.add_argument("name", nargs="?", default=None, help="dataset, e.g. semexp-gibson")
-    fetch.add_argument("--from", dest="source", default=None, help="local mirror folder or zip")
+    fetch.add_argument(
+        "--from",
+        dest="source",
+        default=None,
+        help="local mirror: a folder laid out like the data directory, a flat folder or file "
+        "holding some files by base name, or the release zip (files without a known sha256 "
+        "are copied with an 'unverified' note)",
+    )
+    fetch.add_argument(
+        "--only",
+        action="append",
+        default=None,
+        metavar="train|val|PATTERN",
+        help="fetch only these files (a top folder, a path or a glob; repeatable, or a comma list)",
+    )
     fetch.add_argument("--dir", default=None, help="data directory (default: $COGNAV_DATA)")
     fetch.add_argument("--list", action="store_true", help="list the datasets and their files")
     fetch.set_defaults(func=_cmd_data_fetch)

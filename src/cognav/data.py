@@ -11,13 +11,24 @@ command, e.g. ``…/train_info.pbz2: not found: run `cognav data fetch semexp-gi
   ``<data directory>/.downloads/`` with a rich progress bar, resumably (an interrupted
   download is continued with an HTTP ``Range`` request; a server that ignores it restarts
   from zero), then the listed files are taken out of it;
-* ``--from PATH``: from a local mirror, a folder holding the files at their release paths
-  (e.g. ``train/train_info.pbz2``) or the release archive itself. A ``SHA256SUMS`` file in
-  the mirror (``sha256sum`` format, paths as in the release) is checked too.
+* ``--from PATH``: from a local mirror: a folder laid out like the data directory (the
+  files at their release paths, ``train/train_info.pbz2``, directly or under
+  ``semexp-gibson/``), a *flat* folder holding some of the files by their base names
+  (``train_info.pbz2``), one such file, or the release archive itself. A ``SHA256SUMS`` file
+  in the mirror (``sha256sum`` format, paths as in the release or base names) is checked too.
+
+``--only train|val|PATTERN`` (repeatable, or a comma list) fetches a part of the manifest:
+a top folder (``train``, ``val``, ``val/content``), a path or a glob on the path or the base
+name (``val/content/*.json.gz``, ``Darden*``). The mirror must hold every file of that
+selection (all of the manifest without ``--only``; a single ``--from FILE`` selects itself).
+A download keeps the release archive in ``.downloads/`` until every file is installed.
 
 Every file is written to a temporary name, its SHA-256 computed while writing, compared with
 the manifest (and the mirror's ``SHA256SUMS``), and only then renamed into place
 (atomically): a checksum mismatch is a one-line :class:`DataError` and leaves no file.
+A file whose checksum is known neither to the manifest nor to the mirror's ``SHA256SUMS``
+is installed with a printed note that it is **unverified** (cognav cannot check it; the
+note names the file and where it came from), rather than refused.
 
 **Which checksums are known.** The manifest of ``semexp-gibson`` lists SemExp's Gibson
 ObjectNav release (``objectnav_gibson_v1.1.zip``, the Google-Drive link of the
@@ -32,8 +43,11 @@ files are checked only against a mirror's ``SHA256SUMS``. Fill them in once meas
 
 from __future__ import annotations
 
+import fnmatch
+import glob
 import hashlib
 import os
+import sys
 import tempfile
 import urllib.error
 import urllib.request
@@ -56,7 +70,9 @@ __all__ = [
     "data_dir",
     "data_path",
     "fetch",
+    "resolve_data_glob",
     "resolve_data_path",
+    "select_files",
 ]
 
 #: The environment variable naming the data directory.
@@ -140,19 +156,25 @@ def data_path(rel: str, *, must_exist: bool = True) -> Path:
             command that fetches it (or says how to set the data directory).
         CognavError: ``rel`` is absolute or climbs out with ``..``.
     """
+    path = _inside(rel)
+    if must_exist and not path.exists():
+        raise _missing(rel, path)
+    return path
+
+
+def _inside(rel: str) -> Path:
     parts = Path(rel).parts
     if not rel or Path(rel).is_absolute() or ".." in parts:
         raise CognavError(f"{DATA_PREFIX}{rel}: expected a path inside the data directory")
-    path = data_dir() / rel
-    if must_exist and not path.exists():
-        name = _dataset_of(rel)
-        hint = (
-            f"run `cognav data fetch {name}`"
-            if name
-            else f"put it under {DATA_ENV} (now {data_dir()})"
-        )
-        raise DataMissingError(path, f"not found: {hint}")
-    return path
+    return data_dir() / rel
+
+
+def _missing(rel: str, path: Path) -> DataMissingError:
+    name = _dataset_of(rel)
+    hint = (
+        f"run `cognav data fetch {name}`" if name else f"put it under {DATA_ENV} (now {data_dir()})"
+    )
+    return DataMissingError(path, f"not found: {hint}")
 
 
 def resolve_data_path(text: str) -> Path:
@@ -161,6 +183,27 @@ def resolve_data_path(text: str) -> Path:
     if text.startswith(DATA_PREFIX):
         return data_path(text[len(DATA_PREFIX) :])
     return Path(text)
+
+
+def resolve_data_glob(text: str) -> str:
+    """``text`` (a path or a glob, as episode SPECs are written) with a ``data:REL`` prefix
+    made ``<data directory>/REL``; anything else is returned as written.
+
+    Raises:
+        DataMissingError: a ``data:`` path that is not there, or a ``data:`` glob that
+            matches nothing (the message names the fetch command).
+        CognavError: ``REL`` is absolute or climbs out with ``..``.
+    """
+    if not text.startswith(DATA_PREFIX):
+        return text
+    rel = text[len(DATA_PREFIX) :]
+    path = _inside(rel)
+    if any(ch in rel for ch in "*?["):
+        if not any(Path(p).is_file() for p in glob.glob(str(path))):
+            raise _missing(rel, path)
+    elif not path.exists():
+        raise _missing(rel, path)
+    return str(path)
 
 
 # ------------------------------------------------------------------------------ fetching
@@ -243,9 +286,69 @@ def _expected(f: DataFile, sums: Mapping[str, str]) -> list[tuple[str, str]]:
     out: list[tuple[str, str]] = []
     if f.sha256 is not None:
         out.append((f.sha256, "the manifest"))
-    if f.path in sums:
-        out.append((sums[f.path], "the mirror's SHA256SUMS"))
+    listed = sums.get(f.path, sums.get(_base(f.path)))
+    if listed is not None:
+        out.append((listed, "the mirror's SHA256SUMS"))
     return out
+
+
+def _base(path: str) -> str:
+    return path.rsplit("/", 1)[-1]
+
+
+#: Called with each one-line note of a fetch (an unverified file); default: printed to stderr.
+Note = Callable[[str], None]
+
+
+def _print_note(line: str) -> None:
+    print(line, file=sys.stderr)
+
+
+def _copy(
+    source: IO[bytes], f: DataFile, dest: Path, sums: Mapping[str, str], origin: str, note: Note
+) -> None:
+    expected = _expected(f, sums)
+    _install(source, dest / f.path, expected, f.size)
+    if not expected:
+        note(
+            f"{dest / f.path}: unverified (no known sha256 in the manifest or a SHA256SUMS); "
+            f"copied from {origin}"
+        )
+
+
+def _split(patterns: Sequence[str]) -> list[str]:
+    return [p.strip() for item in patterns for p in item.split(",") if p.strip()]
+
+
+def select_files(dataset: Dataset, only: Sequence[str] | None) -> tuple[DataFile, ...]:
+    """The files of ``dataset`` that ``only`` selects (all of them for None): each pattern
+    (a comma list counts as several) is a top folder (``train``, ``val/content``), a path, or
+    a glob on the path or on the base name (``val/content/*.json.gz``, ``Darden*``).
+
+    Raises:
+        DataError: a pattern that selects no file (the message lists the files).
+    """
+    if only is None:
+        return dataset.files
+    patterns = _split(only)
+    if not patterns:
+        raise DataError("--only: expected train, val or a PATTERN of the manifest's paths")
+    chosen: set[str] = set()
+    for pattern in patterns:
+        p = pattern.replace("\\", "/").strip("/")
+        hits = [
+            f.path
+            for f in dataset.files
+            if f.path == p
+            or f.path.startswith(p + "/")
+            or fnmatch.fnmatchcase(f.path, p)
+            or fnmatch.fnmatchcase(_base(f.path), p)
+        ]
+        if not hits:
+            paths = ", ".join(f.path for f in dataset.files)
+            raise DataError(f"--only {pattern!r}: no file of {dataset.name} matches ({paths})")
+        chosen.update(hits)
+    return tuple(f for f in dataset.files if f.path in chosen)
 
 
 def _member(names: Sequence[str], rel: str) -> str | None:
@@ -255,34 +358,89 @@ def _member(names: Sequence[str], rel: str) -> str | None:
     return None
 
 
-def _from_archive(archive: Path, dataset: Dataset, dest: Path, sums: Mapping[str, str]) -> None:
+def _from_archive(
+    archive: Path, files: Sequence[DataFile], dest: Path, sums: Mapping[str, str], note: Note
+) -> None:
     try:
         zf = zipfile.ZipFile(archive)
     except (OSError, zipfile.BadZipFile) as exc:
         raise DataError(f"{archive}: not a readable zip archive ({exc})") from None
     with zf:
         names = [i.filename for i in zf.infolist() if not i.is_dir()]
-        for f in dataset.files:
+        for f in files:
             member = _member(names, f.path)
             if member is None:
                 raise DataError(f"{archive}: has no {f.path}; nothing more installed")
             with zf.open(member) as src:
-                _install(src, dest / f.path, _expected(f, sums), f.size)
+                _copy(src, f, dest, sums, f"{archive}:{member}", note)
 
 
-def _from_mirror(mirror: Path, dataset: Dataset, dest: Path) -> None:
+def _unique_bases(files: Sequence[DataFile]) -> set[str]:
+    bases = [_base(f.path) for f in files]
+    return {b for b in bases if bases.count(b) == 1}
+
+
+def _in_mirror(mirror: Path, dataset: Dataset, f: DataFile, flat_ok: bool) -> Path | None:
+    """Where ``mirror`` (a folder) holds ``f``: at its release path, under the dataset's
+    name (a copy of a data directory), or by its base name (a flat folder)."""
+    candidates = [mirror / f.path, mirror / dataset.name / f.path]
+    if flat_ok:
+        candidates.append(mirror / _base(f.path))
+    return next((c for c in candidates if c.is_file()), None)
+
+
+def _single(dataset: Dataset, path: Path) -> DataFile | None:
+    """The file of ``dataset`` that a ``--from FILE`` is by its base name (None: another
+    file, e.g. the archive)."""
+    if not path.is_file() or path.name not in _unique_bases(dataset.files):
+        return None
+    return next(f for f in dataset.files if _base(f.path) == path.name)
+
+
+def _from_mirror(
+    mirror: Path,
+    dataset: Dataset,
+    files: Sequence[DataFile],
+    dest: Path,
+    note: Note,
+    only_given: bool,
+) -> None:
     if mirror.is_file():
-        _from_archive(mirror, dataset, dest, {})
-        return
+        own = _single(dataset, mirror)
+        if own is not None:
+            missing = [f.path for f in files if f != own]
+            if missing:
+                raise DataError(
+                    f"{mirror}: is only {own.path}; lacks {', '.join(missing[:3])}; "
+                    "nothing installed"
+                )
+            with mirror.open("rb") as src:
+                _copy(src, own, dest, {}, str(mirror), note)
+            return
+        if zipfile.is_zipfile(mirror):
+            _from_archive(mirror, files, dest, {}, note)
+            return
+        bases = ", ".join(_base(f.path) for f in dataset.files)
+        raise DataError(
+            f"{mirror}: neither a zip archive nor a file of {dataset.name} by name ({bases})"
+        )
     if not mirror.is_dir():
-        raise DataError(f"{mirror}: --from needs a mirror folder or the release archive")
+        raise DataError(f"{mirror}: --from needs a mirror folder, a file of it or the archive")
     sums = _read_sums(mirror)
-    missing = [f.path for f in dataset.files if not (mirror / f.path).is_file()]
+    flat = _unique_bases(dataset.files)
+    found = {f.path: _in_mirror(mirror, dataset, f, _base(f.path) in flat) for f in files}
+    missing = [p for p, where in found.items() if where is None]
     if missing:
-        raise DataError(f"{mirror}: mirror lacks {', '.join(missing[:3])}; nothing installed")
-    for f in dataset.files:
-        with (mirror / f.path).open("rb") as src:
-            _install(src, dest / f.path, _expected(f, sums), f.size)
+        more = f" (+{len(missing) - 3} more)" if len(missing) > 3 else ""
+        hint = "" if only_given else "; fetch a part with --only train|val|PATTERN"
+        raise DataError(
+            f"{mirror}: mirror lacks {', '.join(missing[:3])}{more}; nothing installed{hint}"
+        )
+    for f in files:
+        where = found[f.path]
+        assert where is not None
+        with where.open("rb") as src:
+            _copy(src, f, dest, sums, str(where), note)
 
 
 def download(
@@ -375,46 +533,56 @@ def fetch(
     datasets: Mapping[str, Dataset] | None = None,
     url: str | None = None,
     progress: bool = True,
+    only: Sequence[str] | None = None,
+    note: Note | None = None,
 ) -> Path:
-    """Install dataset ``name`` into ``dest_root / name`` (default: the data directory) from
-    ``source`` (a mirror folder or archive), else by downloading its archive (``url``
-    overrides the manifest's). Files already installed with the right checksum are kept.
+    """Install dataset ``name`` (the files ``only`` selects, :func:`select_files`; all by
+    default) into ``dest_root / name`` (default: the data directory) from ``source`` (a
+    mirror folder, a flat folder or file, or the archive), else by downloading its archive
+    (``url`` overrides the manifest's). Files already installed with the right checksum are
+    kept. ``note`` receives a line per file installed without any checksum to check it
+    against (default: printed to stderr).
 
     Returns:
         The dataset's folder.
 
     Raises:
-        DataError: an unknown name, a failed download, a bad mirror or a checksum mismatch.
+        DataError: an unknown name, an ``only`` that selects nothing, a failed download, a
+            bad mirror or a checksum mismatch.
     """
     table = DATASETS if datasets is None else datasets
     if name not in table:
         raise DataError(f"unknown dataset {name!r}; known: {', '.join(sorted(table))}")
     dataset = table[name]
+    files = select_files(dataset, only)
+    own = None if source is None or only is not None else _single(dataset, source)
+    if own is not None:
+        files = (own,)  # a single file of the manifest selects itself
+    tell = _print_note if note is None else note
     root = data_dir() if dest_root is None else dest_root
     dest = root / name
-    if _installed(dataset, dest):
+    todo = [f for f in files if not _installed(f, dest)]
+    if not todo:
         return dest
     if source is not None:
-        _from_mirror(source, dataset, dest)
+        _from_mirror(source, dataset, todo, dest, tell, only_given=only is not None)
         return dest
     archive = root / _DOWNLOADS / f"{name}.zip"
     if not archive.exists():
         download(
             url or dataset.archive_url, archive, sha256=dataset.archive_sha256, progress=progress
         )
-    _from_archive(archive, dataset, dest, {})
-    archive.unlink()
+    _from_archive(archive, todo, dest, {}, tell)
+    if all(_installed(f, dest) for f in dataset.files):
+        archive.unlink()  # kept while a part (--only) is still to come
     return dest
 
 
-def _installed(dataset: Dataset, dest: Path) -> bool:
-    for f in dataset.files:
-        path = dest / f.path
-        if not path.is_file():
-            return False
-        if f.sha256 is not None and _sha256_of(path) != f.sha256:
-            return False
-    return True
+def _installed(f: DataFile, dest: Path) -> bool:
+    path = dest / f.path
+    if not path.is_file():
+        return False
+    return f.sha256 is None or _sha256_of(path) == f.sha256
 
 
 def describe(datasets: Mapping[str, Dataset] | None = None) -> list[str]:

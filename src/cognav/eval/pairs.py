@@ -1,7 +1,7 @@
 """Episodes for a run: loaded from an episode SPEC and paired with their scenes.
 
 * :func:`load_episodes`: ``sample:N`` (N seeded episodes per scene) or a path/glob of
-  Habitat ``.json.gz`` / SemExp episode files;
+  Habitat ``.json.gz`` / SemExp episode files (``data:REL`` in cognav's data directory);
 * :func:`scene_key`: the scene name an episode's ``scene_id`` refers to;
 * :func:`episode_scene_name`: that name on the episode's floor (SemExp's ``floor_id``:
   floors > 0 are the scenes ``f"{scene}_{floor}"``, as the SemExp importer names them);
@@ -20,7 +20,9 @@ from cognav.sim.episodes import Episode, validate_start
 
 
 def load_episodes(spec: str, scenes: Sequence[Scene], seed: int) -> list[Episode]:
-    """Episode SPEC: ``sample:N`` (N per scene, seeded) or a path/glob of ``.json.gz`` files."""
+    """Episode SPEC: ``sample:N`` (N per scene, seeded) or a path/glob of ``.json.gz`` files
+    (``data:REL`` in the data directory, e.g. ``data:semexp-gibson/val/content/*.json.gz``;
+    resolved by :func:`~cognav.sim.episodes.read_episodes`)."""
     from cognav.sim.episodes import read_episodes, sample_episodes
 
     if spec.startswith("sample:"):

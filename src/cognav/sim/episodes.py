@@ -444,7 +444,9 @@ def write_episodes(
 
 
 def _resolve_paths(path_or_glob: str | os.PathLike[str]) -> list[Path]:
-    text = os.fspath(path_or_glob)
+    from cognav.data import resolve_data_glob
+
+    text = resolve_data_glob(os.fspath(path_or_glob))  # data:REL -> <data directory>/REL
     if any(ch in text for ch in "*?["):
         matches = sorted(p for p in glob.glob(text) if os.path.isfile(p))
         if not matches:
@@ -670,7 +672,9 @@ def _read_file(path: Path) -> list[Episode]:
 
 
 def read_episodes(path_or_glob: str | os.PathLike[str]) -> list[Episode]:
-    """Read episodes from a file, a folder of ``*.json.gz``/``*.json`` files, or a glob.
+    """Read episodes from a file, a folder of ``*.json.gz``/``*.json`` files, or a glob;
+    one written ``data:REL`` lies in cognav's data directory (:mod:`cognav.data`, e.g.
+    ``data:semexp-gibson/val/content/*.json.gz``).
 
     Accepts cognav's files, Habitat ObjectNav files (goals inline or in
     ``goals_by_category``) and SemExp's Gibson files. Categories become canonical
@@ -688,6 +692,8 @@ def read_episodes(path_or_glob: str | os.PathLike[str]) -> list[Episode]:
             (the message names the file, the episode index and the field), a start beyond
             +-1e6 m, or an ``episode_id`` (after the scene prefix) given twice in one file.
         CognavError: if a glob or folder matches no file.
+        DataMissingError: a ``data:`` path or glob with nothing there (the message names
+            the fetch command).
     """
     episodes: list[Episode] = []
     for path in _resolve_paths(path_or_glob):
