@@ -23,7 +23,9 @@
 #       base_url: http://127.0.0.1:8000/v1
 #       cache_path: configs/cache/llm_swap_qwen2.5-7b.jsonl
 name: llm_swap
-scenes: semexp:../shared/data/gibson_semexp/train_info.pbz2
+# The Gibson maps come from the data directory ($COGNAV_DATA): run
+# `cognav data fetch semexp-gibson --only train` first (add `--from DIR` for a local copy).
+scenes: semexp:data:semexp-gibson/train/train_info.pbz2
 episodes: sample:2
 seed: 0
 max_episodes: 6

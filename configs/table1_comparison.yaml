@@ -12,7 +12,9 @@
 #   cognav eval --config configs/table1_comparison.yaml --replay --workers 2 --out runs/table1-offline
 # Table 2 (per-category success) is read from the same results (summary.json per_category).
 name: table1_comparison
-scenes: semexp:../shared/data/gibson_semexp/train_info.pbz2
+# The Gibson maps come from the data directory ($COGNAV_DATA): run
+# `cognav data fetch semexp-gibson --only train` first (add `--from DIR` for a local copy).
+scenes: semexp:data:semexp-gibson/train/train_info.pbz2
 episodes: sample:2
 seed: 0
 workers: 2

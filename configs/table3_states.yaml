@@ -5,7 +5,9 @@
 # With the paper's LLM engine: --set variants.<name>.engine=llm for each row, plus an llm
 # section (see table1_comparison.yaml).
 name: table3_states
-scenes: semexp:../shared/data/gibson_semexp/train_info.pbz2
+# The Gibson maps come from the data directory ($COGNAV_DATA): run
+# `cognav data fetch semexp-gibson --only train` first (add `--from DIR` for a local copy).
+scenes: semexp:data:semexp-gibson/train/train_info.pbz2
 episodes: sample:2
 seed: 0
 workers: 2

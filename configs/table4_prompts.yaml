@@ -7,7 +7,9 @@
 # decision every 50 steps (and on arrival). Offline re-run from the recorded answers:
 #   cognav eval --config configs/table4_prompts.yaml --replay --out runs/table4-offline
 name: table4_prompts
-scenes: semexp:../shared/data/gibson_semexp/train_info.pbz2
+# The Gibson maps come from the data directory ($COGNAV_DATA): run
+# `cognav data fetch semexp-gibson --only train` first (add `--from DIR` for a local copy).
+scenes: semexp:data:semexp-gibson/train/train_info.pbz2
 episodes: sample:2
 seed: 0
 max_episodes: 1
