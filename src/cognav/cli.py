@@ -316,6 +316,8 @@ def _run(
     address: str | None = None,
     quiet: bool = False,
     protocol: str | None = None,
+    env: str | None = None,
+    habitat_config: str | None = None,
 ) -> dict[str, object]:
     """``cognav run``: a one-variant suite through :func:`cognav.eval.runner.run_suite`
     (``protocol``: the measurement protocol, ``sim.protocol``; None: the default)."""
@@ -334,6 +336,10 @@ def _run(
     }
     if protocol is not None:
         data["sim"] = {"protocol": protocol}
+    if env is not None:
+        data["env"] = env
+    if habitat_config is not None:
+        data["habitat_config"] = habitat_config
     suite = suite_from_mapping(data, where="cognav run")
     return run_suite(suite, out, backend=backend, address=address, quiet=quiet, console=console)
 
@@ -388,6 +394,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         address=args.address,
         quiet=args.quiet,
         protocol=args.protocol,
+        env=args.env,
+        habitat_config=args.habitat_config,
     )
     print(
         f"{summary['agent']}: {summary['episodes']} episodes, success {summary['success']:.3f}, "
@@ -545,6 +553,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--protocol",
         default=None,
         help="measures: habitat (default; view points, 0.1 m) or semexp (SemExp's Gibson rule)",
+    )
+    r.add_argument(
+        "--env",
+        default=None,
+        help="where episodes run: sim (default, the embedded simulator) or habitat",
+    )
+    r.add_argument(
+        "--habitat-config", default=None, help="habitat-lab task config YAML (--env habitat)"
     )
     _add_agent_flags(r)
     _add_worker_flags(r)

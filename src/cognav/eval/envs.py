@@ -5,6 +5,10 @@
 failure analysis; None for a world without one).
 
 * ``sim``: the embedded simulator (:class:`~cognav.sim.env.Simulator`), which is both.
+* ``habitat``: habitat-lab's ObjectNav task from the config file ``habitat_config``
+  (:class:`~cognav.sim.habitat_env.HabitatEnv`; habitat is imported only here, and
+  without habitat-sim and habitat-lab the one-line
+  :data:`~cognav.sim.habitat_env.HABITAT_MISSING` error says what to install).
 """
 
 from __future__ import annotations
@@ -19,22 +23,40 @@ if TYPE_CHECKING:
     from cognav.sim.env import SimConfig
 
 #: The ``env`` values a suite accepts.
-EnvKind = Literal["sim"]
-ENV_KINDS: tuple[str, ...] = ("sim",)
+EnvKind = Literal["sim", "habitat"]
+ENV_KINDS: tuple[str, ...] = ("sim", "habitat")
 
 
-def make_env(kind: str, scene: Scene, config: SimConfig) -> tuple[Env, GroundTruth | None]:
+def check_env_kind(kind: str) -> None:
+    """Raise the one-line CognavError of an environment that cannot run here (``habitat``
+    without habitat-sim and habitat-lab); nothing for one that can."""
+    if kind == "habitat":
+        from cognav.sim.habitat_env import habitat_available
+
+        habitat_available()
+
+
+def make_env(
+    kind: str, scene: Scene, config: SimConfig, *, habitat_config: str | None = None
+) -> tuple[Env, GroundTruth | None]:
     """The environment ``kind`` over ``scene`` with the task settings ``config`` (among them
     the measurement protocol, ``config.protocol``, :mod:`cognav.sim.protocols`).
+    ``habitat_config``: habitat-lab's task config file (``habitat`` only; habitat picks the
+    scene from its episodes, ``scene`` is not rendered).
 
     Raises:
         SpecError: an unknown ``kind``.
         CognavError: a protocol that cannot measure ``scene`` (``semexp`` on a scene that is
-            not a SemExp map; one line naming the scene).
+            not a SemExp map; one line naming the scene); ``habitat`` without habitat
+            installed or without ``habitat_config`` (one line).
     """
     if kind == "sim":
         from cognav.sim.env import Simulator
 
         sim = Simulator(scene, config)
         return sim, sim
+    if kind == "habitat":
+        from cognav.sim.habitat_env import open_habitat
+
+        return open_habitat(habitat_config, config)
     raise SpecError(f"env: unknown environment {kind!r}; available: {', '.join(ENV_KINDS)}")

@@ -199,8 +199,11 @@ class SuiteConfig(_Strict):
     #: Parallel workers; 0 = one per CPU (per cluster CPU with Ray).
     workers: int = Field(default=1, ge=0, le=4096)
     sim: SimSettings = Field(default_factory=SimSettings)
-    #: Where episodes run: ``sim`` (the embedded simulator).
-    env: Literal["sim"] = "sim"
+    #: Where episodes run: ``sim`` (the embedded simulator) or ``habitat`` (habitat-lab's
+    #: ObjectNav task of ``habitat_config``; needs habitat-sim and habitat-lab).
+    env: Literal["sim", "habitat"] = "sim"
+    #: habitat-lab's task config file (``env: habitat`` only).
+    habitat_config: str | None = None
     variants: list[SerializeAsAny[AgentSpec]] = Field(
         min_length=1, validation_alias=AliasChoices("variants", "agents")
     )
@@ -244,6 +247,23 @@ class SuiteConfig(_Strict):
             return [canonical_category(c) for c in v]
         except UnknownCategoryError as e:
             raise ValueError(str(e)) from None
+
+    @model_validator(mode="after")
+    def _env(self) -> SuiteConfig:
+        if self.env != "habitat":
+            if self.habitat_config is not None:
+                raise _VariantProblem("habitat_config: only with env: habitat")
+            return self
+        from cognav.core.errors import CognavError
+        from cognav.eval.envs import check_env_kind
+
+        try:
+            check_env_kind(self.env)
+        except CognavError as e:
+            raise _VariantProblem(str(e)) from None
+        if not self.habitat_config:
+            raise _VariantProblem("env habitat: needs habitat_config (--habitat-config FILE)")
+        return self
 
     @model_validator(mode="after")
     def _unique(self) -> SuiteConfig:
