@@ -166,7 +166,9 @@ class EpisodeWorker:
 
         sim = self._sims.get(name)
         if sim is None:
-            sim = make_env(self.suite.env, scene(), self.sim_config)
+            sim = make_env(
+                self.suite.env, scene(), self.sim_config, habitat_config=self.suite.habitat_config
+            )
             self._sims[name] = sim
             while len(self._sims) > SIM_CACHE:
                 self._sims.popitem(last=False)
