@@ -342,7 +342,7 @@ def test_refiner_hook_is_called() -> None:
 
 #: An episode seed whose start sees several objects in the first frames (so the split masks
 #: produce merges); the precondition is asserted below.
-MERGE_SEED = 1
+MERGE_SEED = 4
 
 
 def test_merged_instances_leave_the_instance_layer() -> None:

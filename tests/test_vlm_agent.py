@@ -25,7 +25,7 @@ def _answer(request: dict[str, Any]) -> str:
 def test_vlm_refiner_is_consulted_with_images() -> None:
     scene = generate_house(3, n_rooms=4)
     sim = Simulator(scene, SimConfig(camera=Camera(width=160, height=120), max_steps=40))
-    ep = sample_episodes(scene, 1, seed=1)[0]
+    ep = sample_episodes(scene, 1, seed=6)[0]  # its first 40 steps raise an ambiguous query
     with FakeOpenAIServer(_answer, default='{"relation": "next to"}') as server:
         vlm = {"model": "fake-vlm", "base_url": server.base_url, "max_retries": 0}
         agent = spec_from_mapping({"agent": "cognav", "vlm": vlm}).build(BuildContext(0, sim))
