@@ -250,9 +250,7 @@ class CogNavAgent:
 
     def llm_latency_s(self) -> float:
         """Seconds the policy's client has waited for answers since it was built."""
-        log = getattr(self.policy.client, "log", None)
-        summary = log.summary() if log is not None and hasattr(log, "summary") else {}
-        return float(summary.get("latency_s", 0.0))
+        return float(_log_summary(self.policy.client).get("latency_s", 0.0))
 
     # -------------------------------------------------------------- pictures
     def map_picture(self, path: Sequence[Pose], target_px: int = 480) -> ByteArray:
@@ -277,10 +275,15 @@ class CogNavAgent:
         }
 
 
+def _log_summary(client: Any) -> dict[str, Any]:
+    """The summary of a client's call log (empty without a client or a log)."""
+    log = getattr(client, "log", None)
+    return dict(log.summary()) if log is not None and hasattr(log, "summary") else {}
+
+
 def _log_totals(client: Any) -> dict[str, int]:
     """``llm_calls``, ``llm_prompt_tokens``, ``llm_completion_tokens`` of a client's call log."""
-    log = getattr(client, "log", None)
-    summary = log.summary() if log is not None and hasattr(log, "summary") else {}
+    summary = _log_summary(client)
     return {
         "llm_calls": int(summary.get("calls", 0)),
         "llm_prompt_tokens": int(summary.get("prompt_tokens", 0)),
