@@ -145,9 +145,18 @@ def _rates(rows: list[dict[str, object]]) -> tuple[float, float]:
 
 
 def navigation(
-    scenes: str, episodes: str, thresholds: list[float], out: Path, seed: int, workers: int = 1
+    scenes: str,
+    episodes: str,
+    thresholds: list[float],
+    out: Path,
+    seed: int,
+    workers: int = 1,
+    overrides: tuple[str, ...] = (),
 ) -> None:
-    """Print part 2 (module docstring): fbe with gt and with the noisy detector."""
+    """Print part 2 (module docstring): fbe with gt and with the noisy detector
+    (``overrides``: ``detector.FIELD=VALUE`` settings of the noisy one, for trying
+    candidate calibrations without editing the defaults)."""
+    extra = [a for o in overrides for a in ("--set", o)]
     t0 = time.perf_counter()
     gt = run_fbe("fbe-gt", ["--detector", "gt"], scenes, episodes, out, seed, workers)
     sr_gt, wrong_gt = _rates(gt)
@@ -157,7 +166,7 @@ def navigation(
     for t in thresholds:
         rows = run_fbe(
             f"fbe-sim-t{t:g}",
-            ["--set", f"score_threshold={t:g}"],
+            ["--set", f"score_threshold={t:g}", *extra],
             scenes,
             episodes,
             out,
@@ -230,6 +239,14 @@ def main() -> None:
     parser.add_argument(
         "--workers", type=int, default=1, help="workers per fbe run (cognav run --workers)"
     )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="detector.FIELD=VALUE",
+        help="a setting of the noisy detector in part 2 (repeatable; default: the defaults)",
+    )
     args = parser.parse_args()
     if args.frames > 0:
         frames(args.houses, args.frames, args.seed)
@@ -242,6 +259,7 @@ def main() -> None:
             Path(args.nav_out),
             args.seed,
             args.workers,
+            tuple(args.overrides),
         )
 
 

@@ -72,12 +72,12 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 from pydantic import AfterValidator, Field, field_validator
-from scipy import ndimage
 
 from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.errors import CognavError, UnknownCategoryError
 from cognav.core.geometry import camera_axes, camera_centre, camera_rays
 from cognav.core.types import BoolArray, Camera, Detection, FloatArray, IntArray, Observation
+from cognav.perception._kernels import region_stats, structure_anchors
 from cognav.perception.base import InstanceTruth
 from cognav.scenes.categories import ALL_CATEGORIES, GOAL_CATEGORIES, canonical_category
 
@@ -306,23 +306,6 @@ def _normal(*keys: int) -> float:
     return _STD_NORMAL.inv_cdf(_unit(*keys))
 
 
-def _mix64_array(x: npt.NDArray[np.uint64]) -> npt.NDArray[np.uint64]:
-    x = x ^ (x >> np.uint64(30))
-    x = x * np.uint64(0xBF58476D1CE4E5B9)
-    x = x ^ (x >> np.uint64(27))
-    x = x * np.uint64(0x94D049BB133111EB)
-    return x ^ (x >> np.uint64(31))
-
-
-def _hash_cells(base: int, cells: npt.NDArray[np.int64]) -> npt.NDArray[np.uint64]:
-    """A 64-bit hash of ``(base, ix, iy, iz)`` for every row of ``cells`` (N, 3) (indices
-    taken modulo 2^21), vectorised; equal cells hash equally."""
-    low = np.uint64((1 << 21) - 1)
-    c = cells.astype(np.uint64) & low
-    key = c[:, 0] | (c[:, 1] << np.uint64(21)) | (c[:, 2] << np.uint64(42))
-    return _mix64_array(_mix64_array(key ^ np.uint64(base)) ^ np.uint64(_GOLDEN))
-
-
 #: Pixel stride of the grid on which structure patches are looked up.
 _PATCH_STRIDE = 4
 
@@ -368,18 +351,13 @@ def _regions(ids: IntArray, depth: FloatArray) -> tuple[IntArray, list[_Region]]
         labels = np.zeros(ids.shape, dtype=np.int32)
         labels[positive] = (inverse + 1).astype(np.int32)
         lut = uniq.astype(np.int64)
+    n_labels = int(labels.max())
+    count, r0, r1, c0, c1, median = region_stats(labels, depth, n_labels)
     out: list[_Region] = []
-    for j, box in enumerate(ndimage.find_objects(labels)):
-        if box is None:
-            continue
-        label = j + 1
-        sub = labels[box] == label
-        area = int(np.count_nonzero(sub))
-        d = depth[box][sub]
-        d = d[d > 0.0]
-        med = float(np.median(d)) if d.size else math.nan
-        inst = int(lut[j]) if lut is not None else label
-        out.append(_Region(inst, label, (box[0], box[1]), area, med))
+    for label in np.flatnonzero(count).tolist():
+        box = (slice(int(r0[label]), int(r1[label])), slice(int(c0[label]), int(c1[label])))
+        inst = int(lut[label - 1]) if lut is not None else int(label)
+        out.append(_Region(inst, int(label), box, int(count[label]), float(median[label])))
     return labels, out
 
 
@@ -638,20 +616,21 @@ class SimDetector:
         sub_ids = ids[::stride, ::stride]
         sub_depth = depth[::stride, ::stride]
         gh, gw = sub_ids.shape
-        flat = np.flatnonzero((sub_ids <= 0) & (sub_depth > 0.0))
-        if flat.size * stride * stride < min_area:
-            return []
         axes = camera_axes(observation.pose.yaw, observation.tilt).astype(np.float32)
-        dirs = _grid_rays(observation.camera, stride)[flat] @ axes
         centre = camera_centre(observation.pose, observation.camera).astype(np.float32)
-        pts = centre[None, :] + sub_depth.reshape(-1)[flat][:, None] * dirs
-        cells = np.floor(pts * np.float32(1.0 / cfg.false_positive_patch_m)).astype(np.int64)
-        hashed = _hash_cells(_hash(self._seed, _T_PATCH), cells)
-        anchored = (hashed >> np.uint64(11)) < np.uint64(int(rate * float(1 << 53)))
-        if not anchored.any():
+        flat, cells, structure = structure_anchors(
+            np.ascontiguousarray(sub_ids),
+            np.ascontiguousarray(sub_depth, dtype=np.float32),
+            _grid_rays(observation.camera, stride),
+            axes,
+            centre,
+            1.0 / cfg.false_positive_patch_m,
+            np.uint64(_hash(self._seed, _T_PATCH)),
+            np.uint64(int(rate * float(1 << 53))),
+        )
+        if structure * stride * stride < min_area or flat.size == 0:
             return []
-        vs, us = np.divmod(flat[anchored], gw)
-        cells = cells[anchored]
+        vs, us = np.divmod(flat, gw)
         h, w = ids.shape
         out: list[Detection] = []
         step = int(observation.step)

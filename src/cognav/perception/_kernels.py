@@ -1,0 +1,152 @@
+"""Numba kernels of the simulated detector's per-frame passes over the image.
+
+Both replace several whole-image numpy passes (``find_objects`` plus a median per region;
+a matrix product, a hash and a mask per structure pixel) by one compiled loop. They are
+pure functions of their arguments.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+import numba
+import numpy as np
+import numpy.typing as npt
+
+from cognav.core.types import FloatArray, IntArray
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _njit(fn: _F) -> _F:
+    """``numba.njit(cache=True)`` keeping the function's type for mypy."""
+    return cast(_F, numba.njit(cache=True)(fn))
+
+
+@_njit
+def region_stats(
+    labels: IntArray, depth: FloatArray, n_labels: int
+) -> tuple[
+    npt.NDArray[np.int64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.float64],
+]:
+    """Per label ``1..n_labels`` of the int32 (H, W) ``labels`` (0 = none): pixel count,
+    bounding box rows ``[r0, r1)`` and columns ``[c0, c1)``, and the median of its depths
+    (float32 (H, W), metres) that are > 0 (nan where there is none). Arrays of length
+    ``n_labels + 1``, indexed by label; a label with no pixel has count 0."""
+    h, w = labels.shape
+    n = n_labels + 1
+    count = np.zeros(n, dtype=np.int64)
+    valid = np.zeros(n, dtype=np.int64)
+    r0 = np.full(n, h, dtype=np.int64)
+    r1 = np.zeros(n, dtype=np.int64)
+    c0 = np.full(n, w, dtype=np.int64)
+    c1 = np.zeros(n, dtype=np.int64)
+    for r in range(h):
+        for c in range(w):
+            k = labels[r, c]
+            if k <= 0 or k > n_labels:
+                continue
+            count[k] += 1
+            if r < r0[k]:
+                r0[k] = r
+            if r + 1 > r1[k]:
+                r1[k] = r + 1
+            if c < c0[k]:
+                c0[k] = c
+            if c + 1 > c1[k]:
+                c1[k] = c + 1
+            if depth[r, c] > 0.0:
+                valid[k] += 1
+    start = np.zeros(n + 1, dtype=np.int64)
+    for k in range(n):
+        start[k + 1] = start[k] + valid[k]
+    fill = start[:-1].copy()
+    values = np.empty(start[n], dtype=np.float32)
+    for r in range(h):
+        for c in range(w):
+            k = labels[r, c]
+            if k <= 0 or k > n_labels:
+                continue
+            d = depth[r, c]
+            if d > 0.0:
+                values[fill[k]] = d
+                fill[k] += 1
+    median = np.full(n, np.nan, dtype=np.float64)
+    for k in range(1, n):
+        if valid[k] > 0:
+            median[k] = np.median(values[start[k] : start[k + 1]])
+    return count, r0, r1, c0, c1, median
+
+
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_LOW21 = np.uint64((1 << 21) - 1)
+
+
+@_njit
+def _mix(x: np.uint64) -> np.uint64:
+    x = x ^ (x >> np.uint64(30))
+    x = x * _M1
+    x = x ^ (x >> np.uint64(27))
+    x = x * _M2
+    return x ^ (x >> np.uint64(31))
+
+
+@_njit
+def structure_anchors(
+    sub_ids: IntArray,
+    sub_depth: FloatArray,
+    rays: FloatArray,
+    axes: FloatArray,
+    centre: FloatArray,
+    inv_patch: float,
+    base: np.uint64,
+    threshold: np.uint64,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], int]:
+    """The structure pixels of a sampled grid that fall in a hallucination anchor.
+
+    ``sub_ids`` / ``sub_depth`` (gh, gw): the sampled instance buffer and depth (m); a
+    structure pixel has id <= 0 and depth > 0. ``rays`` (gh * gw, 3) float32: camera-frame
+    rays of the grid, row-major; ``axes`` (3, 3) float32 camera axes in the world;
+    ``centre`` (3,) float32 camera centre (m). Each structure pixel's world point is cut into
+    cubes of ``1 / inv_patch`` m; the cube ``(ix, iy, iz)`` is an anchor when
+    ``mix(mix(key ^ base) ^ GOLDEN) >> 11 < threshold`` (``key`` packs the indices modulo
+    2^21, 21 bits each). Returns the flat grid indices (N,) and cubes (N, 3) int64 of the
+    anchored pixels, and the number of structure pixels."""
+    gh, gw = sub_ids.shape
+    flat = np.empty(gh * gw, dtype=np.int64)
+    cells = np.empty((gh * gw, 3), dtype=np.int64)
+    n = 0
+    structure = 0
+    for v in range(gh):
+        for u in range(gw):
+            d = sub_depth[v, u]
+            if sub_ids[v, u] > 0 or not d > 0.0:
+                continue
+            structure += 1
+            i = v * gw + u
+            idx = np.empty(3, dtype=np.int64)
+            for a in range(3):
+                world = rays[i, 0] * axes[0, a] + rays[i, 1] * axes[1, a] + rays[i, 2] * axes[2, a]
+                p = centre[a] + d * world
+                idx[a] = np.int64(np.floor(p * np.float32(inv_patch)))
+            key = (
+                (np.uint64(idx[0]) & _LOW21)
+                | ((np.uint64(idx[1]) & _LOW21) << np.uint64(21))
+                | ((np.uint64(idx[2]) & _LOW21) << np.uint64(42))
+            )
+            hashed = _mix(_mix(key ^ base) ^ _GOLDEN)
+            if (hashed >> np.uint64(11)) < threshold:
+                flat[n] = i
+                cells[n, 0] = idx[0]
+                cells[n, 1] = idx[1]
+                cells[n, 2] = idx[2]
+                n += 1
+    return flat[:n], cells[:n], structure
