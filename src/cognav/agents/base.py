@@ -12,7 +12,9 @@ agent's attributes:
 * :class:`UsesLLM`: ``llm_usage()`` — LLM calls and tokens of the current episode, and
   ``llm_latency_s()`` — seconds spent waiting for LLM answers since the client was built;
 * :class:`Detecting`: ``last_detections`` — what its detector reported for the last frame
-  (the failure analysis asks whether the target was ever detected).
+  (the failure analysis asks whether the target was ever detected);
+* :class:`Candidating`: ``target_candidates()`` — world (x, y) of the objects it has
+  mapped as the target so far (the failure analysis asks whether one lay on a true target).
 """
 
 from __future__ import annotations
@@ -81,3 +83,12 @@ class Detecting(Protocol):
 
     @property
     def last_detections(self) -> Sequence[Detection]: ...
+
+
+@runtime_checkable
+class Candidating(Protocol):
+    """An agent that maps objects it takes for the target."""
+
+    def target_candidates(self) -> list[tuple[float, float]]:
+        """World (x, y) metres of every mapped object labelled with the target category."""
+        ...

@@ -87,6 +87,22 @@ class CogNavAgent:
         self.decisions: list[Decision] = []
         self.states: list[str] = []
         self.timings: dict[str, float] = {"detection": 0.0, "reasoning": 0.0, "planning": 0.0}
+        self._last_detections: list[Detection] = []
+
+    @property
+    def last_detections(self) -> Sequence[Detection]:
+        """The detector's output for the frame the agent last acted on (read-only)."""
+        return tuple(self._last_detections)
+
+    def target_candidates(self) -> list[tuple[float, float]]:
+        """World (x, y) of the mapped instances labelled with the target (for the failure
+        analysis; the policy's own candidate is the best of them)."""
+        if not self._started:
+            return []
+        return [
+            (float(i.centroid[0]), float(i.centroid[1]))
+            for i in self.map.instances_of(self._target)
+        ]
 
     def reset(self, episode_info: EpisodeInfo) -> None:
         self._target = episode_info.object_category
@@ -103,6 +119,7 @@ class CogNavAgent:
         self.decisions = []
         self.states = []
         self.timings = {"detection": 0.0, "reasoning": 0.0, "planning": 0.0}
+        self._last_detections = []
 
     # ------------------------------------------------------------------ step
     def act(self, observation: Observation) -> Action:
@@ -112,6 +129,7 @@ class CogNavAgent:
         t0 = time.perf_counter()
         detections = self.detector.detect(observation)
         self.timings["detection"] += time.perf_counter() - t0
+        self._last_detections = list(detections)
         if self.refiner is not None:
             self.refiner.set_frame(
                 observation.rgb, self._masks_by_instance(observation, detections)

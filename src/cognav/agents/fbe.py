@@ -67,6 +67,18 @@ class FBEAgent:
         self._spin_left = 0
         self._started = False
         self.state = "explore"
+        self._last_detections: list[Detection] = []
+        self._goal_xy: tuple[float, float] | None = None
+
+    @property
+    def last_detections(self) -> Sequence[Detection]:
+        """The detector's output for the frame the agent last acted on (empty while it
+        approaches a detection: it runs no detector then)."""
+        return tuple(self._last_detections)
+
+    def target_candidates(self) -> list[tuple[float, float]]:
+        """World (x, y) of the detection it approaches (the centroid of its map cells)."""
+        return [] if self._goal_xy is None or self._goal_cells is None else [self._goal_xy]
 
     def reset(self, episode_info: EpisodeInfo) -> None:
         self._target = episode_info.object_category
@@ -81,6 +93,8 @@ class FBEAgent:
         )
         self._started = False
         self.state = "explore"
+        self._last_detections = []
+        self._goal_xy = None
 
     # ------------------------------------------------------------------ step
     def act(self, observation: Observation) -> Action:
@@ -88,10 +102,15 @@ class FBEAgent:
             self.map.reset(observation.pose)
             self._started = True
         self.map.update(observation)
+        self._last_detections = []
         if self._goal_cells is None:
-            hit = self._first_target_detection(self.detector.detect(observation), observation)
+            self._last_detections = self.detector.detect(observation)
+            hit = self._first_target_detection(self._last_detections, observation)
             if hit is not None:
                 self._goal_cells = hit
+                rows, cols = np.nonzero(hit)
+                x, y = self.map.frame.to_world(float(np.mean(rows)), float(np.mean(cols)))
+                self._goal_xy = (float(x), float(y))
                 self.state = "approach"
         if self._goal_cells is not None:
             res = self._plan(observation, self._goal_cells)

@@ -230,6 +230,90 @@ def summarize_variant(records: Sequence[Mapping[str, Any]], agent: str) -> dict[
         "timing_totals": {k: t.per_episode_s for k, t in timing.items()},
         "failures": failures,
         "failure_share": {k: (v / n_failed if n_failed else 0.0) for k, v in failures.items()},
+        "failure_analysis": failure_analysis(records),
+    }
+
+
+#: The stages of the failure funnel (:func:`failure_stage`), in order.
+FAILURE_STAGES: Final = (
+    "never_in_view",
+    "in_view_never_detected",
+    "detected_never_candidate",
+    "candidate_not_reached",
+)
+
+
+def _step(r: Mapping[str, Any], key: str) -> int | None:
+    v = r.get(key)
+    return int(v) if _number(v) else None
+
+
+def failure_stage(r: Mapping[str, Any]) -> str | None:
+    """How far a failed episode got towards its target (None for a success or a record
+    without diagnostics): ``never_in_view`` (the target never visible to the simulator's
+    camera), ``in_view_never_detected`` (visible, never correctly detected), then
+    ``detected_never_candidate`` (detected, but no mapped target-labelled object ever lay
+    on a true target) and ``candidate_not_reached`` (the map held a true candidate and the
+    agent did not succeed). Agents that expose no detections skip the detection stage, and
+    agents that expose no candidates the candidate stage."""
+    if r.get("success") or "target_first_visible_step" not in r:
+        return None
+    if _step(r, "target_first_visible_step") is None and not (
+        _step(r, "target_first_detected_step") is not None
+        or _step(r, "target_first_candidate_step") is not None
+    ):
+        return "never_in_view"
+    if r.get("target_seen_by") == "detections" and _step(r, "target_first_detected_step") is None:
+        return "in_view_never_detected"
+    if _step(r, "target_first_candidate_step") is None and r.get("agent") != "random":
+        return "detected_never_candidate"
+    return "candidate_not_reached"
+
+
+def failure_analysis(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The failure analysis of one variant (diagnostics of :mod:`cognav.eval.failures`):
+    over the failed episodes with diagnostics, how many reached each
+    :data:`FAILURE_STAGES` stage, how many held a false candidate, the mean steps per
+    cognitive state, metres walked in CV and TC, goal switches and flip-flops; the same
+    means over every episode under ``"all"``. Empty counts (``"failed": 0``) without
+    diagnostics."""
+    diag = [r for r in records if "target_first_visible_step" in r]
+    failed = [r for r in diag if not r.get("success")]
+
+    def means(rs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+        states = sorted({str(k) for r in rs for k in (r.get("steps_per_state") or {})})
+        traced = [r for r in rs if isinstance(r.get("steps_per_state"), Mapping)]
+        return {
+            "episodes": len(rs),
+            "steps": mean(float(r["steps"]) for r in rs),
+            "steps_per_state": {
+                s: mean(float(r["steps_per_state"].get(s, 0)) for r in traced) for s in states
+            },
+            "verify_path_m": mean(
+                float(r["verify_path_m"]) for r in rs if _number(r.get("verify_path_m"))
+            ),
+            "confirm_path_m": mean(
+                float(r["confirm_path_m"]) for r in rs if _number(r.get("confirm_path_m"))
+            ),
+            "goal_switches": mean(
+                float(r["goal_switches"]) for r in rs if _number(r.get("goal_switches"))
+            ),
+            "flip_flops": mean(float(r["flip_flops"]) for r in rs if _number(r.get("flip_flops"))),
+        }
+
+    stages = dict.fromkeys(FAILURE_STAGES, 0)
+    for r in failed:
+        st = failure_stage(r)
+        if st is not None:
+            stages[st] += 1
+    return {
+        "failed": len(failed),
+        "stages": stages,
+        "false_candidate": sum(
+            1 for r in failed if _step(r, "false_candidate_first_step") is not None
+        ),
+        "failed_means": means(failed),
+        "all": means(diag),
     }
 
 

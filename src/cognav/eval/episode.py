@@ -11,7 +11,7 @@ import math
 import re
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -22,7 +22,12 @@ from cognav.agents.base import Agent, Mapped, Traced, UsesLLM
 from cognav.core.errors import CognavError
 from cognav.core.redact import redact
 from cognav.core.types import EpisodeInfo, Observation, Pose
-from cognav.eval.failures import FailureRules, TargetWatch, classify_failure
+from cognav.eval.failures import (
+    FailureRules,
+    TargetWatch,
+    classify_failure,
+    search_diagnostics,
+)
 from cognav.sim.base import Env, GroundTruth
 from cognav.sim.episodes import Episode
 
@@ -38,7 +43,15 @@ log = logging.getLogger(__name__)
 class EpisodeRecord:
     """One finished episode. ``distance_to_goal`` is None when the goal was unreachable from
     where the agent ended (JSON has no infinity). ``protocol``: the measurement protocol
-    that scored it (``habitat`` | ``semexp``, :mod:`cognav.sim.protocols`)."""
+    that scored it (``habitat`` | ``semexp``, :mod:`cognav.sim.protocols`).
+
+    The failure-analysis diagnostics (:mod:`cognav.eval.failures`; None where not known,
+    the defaults: :func:`run_episode` leaves them, :func:`execute_episode` fills them):
+    ``target_first_visible_step`` (the target in view), ``target_first_detected_step``
+    (correctly detected), ``target_first_candidate_step`` / ``false_candidate_first_step``
+    (a mapped target-labelled object on / off a true target), ``steps_per_state`` (state ->
+    steps), ``verify_path_m`` / ``confirm_path_m`` (metres walked in CV / TC),
+    ``decisions``, ``goal_switches`` and ``flip_flops`` (returns to an abandoned goal)."""
 
     episode_id: str
     scene: str
@@ -58,6 +71,16 @@ class EpisodeRecord:
     llm_prompt_tokens: int = 0
     llm_completion_tokens: int = 0
     protocol: str = "habitat"
+    target_first_visible_step: int | None = None
+    target_first_detected_step: int | None = None
+    target_first_candidate_step: int | None = None
+    false_candidate_first_step: int | None = None
+    steps_per_state: dict[str, int] | None = None
+    verify_path_m: float | None = None
+    confirm_path_m: float | None = None
+    decisions: int | None = None
+    goal_switches: int | None = None
+    flip_flops: int | None = None
 
 
 @dataclass
@@ -356,7 +379,9 @@ def execute_episode(
     target = episode.object_category
     cats = truth.instance_categories() if truth is not None else {}
     target_ids = [i for i, c in cats.items() if c == target]
-    watch = TargetWatch(target_ids, target, agent=agent, rules=rules)
+    watch = TargetWatch(
+        target_ids, target, agent=agent, rules=rules, goal_offset=_goal_offset(truth, target)
+    )
     recorder = _Recorder(
         agent,
         truth,
@@ -370,8 +395,27 @@ def execute_episode(
     latency0 = _llm_latency(agent)
     run = run_episode(sim, agent, episode, variant.agent, suite.seed, on_observation=recorder)
     latency = _llm_latency(agent) - latency0
-    rec = run.record
     trace: dict[str, Any] | None = agent.trace() if isinstance(agent, Traced) else None
+    diag = search_diagnostics(
+        trace.get("states") if trace is not None else None,
+        (trace.get("decisions") or []) if trace is not None else [],
+        run.path,
+        rules,
+    )
+    run.record = replace(
+        run.record,
+        target_first_visible_step=watch.first_visible_step,
+        target_first_detected_step=watch.first_detected_step,
+        target_first_candidate_step=watch.first_candidate_step,
+        false_candidate_first_step=watch.first_false_candidate_step,
+        steps_per_state=diag.steps_per_state if trace is not None else None,
+        verify_path_m=round(diag.verify_path_m, 3) if trace is not None else None,
+        confirm_path_m=round(diag.confirm_path_m, 3) if trace is not None else None,
+        decisions=diag.decisions if trace is not None else None,
+        goal_switches=diag.goal_switches if trace is not None else None,
+        flip_flops=diag.flip_flops if trace is not None else None,
+    )
+    rec = run.record
     timings, timing_calls = episode_timings(trace, run, variant.engine, latency)
     failure = classify_failure(
         success=rec.success,
@@ -429,6 +473,32 @@ def execute_episode(
         text = json.dumps(safe, separators=(",", ":")) + "\n"
         files.append((f"{tdir}/trace.json", text.encode()))
     return EpisodeOutput(line=line, files=files)
+
+
+def _goal_offset(truth: GroundTruth | None, target: str) -> Callable[[float, float], float] | None:
+    """World (x, y) -> metres to the nearest view point of ``target`` (ground truth), for
+    judging the agent's candidates; None without truth or view points."""
+    if truth is None:
+        return None
+    try:
+        goal = truth.goal_distance(target)
+    except (CognavError, KeyError, ValueError):
+        return None
+    vps = np.asarray(goal.view_points, dtype=np.bool_)
+    if not vps.any():
+        return None
+    from scipy import ndimage
+
+    dist = ndimage.distance_transform_edt(~vps) * float(goal.frame.resolution)
+    frame = goal.frame
+
+    def offset(x: float, y: float) -> float:
+        row, col = frame.to_cell(x, y)
+        if not (0 <= row < dist.shape[0] and 0 <= col < dist.shape[1]):
+            return math.inf
+        return float(dist[row, col])
+
+    return offset
 
 
 def json_default(o: object) -> Any:

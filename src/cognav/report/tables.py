@@ -43,7 +43,16 @@ from typing import Any
 
 from cognav.core.errors import InputFileError
 from cognav.core.redact import redact
-from cognav.eval.aggregate import Estimate, Timing, mean, mean_ci, success_ci, timing_stats
+from cognav.eval.aggregate import (
+    FAILURE_STAGES,
+    Estimate,
+    Timing,
+    failure_analysis,
+    mean,
+    mean_ci,
+    success_ci,
+    timing_stats,
+)
 
 log = logging.getLogger(__name__)
 
@@ -969,6 +978,69 @@ def failure_table(results: Results) -> Table:
     )
 
 
+def failure_analysis_table(results: Results) -> Table | None:
+    """The failure analysis per variant (:func:`cognav.eval.aggregate.failure_analysis`):
+    how far each failed episode got (never in view, in view but never detected, detected
+    but never a true candidate, a true candidate not reached), false candidates, and where
+    the failed episodes' steps went; None when no record carries diagnostics."""
+    rows = []
+    for v in results.variants:
+        fa = failure_analysis(results.of(v.name))
+        if not fa["failed_means"]["episodes"] and not fa["all"]["episodes"]:
+            continue
+        fm = fa["failed_means"]
+        per_state = fm["steps_per_state"] or {}
+        states = " · ".join(f"{k} {per_state[k]:.0f}" for k in per_state)
+
+        def num(x: float | None, fmt: str = "{:.1f}") -> str:
+            return "–" if x is None else fmt.format(x)
+
+        paths = (
+            "–"
+            if fm["verify_path_m"] is None
+            else f"{fm['verify_path_m']:.1f} / {num(fm['confirm_path_m'])}"
+        )
+        rows.append(
+            (
+                Cell(v.name),
+                Cell(f"{fa['failed']}/{fa['all']['episodes']}"),
+                *[Cell(str(fa["stages"][k])) for k in FAILURE_STAGES],
+                Cell(str(fa["false_candidate"])),
+                Cell(states or "–"),
+                Cell(paths),
+                Cell(num(fm["goal_switches"])),
+                Cell(num(fm["flip_flops"])),
+            )
+        )
+    if not rows:
+        return None
+    return Table(
+        "failure_analysis",
+        "Failure analysis",
+        (
+            "Variant",
+            "Failed",
+            "never in view",
+            "in view, never detected",
+            "detected, no true candidate",
+            "true candidate, not reached",
+            "false candidate",
+            "steps per state (failed, mean)",
+            "CV / TC path (m)",
+            "goal switches",
+            "flip-flops",
+        ),
+        tuple(rows),
+        "Over the failed episodes: the furthest each got — the target never in the camera's "
+        "view (simulator truth), in view but never correctly detected, detected but no mapped "
+        "target-labelled object ever on a true target, or a true candidate mapped and not "
+        "reached; false candidate: a mapped target-labelled object far from every target at "
+        "some point. Means per failed episode: steps in each cognitive state, metres walked in "
+        "Candidate Verification / Target Confirmation, goal switches, and flip-flops "
+        "(decisions returning to a goal abandoned earlier).",
+    )
+
+
 def all_tables(results: Results) -> list[Table]:
     """Every table that the results support, in report order."""
     tables: list[Table | None] = [
@@ -980,6 +1052,7 @@ def all_tables(results: Results) -> list[Table]:
         llm_table(results),
         timing_table(results),
         failure_table(results),
+        failure_analysis_table(results),
     ]
     return [t for t in tables if t is not None]
 
