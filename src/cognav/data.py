@@ -39,6 +39,16 @@ houses), the validation maps ``val/val_info.pbz2`` and the validation episodes
 and the other files' checksums could not be computed on the machine this was written on,
 so they are ``None`` (marked ``verified: mirror only`` by ``cognav data fetch --list``): such
 files are checked only against a mirror's ``SHA256SUMS``. Fill them in once measured.
+
+The manifest of ``procthor`` lists five ProcTHOR houses (``house_0.json`` ... ``house_4.json``,
+houses of AI2's ProcTHOR-10K set, ``prior.load_dataset("procthor-10k")`` /
+github.com/allenai/procthor-10k, Apache-2.0) and the asset database they reference
+(``asset-database.json``, ``procthor/databases/asset-database.json`` of
+github.com/allenai/procthor). All six SHA-256s and sizes are known (computed from the copies
+this project develops against). No public archive holds exactly these files, so there is
+no download: ``cognav data fetch procthor --from DIR`` installs them from a folder holding
+them (:data:`Dataset.how_to_get` says where to get them). Scene SPEC:
+``procthor:data:procthor``.
 """
 
 from __future__ import annotations
@@ -105,13 +115,15 @@ class DataFile:
 @dataclass(frozen=True)
 class Dataset:
     """A fetchable dataset: its ``files``, the public ``archive_url`` they come in (with the
-    archive's ``archive_sha256`` when known) and a line of ``description``."""
+    archive's ``archive_sha256`` when known; None: no archive, ``--from`` only, and
+    ``how_to_get`` says where the files come from) and a line of ``description``."""
 
     name: str
     description: str
-    archive_url: str
+    archive_url: str | None
     files: tuple[DataFile, ...]
     archive_sha256: str | None = None
+    how_to_get: str = ""
 
 
 _GIBSON_VAL = ("Collierville", "Corozal", "Darden", "Markleeville", "Wiconisco")
@@ -132,6 +144,48 @@ DATASETS: dict[str, Dataset] = {
             ),
             DataFile("val/val_info.pbz2"),
             *(DataFile(f"val/content/{scene}.json.gz") for scene in _GIBSON_VAL),
+        ),
+    ),
+    "procthor": Dataset(
+        name="procthor",
+        description="5 ProcTHOR-10K houses (4 rooms each) and ProcTHOR's asset database",
+        archive_url=None,
+        how_to_get=(
+            "house_N.json from ProcTHOR-10K (prior.load_dataset('procthor-10k'), "
+            "github.com/allenai/procthor-10k), asset-database.json from github.com/allenai/"
+            "procthor (procthor/databases/asset-database.json)"
+        ),
+        files=(
+            DataFile(
+                "asset-database.json",
+                sha256="a292c54a227e16b27db81e6bc105c863e674cd6c1ec892d231886ea7604395d4",
+                size=1497002,
+            ),
+            DataFile(
+                "house_0.json",
+                sha256="401557ac19cb5324243b0a012556edeaff078668184083558a3ce0676fe191e5",
+                size=68415,
+            ),
+            DataFile(
+                "house_1.json",
+                sha256="a79626d5c02c7a8910d13e0b409a734f4404464cf53f5190db4dbf7e3aad80b6",
+                size=94776,
+            ),
+            DataFile(
+                "house_2.json",
+                sha256="039deb6a0e12e5f5ef3b5ca3de4b8d1e1ea3c2a45c6a4813fd257c2c8934dab1",
+                size=91024,
+            ),
+            DataFile(
+                "house_3.json",
+                sha256="c9e32dba19f9a5098f17ce97d77eb89ebd1da5c0af8509bc0299612ff2388c64",
+                size=74509,
+            ),
+            DataFile(
+                "house_4.json",
+                sha256="b15ba46859965f33a14d9c739beef11ff6620ff8ca69d6ced0bf8b4e8419c76e",
+                size=98571,
+            ),
         ),
     ),
 }
@@ -569,9 +623,14 @@ def fetch(
         return dest
     archive = root / _DOWNLOADS / f"{name}.zip"
     if not archive.exists():
-        download(
-            url or dataset.archive_url, archive, sha256=dataset.archive_sha256, progress=progress
-        )
+        where = url or dataset.archive_url
+        if where is None:
+            raise DataError(
+                f"{name}: no download (no public archive holds these files); get them "
+                f"({dataset.how_to_get or 'see cognav data fetch --list'}) and run "
+                f"`cognav data fetch {name} --from DIR`"
+            )
+        download(where, archive, sha256=dataset.archive_sha256, progress=progress)
     _from_archive(archive, todo, dest, {}, tell)
     if all(_installed(f, dest) for f in dataset.files):
         archive.unlink()  # kept while a part (--only) is still to come
@@ -590,6 +649,8 @@ def describe(datasets: Mapping[str, Dataset] | None = None) -> list[str]:
     lines: list[str] = []
     for ds in (DATASETS if datasets is None else datasets).values():
         lines.append(f"{ds.name}: {ds.description}")
+        if ds.archive_url is None:
+            lines.append(f"  (no download: --from DIR only; {ds.how_to_get})")
         for f in ds.files:
             known = "sha256 known" if f.sha256 else "verified: mirror only"
             size = f"{f.size} bytes" if f.size is not None else "size unknown"

@@ -1,15 +1,16 @@
 """Scene SPEC strings: ``procedural:SEED:COUNT``, ``semexp:FILE.pbz2``, ``procthor:DIR``.
 
 A FILE or DIR written ``data:REL`` lies in cognav's data directory (``$COGNAV_DATA``, see
-:mod:`cognav.data`), e.g. ``semexp:data:semexp-gibson/train/train_info.pbz2``; a missing one
-is a one-line error naming ``cognav data fetch``."""
+:mod:`cognav.data`), e.g. ``semexp:data:semexp-gibson/train/train_info.pbz2`` or
+``procthor:data:procthor`` (the five ProcTHOR houses, ``cognav data fetch procthor``); a
+missing one is a one-line error naming ``cognav data fetch``."""
 
 from __future__ import annotations
 
 import re
 
 from cognav.core.errors import SpecError
-from cognav.data import resolve_data_path
+from cognav.data import DATA_PREFIX, data_path, resolve_data_path
 from cognav.scenes.scene import Scene
 
 SCENE_SPEC_HELP = "procedural:SEED:COUNT, semexp:FILE.pbz2 or procthor:DIR"
@@ -42,5 +43,8 @@ def load_scenes(spec: str) -> list[Scene]:
     if kind == "procthor" and rest:
         from cognav.scenes.procthor import load_procthor_dir
 
-        return load_procthor_dir(resolve_data_path(rest))
+        folder = resolve_data_path(rest)
+        if rest.startswith(DATA_PREFIX):  # a part fetched (--only): name the fetch command
+            data_path(f"{rest[len(DATA_PREFIX) :].rstrip('/')}/asset-database.json")
+        return load_procthor_dir(folder)
     raise SpecError(f"unknown scene spec {shown!r}; expected {SCENE_SPEC_HELP}")
