@@ -149,6 +149,18 @@ MAX_RECESS_LENGTH = 4.0
 #: A free-standing thin structure piece at least this long (m; the bounding box diagonal) is
 #: a wall (a partition); shorter thin pieces are parts of furniture.
 MIN_WALL_LENGTH = 1.0
+#: Thinnest real wall or furniture side (m): a drywall partition is 0.10-0.15 m thick. Structure
+#: thinner than this (no 2 x 2 cell block fits) within :data:`CLEARANCE_RING` of an object is
+#: the rest of the object's navmesh margin, left over where the object stands a little more
+#: than the ring from the floor, not a wall: it is left empty.
+MIN_STRUCTURE_THICKNESS = 0.10
+#: Goal categories that people stand on furniture (a potted plant on a table, a counter or
+#: a toilet tank; a TV on a cabinet); chairs, sofas, beds and toilets stand on the floor.
+STACKABLE_CATEGORIES: frozenset[str] = frozenset({"plant", "tv_monitor"})
+#: A stackable object whose footprint lies at least this much (fraction of its cells) inside
+#: a larger floor-standing instance's footprint stands on top of it: its centre of mass is
+#: over that instance, and two solids cannot share the space below.
+MIN_STACK_SUPPORT = 0.5
 #: Components with fewer cells are dropped as noise.
 MIN_COMPONENT_CELLS = 2
 #: Default width (m) of the empty band between the closed floor and the structure.
@@ -443,6 +455,25 @@ def _disk_fits(mask: npt.NDArray[np.bool_], radius_cells: float) -> npt.NDArray[
     return np.asarray(mask & (reach <= radius_cells), dtype=np.bool_)
 
 
+def _block_fits(mask: npt.NDArray[np.bool_], n: int) -> npt.NDArray[np.bool_]:
+    """(H, W) bool: cells of ``mask`` covered by an ``n`` x ``n`` block of cells lying inside
+    it (a morphological opening by a square of side ``n``)."""
+    if n <= 1:
+        return mask.copy()
+    h, w = mask.shape
+    if h < n or w < n:
+        return np.zeros(mask.shape, dtype=np.bool_)
+    blocks = np.ones((h - n + 1, w - n + 1), dtype=np.bool_)
+    for dr in range(n):
+        for dc in range(n):
+            blocks &= mask[dr : h - n + 1 + dr, dc : w - n + 1 + dc]
+    out = np.zeros(mask.shape, dtype=np.bool_)
+    for dr in range(n):
+        for dc in range(n):
+            out[dr : h - n + 1 + dr, dc : w - n + 1 + dc] |= blocks
+    return out
+
+
 def _runs(grid: npt.NDArray[np.bool_]) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """Per cell of ``grid`` (H, W) bool, along its row: ``(gap, near)``, the length (cells) of
     the stretch of False cells it lies in when True cells close it at both ends (else a
@@ -516,8 +547,12 @@ def structure_layers(
     structure = obstacle & (d_floor > wall_gap + 1e-9) if wall_gap > 0 else obstacle.copy()
     if objects.any():
         d_obj = ndimage.distance_transform_edt(~objects) * resolution
-        ring = (d_obj <= CLEARANCE_RING + 1e-9) & (d_floor <= CLEARANCE_RING + 1e-9)
+        near_obj = d_obj <= CLEARANCE_RING + 1e-9
+        ring = near_obj & (d_floor <= CLEARANCE_RING + 1e-9)
         structure &= ~ring
+        # what is left of the margin beside an object is thinner than any wall
+        thin_cells = max(int(round(MIN_STRUCTURE_THICKNESS / resolution)), 1)
+        structure &= ~(near_obj & ~_block_fits(structure, thin_cells))
     d_stand = ndimage.distance_transform_edt(~stand) * resolution
     deep = structure & (d_stand > MAX_FURNITURE_REACH + 1e-9)
     thick = _disk_fits(structure, 0.5 * MAX_WALL_BAND / resolution)
@@ -626,15 +661,30 @@ def semexp_scene_from_map(
     big_owner = np.zeros((h, w), dtype=np.int32)
     covered = np.zeros((h, w), dtype=np.bool_)
     small = [c for c in comps if c[1] in SMALL_OBJECT_HEIGHTS]
-    for ch, category, labels, sl, lab in [c for c in comps if c[1] not in SMALL_OBJECT_HEIGHTS]:
+    big = [c for c in comps if c[1] not in SMALL_OBJECT_HEIGHTS]
+    # instances that stand on the floor (ids follow ``big``), for stackable objects to rest on
+    base_owner = np.zeros((h, w), dtype=np.int32)
+    base_cells = np.zeros(len(big) + 1, dtype=np.int64)
+    for i, (_, category, labels, sl, lab) in enumerate(big, start=1):
+        if category not in STACKABLE_CATEGORIES:
+            local = labels[sl] == lab
+            base_owner[sl][local] = i
+            base_cells[i] = int(local.sum())
+    for i, (ch, category, labels, sl, lab) in enumerate(big, start=1):
         local = labels[sl] == lab
         lo, hi = SEMEXP_HEIGHTS[category]
+        on: int | None = None
+        if category in STACKABLE_CATEGORIES:
+            on = _support(base_owner[sl][local], base_cells, int(local.sum()))
+            if on is not None:
+                base_top = SEMEXP_HEIGHTS[big[on - 1][1]][1]
+                lo, hi = base_top, base_top + (hi - lo)
         k = count.get(ch, 0)
         count[ch] = k + 1
-        inst = _make_instance(len(instances) + 1, category, frame, sl, lo, hi, name, ch, k)
+        inst = _make_instance(i, category, frame, sl, lo, hi, name, ch, k, on=on)
         instances.append(inst)
         add_interval(col_lo[sl], col_hi[sl], col_id[sl], local, lo, hi, inst.id)
-        if lo > 0.0:  # an unlabelled stand below (a TV's), where no object is
+        if lo > 0.0 and on is None:  # an unlabelled stand below (a TV's), where no object is
             below = local & ~covered[sl]
             add_interval(col_lo[sl], col_hi[sl], col_id[sl], below, 0.0, lo, STRUCTURE_ID)
         big_owner[sl][local] = inst.id
@@ -645,7 +695,7 @@ def semexp_scene_from_map(
         owners = big_owner[sl][local]
         owners = owners[owners > 0]
         height = SMALL_OBJECT_HEIGHTS[category]
-        on: int | None = None
+        on = None
         if len(owners):
             on = int(np.bincount(owners).argmax())
             lo = instances[on - 1].top
@@ -674,6 +724,23 @@ def semexp_scene_from_map(
         floor_height=float(floor_height),
         semexp=_raw_layers(ours),
     )
+
+
+def _support(
+    owners: npt.NDArray[np.int32], owner_cells: npt.NDArray[np.int64], cells: int
+) -> int | None:
+    """The floor-standing instance a stackable object of ``cells`` footprint cells stands on:
+    the one below most of its cells (``owners``, the base instance id under each footprint
+    cell, 0 where none), when it covers at least :data:`MIN_STACK_SUPPORT` of them and has
+    the larger footprint (``owner_cells[id]``); else ``None`` (it stands on the floor)."""
+    under = owners[owners > 0]
+    if len(under) == 0 or cells == 0:
+        return None
+    votes = np.bincount(under)
+    best = int(votes.argmax())
+    if votes[best] < MIN_STACK_SUPPORT * cells or owner_cells[best] <= cells:
+        return None
+    return best
 
 
 def _raw_layers(ours: npt.NDArray[np.bool_]) -> SemexpLayers:

@@ -36,10 +36,14 @@ from cognav.scenes.scene import STRUCTURE_ID, Scene
 VIEW_POINT_RADIUS = 1.0
 #: Height (m) of the eye (the camera) from which view points must see the object.
 EYE_HEIGHT = Camera().height_m
-#: At most this many footprint cells of an instance are targets of the visibility test.
-MAX_SURFACE_CELLS = 64
-#: Target heights in each target cell, as fractions of the instance's interval there.
-SURFACE_HEIGHT_FRACTIONS: tuple[float, ...] = (0.05, 0.5, 0.95)
+#: At most this many cells of an instance's footprint edge (its sides) are targets of the
+#: visibility test (a 12 m perimeter at 5 cm: every edge cell of the goal objects).
+MAX_EDGE_CELLS = 240
+#: At most this many inner footprint cells are targets, at the object's top (its top face).
+MAX_TOP_CELLS = 64
+#: Target heights in each edge cell, as fractions of the instance's interval there (its foot,
+#: middle and top rim).
+SURFACE_HEIGHT_FRACTIONS: tuple[float, ...] = (0.05, 0.5, 1.0)
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 _I64 = npt.NDArray[np.int64]
@@ -192,46 +196,60 @@ def _visible_kernel(
 def _surface_samples(
     scene: Scene, instance_id: int, rows: _I64, cols: _I64
 ) -> tuple[_I64, _I64, _F64]:
-    """Target points of an instance: its footprint cells' edge (and, for objects below the
-    eye, a spread of its top), at the bottom, middle and top of its intervals there.
+    """Target points of an instance: every cell of its footprint's edge (its sides) at the
+    bottom, middle and top of its intervals there, and a spread of its inner cells at the
+    top (the top face, seen from above when the object is lower than the eye).
 
     Returns (rows, cols, heights in metres above the floor); at most
-    :data:`MAX_SURFACE_CELLS` cells, evenly spread.
+    :data:`MAX_EDGE_CELLS` edge cells and :data:`MAX_TOP_CELLS` inner cells, evenly spread.
     """
     fp = np.zeros(scene.frame.shape, dtype=np.bool_)
     fp[rows, cols] = True
     edge = fp & ~ndimage.binary_erosion(fp, structure=_FOUR)
     er, ec = np.nonzero(edge)
-    tr, tc = er, ec
-    inner = fp & ~edge
-    if inner.any():
-        ir, ic = np.nonzero(inner)
-        tr, tc = np.concatenate([er, ir]), np.concatenate([ec, ic])
-    if len(tr) > MAX_SURFACE_CELLS:
-        # edge cells first; both sets are spread evenly over their own order
-        n_edge = min(len(er), MAX_SURFACE_CELLS * 3 // 4)
-        n_inner = MAX_SURFACE_CELLS - n_edge
-        sel_e = np.linspace(0, len(er) - 1, n_edge).round().astype(np.int64)
-        parts_r, parts_c = [er[sel_e]], [ec[sel_e]]
-        if len(tr) > len(er) and n_inner > 0:
-            ir, ic = tr[len(er) :], tc[len(er) :]
-            sel_i = np.linspace(0, len(ir) - 1, n_inner).round().astype(np.int64)
-            parts_r.append(ir[sel_i])
-            parts_c.append(ic[sel_i])
-        tr, tc = np.concatenate(parts_r), np.concatenate(parts_c)
-    own = scene.col_id[tr, tc] == instance_id  # (N, K)
-    lo = np.where(own, scene.col_lo[tr, tc], np.inf).min(axis=1)
-    hi = np.where(own, scene.col_hi[tr, tc], -np.inf).max(axis=1)
-    out_r, out_c, out_z = [], [], []
+    ir, ic = np.nonzero(fp & ~edge)
+    if len(er) > MAX_EDGE_CELLS:
+        sel = np.linspace(0, len(er) - 1, MAX_EDGE_CELLS).round().astype(np.int64)
+        er, ec = er[sel], ec[sel]
+    if len(ir) > MAX_TOP_CELLS:
+        sel = np.linspace(0, len(ir) - 1, MAX_TOP_CELLS).round().astype(np.int64)
+        ir, ic = ir[sel], ic[sel]
+
+    def interval(tr: _I64, tc: _I64) -> tuple[_F64, _F64]:
+        own = scene.col_id[tr, tc] == instance_id  # (N, K)
+        lo = np.where(own, scene.col_lo[tr, tc], np.inf).min(axis=1)
+        hi = np.where(own, scene.col_hi[tr, tc], -np.inf).max(axis=1)
+        return lo.astype(np.float64), hi.astype(np.float64)
+
+    e_lo, e_hi = interval(er, ec)
+    _, i_hi = interval(ir, ic)
+    out_r: list[_I64] = [ir]
+    out_c: list[_I64] = [ic]
+    out_z: list[_F64] = [i_hi]
     for frac in SURFACE_HEIGHT_FRACTIONS:
-        out_r.append(tr)
-        out_c.append(tc)
-        out_z.append(lo + frac * (hi - lo))
+        out_r.append(er)
+        out_c.append(ec)
+        out_z.append(e_lo + frac * (e_hi - e_lo))
     return (
         np.concatenate(out_r).astype(np.int64),
         np.concatenate(out_c).astype(np.int64),
         np.concatenate(out_z).astype(np.float64),
     )
+
+
+def _box_distance(scene: Scene, instance_id: int, r0: int, r1: int, c0: int, c1: int) -> _F64:
+    """(r1 - r0, c1 - c0) float: distance (m) from each cell centre of the window to the
+    instance's oriented box (its ``center``, ``size`` and ``yaw`` in plan; 0 inside)."""
+    inst = scene.instance(instance_id)
+    frame = scene.frame
+    res = frame.resolution
+    gr, gc = np.mgrid[r0:r1, c0:c1]
+    x = frame.x0 + (gc + 0.5) * res - inst.center[0]
+    y = frame.y0 + (gr + 0.5) * res - inst.center[1]
+    cos, sin = math.cos(inst.yaw), math.sin(inst.yaw)
+    along = np.abs(x * cos + y * sin) - 0.5 * inst.size[0]
+    across = np.abs(-x * sin + y * cos) - 0.5 * inst.size[1]
+    return np.asarray(np.hypot(np.maximum(along, 0.0), np.maximum(across, 0.0)), dtype=np.float64)
 
 
 def _footprint_view_points(
@@ -261,6 +279,7 @@ def _footprint_view_points(
     dy = np.maximum(np.abs(gr - near_r) - 0.5, 0.0)
     dx = np.maximum(np.abs(gc - near_c) - 0.5, 0.0)
     dist = np.hypot(dx, dy) * res
+    dist = np.minimum(dist, _box_distance(scene, instance_id, r0, r1, c0, c1))
     cand = scene.navigable[r0:r1, c0:c1] & (dist <= radius + 1e-9)
     if line_of_sight and cand.any():
         cr, cc = np.nonzero(cand)
@@ -291,12 +310,14 @@ def instance_view_points(
     eye_height: float = EYE_HEIGHT,
 ) -> BoolArray:
     """(H, W) bool: the instance's view points, habitat-lab's definition: navigable cells
-    whose centre lies within ``radius`` metres (Euclidean, to the nearest footprint cell's
-    square) of the instance's footprint, from which the instance can be seen.
+    whose centre lies within ``radius`` metres of the instance's oriented box (habitat-lab
+    measures the 1 m to the object's bounding box; the distance to the nearest footprint
+    cell's square counts too, for footprints that stick out of a rasterised box), from which
+    the instance can be seen.
 
     With ``line_of_sight`` (the default) a cell is kept when at least one point of the
-    instance's surface (:func:`_surface_samples`: its footprint's edge cells and some of its
-    top, at the bottom, middle and top of its intervals) is seen in 3-D from the eye,
+    instance's surface (:func:`_surface_samples`: its footprint's edge cells at the bottom,
+    middle and top of its intervals, and its top face) is seen in 3-D from the eye,
     ``eye_height`` metres (the camera height) above the cell's centre: the segment between
     them crosses no column interval of structure or of another instance. Without it, every
     navigable cell within ``radius`` counts (the plain 1 m rule).
