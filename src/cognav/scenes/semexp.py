@@ -149,6 +149,11 @@ MAX_RECESS_LENGTH = 4.0
 #: A free-standing thin structure piece at least this long (m; the bounding box diagonal) is
 #: a wall (a partition); shorter thin pieces are parts of furniture.
 MIN_WALL_LENGTH = 1.0
+#: An object at most this far (m, edge to edge) from the floor's edge is what stops the
+#: floor there: the navmesh keeps the agent radius (0.18 m) from it, and the map's 5 cm
+#: rasterisation of both the object and the sampled floor adds up to a cell on each side
+#: plus the speckle the closing leaves. The cells between them are its margin, left empty.
+MAX_MARGIN_GAP = 0.35
 #: Thinnest real wall or furniture side (m): a drywall partition is 0.10-0.15 m thick. Structure
 #: thinner than this (no 2 x 2 cell block fits) within :data:`CLEARANCE_RING` of an object is
 #: the rest of the object's navmesh margin, left over where the object stands a little more
@@ -549,6 +554,8 @@ def structure_layers(
         d_obj = ndimage.distance_transform_edt(~objects) * resolution
         near_obj = d_obj <= CLEARANCE_RING + 1e-9
         ring = near_obj & (d_floor <= CLEARANCE_RING + 1e-9)
+        # between an object and a floor edge it stops (their gap at most MAX_MARGIN_GAP)
+        ring |= d_obj + d_floor <= MAX_MARGIN_GAP + resolution + 1e-9
         structure &= ~ring
         # what is left of the margin beside an object is thinner than any wall
         thin_cells = max(int(round(MIN_STRUCTURE_THICKNESS / resolution)), 1)

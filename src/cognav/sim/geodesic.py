@@ -237,6 +237,19 @@ def _surface_samples(
     )
 
 
+def _box_cells(scene: Scene, instance_id: int) -> tuple[tuple[int, int], tuple[int, int]]:
+    """``((row_min, row_max), (col_min, col_max))``: the cells (may lie off the grid) that
+    the instance's oriented box spans."""
+    inst = scene.instance(instance_id)
+    cos, sin = abs(math.cos(inst.yaw)), abs(math.sin(inst.yaw))
+    hx = 0.5 * (inst.size[0] * cos + inst.size[1] * sin)
+    hy = 0.5 * (inst.size[0] * sin + inst.size[1] * cos)
+    frame = scene.frame
+    rlo, clo = frame.to_cell(inst.center[0] - hx, inst.center[1] - hy)
+    rhi, chi = frame.to_cell(inst.center[0] + hx, inst.center[1] + hy)
+    return (rlo, rhi), (clo, chi)
+
+
 def _box_distance(scene: Scene, instance_id: int, r0: int, r1: int, c0: int, c1: int) -> _F64:
     """(r1 - r0, c1 - c0) float: distance (m) from each cell centre of the window to the
     instance's oriented box (its ``center``, ``size`` and ``yaw`` in plan; 0 inside)."""
@@ -269,8 +282,11 @@ def _footprint_view_points(
         return out
     res = frame.resolution
     pad = int(math.ceil(radius / res)) + 1
-    r0, r1 = max(int(rows.min()) - pad, 0), min(int(rows.max()) + pad + 1, h)
-    c0, c1 = max(int(cols.min()) - pad, 0), min(int(cols.max()) + pad + 1, w)
+    (br0, br1), (bc0, bc1) = _box_cells(scene, instance_id)
+    r0 = max(min(int(rows.min()), br0) - pad, 0)
+    r1 = min(max(int(rows.max()), br1) + pad + 1, h)
+    c0 = max(min(int(cols.min()), bc0) - pad, 0)
+    c1 = min(max(int(cols.max()), bc1) + pad + 1, w)
     sub_fp = np.zeros((r1 - r0, c1 - c0), dtype=np.bool_)
     sub_fp[rows - r0, cols - c0] = True
     _, (near_r, near_c) = ndimage.distance_transform_edt(~sub_fp, return_indices=True)
