@@ -16,9 +16,14 @@ actions (``move_forward``, ``turn_left``, ``turn_right`` or ``stop``):
    obstacle), the traversable cells nearest to the goal, within ``goal_radius`` of the
    nearest one, are the stop region, provided that nearest one is within
    ``max_goal_offset`` (1.5 m) of the goal; otherwise the goal is unreachable.
-3. **Field.** scikit-fmm's distance from the stop region over the traversable cells, on a
-   window covering the agent, the goal and ``crop_margin`` metres around them, marched first
-   only within a narrow band (twice the straight-line agent-goal distance plus 1 m). If the
+3. **Field.** The second-order fast-marching distance from the stop region over the
+   traversable cells (a numba port of scikit-fmm's marcher that gives bit-identical values),
+   on a window covering the agent, the goal and ``crop_margin`` metres around them, marched
+   first only within a narrow band (twice the straight-line agent-goal distance plus 1 m),
+   and on past it only if that does not reach the agent. The march stops as soon as the
+   cells the planner reads (within the look-ahead and a forward step of the agent) are
+   final, and is skipped when the agent is not connected to the stop region at all, so a
+   step costs what the field around the agent needs, not the whole window. If the
    agent cannot reach the region in the window, the window grows to everything mapped
    (``unknown`` beyond it is open space anyway); if it still cannot, the obstacles are grown
    by only half the radius ("squeeze" through a gap narrowed by map noise); then collision
@@ -48,14 +53,16 @@ start of each episode.
 from __future__ import annotations
 
 import math
+import sys
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar, cast
 
 import cv2
+import numba
 import numpy as np
 import numpy.typing as npt
-import skfmm
 from pydantic import Field
 from scipy import ndimage
 
@@ -67,6 +74,404 @@ __all__ = ["FMMPlanner", "PlanResult", "PlannerConfig"]
 
 Goal = tuple[float, float] | BoolArray
 Window = tuple[int, int, int, int]
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _jit(fn: _F) -> _F:
+    """``numba.njit(cache=True)`` keeping the function's type for mypy."""
+    return cast(_F, numba.njit(cache=True)(fn))
+
+
+# ------------------------------------------------------------------ fast marching
+#
+# A port of scikit-fmm's second-order distance marcher (``skfmm.distance(phi, dx=1,
+# order=2, narrow=band)`` on a masked ``phi`` that is 0 on the stop cells and 1 elsewhere):
+# the same point updates, the same binary heap (so ties are broken in the same order) and
+# the same narrow-band rule, operation for operation, so that its values are bit-identical
+# to scikit-fmm's. What it adds is the stopping rule of the planner: the planner reads the
+# field only within ``radius`` cells of the agent (the descent to the sub-goal and the
+# forward steps), so the march stops as soon as every unmasked cell there is frozen, and
+# the cells it has not frozen read ``inf``, as unreached ones do. It also emulates the
+# planner's "narrow band first, everything if that does not reach the agent" in one march:
+# the full march performs the same operations as the narrow one up to the band, so the
+# march just carries on past the band while the agent's cell is not frozen.
+
+_FAR = 0
+_NARROW = 1
+_FROZEN = 2
+_MASK = 3
+_MAX_DOUBLE = sys.float_info.max
+_AA = 9.0 / 4.0
+_ONE_THIRD = 1.0 / 3.0
+
+
+@_jit
+def _update_point(
+    i: int,
+    h: int,
+    w: int,
+    flag: npt.NDArray[np.int8],
+    dist: npt.NDArray[np.float64],
+) -> float:
+    """scikit-fmm's ``distanceMarcher::updatePointOrderTwo`` (dx = 1, phi > 0): the value
+    of point ``i`` from its frozen neighbours; where its quadratic has no root, the
+    first-order update (and where that has none, the position of its minimum)."""
+    a = 0.0
+    b = 0.0
+    c = 0.0
+    a1 = 0.0
+    b1 = 0.0
+    c1 = 0.0
+    row = i // w
+    col = i - row * w
+    for dim in range(2):
+        if dim == 0:
+            pos = row
+            size = h
+            shift = w
+        else:
+            pos = col
+            size = w
+            shift = 1
+        value1 = _MAX_DOUBLE
+        value2 = _MAX_DOUBLE
+        for j in (-1, 1):
+            if 0 <= pos + j < size:
+                naddr = i + j * shift
+                if flag[naddr] == _FROZEN and abs(dist[naddr]) < abs(value1):
+                    value1 = dist[naddr]
+                    if 0 <= pos + 2 * j < size:
+                        naddr2 = i + 2 * j * shift
+                        if flag[naddr2] == _FROZEN and (
+                            (dist[naddr2] <= value1 and value1 >= 0)
+                            or (dist[naddr2] >= value1 and value1 <= 0)
+                        ):
+                            value2 = dist[naddr2]
+        if value2 < _MAX_DOUBLE:
+            tp = _ONE_THIRD * (4 * value1 - value2)
+            a += 1.0 * _AA
+            b -= 1.0 * 2 * _AA * tp
+            c += 1.0 * _AA * (tp * tp)
+        elif value1 < _MAX_DOUBLE:
+            a += 1.0
+            b -= 1.0 * 2 * value1
+            c += 1.0 * (value1 * value1)
+        # updatePointOrderOne's terms: the nearest frozen neighbour only
+        if value1 < _MAX_DOUBLE:
+            a1 += 1.0
+            b1 -= 1.0 * 2 * value1
+            c1 += 1.0 * (value1 * value1)
+    c -= 1
+    det = b * b - 4 * a * c
+    if det >= 0:
+        return (-b + math.sqrt(det)) / 2.0 / a
+    c1 -= 1
+    det = b1 * b1 - 4 * a1 * c1
+    if det >= 0:
+        return (-b1 + math.sqrt(det)) / 2.0 / a1
+    return -b1 / (2.0 * a1)
+
+
+@_jit
+def _sift_down(
+    heap: npt.NDArray[np.int64],
+    back: npt.NDArray[np.int64],
+    hdist: npt.NDArray[np.float64],
+    start: int,
+    pos: int,
+) -> None:
+    item = heap[pos]
+    while pos > start:
+        parent_pos = (pos - 1) >> 1
+        parent = heap[parent_pos]
+        if hdist[item] < hdist[parent]:
+            heap[pos] = parent
+            back[parent] = pos
+            pos = parent_pos
+            continue
+        break
+    heap[pos] = item
+    back[item] = pos
+
+
+@_jit
+def _sift_up(
+    heap: npt.NDArray[np.int64],
+    back: npt.NDArray[np.int64],
+    hdist: npt.NDArray[np.float64],
+    length: int,
+    pos: int,
+) -> None:
+    start = pos
+    item = heap[pos]
+    child = 2 * pos + 1
+    while child < length:
+        right = child + 1
+        if right < length and not (hdist[heap[child]] < hdist[heap[right]]):
+            child = right
+        heap[pos] = heap[child]
+        back[heap[child]] = pos
+        pos = child
+        child = 2 * pos + 1
+    heap[pos] = item
+    _sift_down(heap, back, hdist, start, pos)
+
+
+@_jit
+def _connected(flag: npt.NDArray[np.int8], h: int, w: int, agent: int) -> bool:
+    """Whether the agent's cell is 4-connected to a frozen (stop) cell through unmasked
+    cells: a breadth-first search from both ends, one cell at a time from each, which ends
+    when they meet or when either side runs out (so it costs about the smaller of the two
+    components). The march reaches no cell outside the stop cells' component."""
+    n = h * w
+    seen = np.zeros(n, dtype=np.int8)  # 1: from the stop cells, 2: from the agent
+    qa = np.empty(n, dtype=np.int64)
+    qb = np.empty(n, dtype=np.int64)
+    na = 0
+    for i in range(n):
+        if flag[i] == _FROZEN:
+            qa[na] = i
+            seen[i] = 1
+            na += 1
+    if seen[agent] == 1:
+        return True
+    qb[0] = agent
+    seen[agent] = 2
+    nb = 1
+    ha = 0
+    hb = 0
+    while ha < na and hb < nb:
+        for side in range(2):
+            if side == 0:
+                i = qa[ha]
+                ha += 1
+                me = 1
+            else:
+                i = qb[hb]
+                hb += 1
+                me = 2
+            row = i // w
+            col = i - row * w
+            for k in range(4):
+                if k == 0:
+                    if row == 0:
+                        continue
+                    j = i - w
+                elif k == 1:
+                    if row + 1 >= h:
+                        continue
+                    j = i + w
+                elif k == 2:
+                    if col == 0:
+                        continue
+                    j = i - 1
+                else:
+                    if col + 1 >= w:
+                        continue
+                    j = i + 1
+                if flag[j] == _MASK:
+                    continue
+                if seen[j] == 0:
+                    seen[j] = me
+                    if me == 1:
+                        qa[na] = j
+                        na += 1
+                    else:
+                        qb[nb] = j
+                        nb += 1
+                elif seen[j] != me:
+                    return True
+    return False
+
+
+@_jit
+def _march_kernel(
+    blocked: npt.NDArray[np.bool_],
+    stop: npt.NDArray[np.bool_],
+    band: float,
+    agent_r: int,
+    agent_c: int,
+    radius: int,
+) -> npt.NDArray[np.float64]:
+    """Distance (cells) from the ``stop`` cells over the cells not ``blocked``; ``inf``
+    where not frozen.
+
+    ``band`` > 0: march only up to that value (scikit-fmm's ``narrow``), and past it while
+    the agent's cell ``(agent_r, agent_c)`` is not frozen (``agent_r < 0``: no agent, stop
+    at the band). ``radius`` >= 0: stop once every unmasked cell within that many cells
+    (chessboard) of the agent is frozen. With an agent that the march cannot reach (not
+    4-connected to a stop cell), only the stop cells are set: the caller needs no more."""
+    h, w = blocked.shape
+    n = h * w
+    flag = np.empty(n, dtype=np.int8)
+    dist = np.full(n, np.inf)
+    tent = np.empty(n, dtype=np.float64)
+    bl = blocked.ravel()
+    st = stop.ravel()
+    n_stop = 0
+    for i in range(n):
+        if bl[i]:
+            flag[i] = _MASK
+        elif st[i]:
+            flag[i] = _FROZEN
+            dist[i] = 0.0
+            n_stop += 1
+        else:
+            flag[i] = _FAR
+    agent = agent_r * w + agent_c if agent_r >= 0 else -1
+    # cells of the agent's neighbourhood still to freeze
+    left = -1
+    r0 = r1 = c0 = c1 = 0
+    if agent >= 0 and radius >= 0:
+        r0, r1 = max(agent_r - radius, 0), min(agent_r + radius + 1, h)
+        c0, c1 = max(agent_c - radius, 0), min(agent_c + radius + 1, w)
+        left = 0
+        for r in range(r0, r1):
+            for c in range(c0, c1):
+                if flag[r * w + c] == _FAR:
+                    left += 1
+        if left == 0:
+            return dist.reshape(h, w)
+    if n_stop == 0 or (agent >= 0 and not _connected(flag, h, w, agent)):
+        return dist.reshape(h, w)  # the march would not reach the agent
+    # initalizeNarrow: far points next to a frozen one, in flat order
+    cand = np.empty(4 * n_stop, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        if flag[i] == _FROZEN:
+            row = i // w
+            col = i - row * w
+            if row > 0 and flag[i - w] == _FAR:
+                cand[k] = i - w
+                k += 1
+            if row + 1 < h and flag[i + w] == _FAR:
+                cand[k] = i + w
+                k += 1
+            if col > 0 and flag[i - 1] == _FAR:
+                cand[k] = i - 1
+                k += 1
+            if col + 1 < w and flag[i + 1] == _FAR:
+                cand[k] = i + 1
+                k += 1
+    cand = np.sort(cand[:k])
+    heap = np.empty(n, dtype=np.int64)  # heap position -> list index
+    back = np.empty(n, dtype=np.int64)  # list index -> heap position
+    hdist = np.empty(n, dtype=np.float64)  # list index -> value
+    haddr = np.empty(n, dtype=np.int64)  # list index -> grid address
+    ptr = np.empty(n, dtype=np.int64)  # grid address -> list index
+    length = 0
+    listed = 0
+    last = -1
+    for q in range(k):
+        i = cand[q]
+        if i == last:
+            continue
+        last = i
+        flag[i] = _NARROW
+        d = _update_point(i, h, w, flag, dist)
+        tent[i] = d
+        heap[length] = listed
+        haddr[listed] = i
+        hdist[listed] = abs(d)
+        back[listed] = length
+        ptr[i] = listed
+        listed += 1
+        length += 1
+        _sift_down(heap, back, hdist, 0, length - 1)
+    frozen = np.empty(n, dtype=np.int64)
+    while length > 0:
+        loc = heap[0]
+        value = hdist[loc]
+        addr = haddr[loc]
+        heap[0] = heap[length - 1]
+        back[heap[0]] = 0
+        length -= 1
+        _sift_up(heap, back, hdist, length, 0)
+        if band != 0 and abs(value) > band:
+            if agent < 0 or flag[agent] == _FROZEN:
+                break
+            band = 0.0  # the full march does what the narrow one did so far: go on
+        n_frozen = 0
+        while True:
+            flag[addr] = _FROZEN
+            dist[addr] = tent[addr]
+            frozen[n_frozen] = addr
+            n_frozen += 1
+            if left > 0:
+                row = addr // w
+                col = addr - row * w
+                if r0 <= row < r1 and c0 <= col < c1:
+                    left -= 1
+            if length > 0 and value == hdist[heap[0]]:
+                loc = heap[0]
+                addr = haddr[loc]
+                heap[0] = heap[length - 1]
+                back[heap[0]] = 0
+                length -= 1
+                _sift_up(heap, back, hdist, length, 0)
+            else:
+                break
+        if left == 0:
+            break
+        for q in range(n_frozen):
+            addr = frozen[q]
+            row = addr // w
+            col = addr - row * w
+            for dim in range(2):
+                if dim == 0:
+                    pos = row
+                    size = h
+                    shift = w
+                else:
+                    pos = col
+                    size = w
+                    shift = 1
+                for j in (-1, 1):
+                    if 0 <= pos + j < size:
+                        naddr = addr + j * shift
+                        f = flag[naddr]
+                        if f == _NARROW:
+                            d = _update_point(naddr, h, w, flag, dist)
+                            if d != 0:
+                                # heap::set
+                                li = ptr[naddr]
+                                old = hdist[li]
+                                hp = back[li]
+                                hdist[li] = abs(d)
+                                if abs(d) > old:
+                                    _sift_up(heap, back, hdist, length, hp)
+                                if hdist[heap[hp]] == abs(d):
+                                    _sift_down(heap, back, hdist, 0, hp)
+                                tent[naddr] = d
+                        elif f == _FAR:
+                            d = _update_point(naddr, h, w, flag, dist)
+                            if d != 0:
+                                tent[naddr] = d
+                                flag[naddr] = _NARROW
+                                heap[length] = listed
+                                haddr[listed] = naddr
+                                hdist[listed] = abs(d)
+                                back[listed] = length
+                                ptr[naddr] = listed
+                                listed += 1
+                                length += 1
+                                _sift_down(heap, back, hdist, 0, length - 1)
+                        # the far point of the second-order stencil, over a frozen one
+                        if f == _FROZEN and 0 <= pos + 2 * j < size:
+                            naddr2 = addr + 2 * j * shift
+                            if flag[naddr2] == _NARROW:
+                                d = _update_point(naddr2, h, w, flag, dist)
+                                if d != 0:
+                                    li = ptr[naddr2]
+                                    old = hdist[li]
+                                    hp = back[li]
+                                    hdist[li] = abs(d)
+                                    if abs(d) > old:
+                                        _sift_up(heap, back, hdist, length, hp)
+                                    if hdist[heap[hp]] == abs(d):
+                                        _sift_down(heap, back, hdist, 0, hp)
+                                    tent[naddr2] = d
+    return dist.reshape(h, w)
 
 
 class PlannerConfig(Config):
@@ -427,28 +832,23 @@ class FMMPlanner:
             if dmin * frame.resolution > cfg.max_goal_offset:
                 return None
             stop = free & (edt <= dmin + cfg.goal_radius / frame.resolution)
-        phi = np.ma.MaskedArray(np.ones(blocked.shape, dtype=np.float64), mask=blocked)
-        phi[stop] = 0.0
         # March only as far as the agent is likely to be (twice the straight-line distance
         # plus 1 m); march everything if the agent lies beyond that band.
         sr, sc = np.nonzero(stop)
         straight = float(np.sqrt(((sr - ar) ** 2 + (sc - ac) ** 2).min()))
         band = 2.0 * straight + 1.0 / frame.resolution
-        filled = self._march(phi, band)
-        if not np.isfinite(filled[ar, ac]):
-            filled = self._march(phi, None)
-        filled[stop] = 0.0
+        if band >= max(blocked.shape) * 1.5:
+            band = 0.0
+        filled = _march_kernel(blocked, stop, band, ar, ac, self._read_radius(frame))
         return _Field(dist=filled, blocked=blocked, stop=stop, window=window)
 
-    @staticmethod
-    def _march(phi: np.ma.MaskedArray[Any, Any], band: float | None) -> npt.NDArray[np.float64]:
-        """scikit-fmm distance (cells) from the zero cells of ``phi``; ``inf`` where
-        unreached (masked, disconnected or beyond the narrow ``band``)."""
-        if band is None or band >= max(phi.shape) * 1.5:
-            dist = skfmm.distance(phi, dx=1.0)
-        else:
-            dist = skfmm.distance(phi, dx=1.0, narrow=band)
-        return np.asarray(np.ma.filled(np.ma.asarray(dist, dtype=np.float64), np.inf))
+    def _read_radius(self, frame: GridFrame) -> int:
+        """Chessboard radius (cells) around the agent within which :meth:`plan` reads the
+        field: the descent to the sub-goal (``lookahead``, plus the neighbours it compares)
+        and the ends of forward steps, with a margin for rounding."""
+        cfg = self.config
+        res = frame.resolution
+        return max(math.ceil(cfg.lookahead / res), math.ceil(cfg.forward_step / res)) + 3
 
     # ---------------------------------------------------------------- steering
     def _subgoal(self, fld: _Field, start: tuple[int, int]) -> tuple[int, int]:
