@@ -7,16 +7,60 @@
   floors > 0 are the scenes ``f"{scene}_{floor}"``, as the SemExp importer names them);
 * :func:`match_episodes`: (scene, episode) pairs, checked before anything runs (every
   episode's scene is loaded, its start is navigable, its goal category is in the scene, and
-  no (scene, episode id) appears twice — results are keyed by it).
+  no (scene, episode id) appears twice — results are keyed by it);
+* :class:`RunItem`: one episode to run, by scene name (with the cognav scene for ``env:
+  sim``, none for ``env: habitat``); :func:`items_of_pairs` and :func:`habitat_items` (an
+  environment's own episodes, e.g. habitat's dataset, keyed by
+  :func:`~cognav.sim.episodes.scene_name_from_id` of their ``scene_id`` and checked for
+  repeated (scene, episode id)).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 
 from cognav.core.errors import CognavError, SpecError
 from cognav.scenes.scene import Scene
-from cognav.sim.episodes import Episode, validate_start
+from cognav.sim.episodes import Episode, scene_name_from_id, validate_start
+
+
+@dataclass(frozen=True)
+class RunItem:
+    """One episode to run: ``scene_name`` (the results lines' ``scene``), the ``episode``,
+    and the cognav ``scene`` it runs in (None where the environment brings its own scenes,
+    ``env: habitat``)."""
+
+    scene_name: str
+    episode: Episode
+    scene: Scene | None = None
+
+
+def items_of_pairs(pairs: Iterable[tuple[Scene, Episode]]) -> list[RunItem]:
+    """The run items of (scene, episode) pairs (:func:`match_episodes`)."""
+    return [RunItem(scene.name, ep, scene) for scene, ep in pairs]
+
+
+def habitat_items(episodes: Iterable[Episode], where: str = "habitat's dataset") -> list[RunItem]:
+    """Run items of an environment's own episodes (no cognav scene): scene name from each
+    ``scene_id`` (``hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb`` -> ``TEEsavR23oF``).
+
+    Raises:
+        CognavError: one (scene, episode id) twice (results are keyed by it), naming
+            ``where``.
+    """
+    items: list[RunItem] = []
+    seen: set[tuple[str, str]] = set()
+    for ep in episodes:
+        name = scene_name_from_id(ep.scene_id)
+        if (name, ep.episode_id) in seen:
+            raise CognavError(
+                f"{where}: episode {ep.episode_id!r} of scene {name} appears twice; "
+                "episode ids must be unique per scene"
+            )
+        seen.add((name, ep.episode_id))
+        items.append(RunItem(name, ep))
+    return items
 
 
 def load_episodes(spec: str, scenes: Sequence[Scene], seed: int) -> list[Episode]:

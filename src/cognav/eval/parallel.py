@@ -4,7 +4,9 @@ A :class:`Task` is one (variant, scene, episode); a worker (:class:`EpisodeWorke
 and returns an :class:`Outcome` — the results line and the trace files as bytes, or the
 error — to the parent, which alone writes the results folder. Every worker keeps the
 :class:`~cognav.sim.env.Simulator` of the last few scenes it ran (their goal-distance fields
-are cached inside), so tasks are handed out scene by scene.
+are cached inside), so tasks are handed out scene by scene. With ``env: habitat`` each
+worker opens one habitat environment from the suite's ``habitat_config`` (habitat loads
+each episode's scene itself) and its results lines also carry habitat's ``scene_id``.
 
 * ``workers == 1`` (``local``): the tasks run one after the other in this process;
 * ``workers > 1`` (``local``): a :class:`concurrent.futures.ProcessPoolExecutor` with the
@@ -60,6 +62,7 @@ __all__ = [
     "Task",
     "WorkerSpec",
     "limit_threads",
+    "own_scene_line",
     "redact_logs",
     "run_tasks",
 ]
@@ -159,15 +162,23 @@ class EpisodeWorker:
             collections.OrderedDict()
         )
 
-    def simulator(self, name: str, scene: Callable[[], Scene]) -> tuple[Env, GroundTruth | None]:
+    def simulator(
+        self, name: str, scene: Callable[[], Scene | None]
+    ) -> tuple[Env, GroundTruth | None]:
         """The cached environment (and its ground truth) of scene ``name`` (``scene()``
-        gives the scene when it is not cached)."""
-        from cognav.eval.envs import make_env
+        gives the scene when it is not cached); with an environment that brings its own
+        scenes (``habitat``) one environment serves every scene."""
+        from cognav.eval.envs import make_env, uses_cognav_scenes
 
+        if not uses_cognav_scenes(self.suite.env):
+            name = f"<{self.suite.env}>"
         sim = self._sims.get(name)
         if sim is None:
             sim = make_env(
-                self.suite.env, scene(), self.sim_config, habitat_config=self.suite.habitat_config
+                self.suite.env,
+                scene() if uses_cognav_scenes(self.suite.env) else None,
+                self.sim_config,
+                habitat_config=self.suite.habitat_config,
             )
             self._sims[name] = sim
             while len(self._sims) > SIM_CACHE:
@@ -175,7 +186,7 @@ class EpisodeWorker:
         self._sims.move_to_end(name)
         return sim
 
-    def run(self, task: Task, scene: Callable[[], Scene] | None = None) -> Outcome:
+    def run(self, task: Task, scene: Callable[[], Scene | None] | None = None) -> Outcome:
         """Run one task; an exception becomes the outcome's ``error``."""
         from cognav.eval.episode import execute_episode
 
@@ -195,7 +206,42 @@ class EpisodeWorker:
             return out
         out.line = result.line
         out.files = result.files
+        if self.suite.env != "sim":
+            out.files = own_scene_line(out.line, out.files, task.episode.scene_id)
         return out
+
+
+def own_scene_line(
+    line: dict[str, Any], files: Sequence[tuple[str, bytes]], scene_id: str
+) -> list[tuple[str, bytes]]:
+    """A results line (changed in place) and its trace files for an environment that brings
+    its own scenes (habitat): the line gets habitat's ``scene_id``, and since habitat's
+    episode ids repeat across scenes (``"0"``, ``"1"``... per HM3D scene) the trace folder
+    ``episodes/<variant>/<episode_id>`` moves to ``episodes/<variant>/<scene>/<episode_id>``
+    (also in ``trace.json``'s record). Returns the files at their new paths."""
+    import json
+    import re
+
+    line["scene_id"] = scene_id
+    old = line.get("trace_dir")
+    if not old:
+        return list(files)
+    head, _, leaf = str(old).rpartition("/")
+    where = re.sub(r"[^A-Za-z0-9._+-]", "_", str(line["scene"])).lstrip(".") or "_"
+    new = f"{head}/{where}/{leaf}"
+    line["trace_dir"] = new
+    out: list[tuple[str, bytes]] = []
+    for path, data in files:
+        if path.startswith(f"{old}/"):
+            rel = path[len(old) + 1 :]
+            if rel == "trace.json":
+                doc = json.loads(data)
+                if isinstance(doc.get("record"), dict):
+                    doc["record"].update(trace_dir=new, scene_id=scene_id)
+                data = (json.dumps(doc, separators=(",", ":")) + "\n").encode()
+            path = f"{new}/{rel}"
+        out.append((path, data))
+    return out
 
 
 # ------------------------------------------------------------------- local pool
@@ -359,8 +405,8 @@ class _RayWorker:
         ray = importlib.import_module("ray")
         holder = task.scene
 
-        def fetch() -> Scene:
-            scene: Scene = ray.get(holder[0]) if isinstance(holder, list) else holder
+        def fetch() -> Scene | None:
+            scene: Scene | None = ray.get(holder[0]) if isinstance(holder, list) else holder
             return scene
 
         return self.worker.run(replace(task, scene=None), fetch)
@@ -431,10 +477,13 @@ def _run_ray(
                     break
             task = queue[pick]
             del queue[pick]
-            if task.scene_name not in refs:
-                refs[task.scene_name] = ray.put(task.scene)
             last_scene[i] = task.scene_name
-            ref = actors[i].run.remote(replace(task, scene=[refs[task.scene_name]]))
+            if task.scene is None:  # an environment with its own scenes (habitat)
+                ref = actors[i].run.remote(task)
+            else:
+                if task.scene_name not in refs:
+                    refs[task.scene_name] = ray.put(task.scene)
+                ref = actors[i].run.remote(replace(task, scene=[refs[task.scene_name]]))
             inflight[ref] = (i, task)
 
         for i in range(n):

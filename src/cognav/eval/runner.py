@@ -7,8 +7,9 @@ aggregates them.
 
 * :func:`run_episode` runs one episode of an agent in any :class:`~cognav.sim.base.Env`;
 * :func:`run_suite` runs a :class:`~cognav.eval.suite.SuiteConfig` (scenes x episodes x
-  variants) through the workers of :mod:`cognav.eval.parallel` — the machinery behind both
-  ``cognav eval`` and ``cognav run``. Its results folder::
+  variants; with ``env: habitat`` habitat's own dataset episodes x variants) through the
+  workers of :mod:`cognav.eval.parallel` — the machinery behind both ``cognav eval`` and
+  ``cognav run``. Its results folder::
 
       DIR/suite.yaml        the resolved suite (after --set overrides)
       DIR/results.jsonl     one line per finished episode (see execute_episode)
@@ -32,6 +33,7 @@ from rich.console import Console
 from cognav.core.errors import CognavError
 from cognav.core.redact import redact, redact_text
 from cognav.eval.failures import FailureRules
+from cognav.eval.pairs import RunItem, items_of_pairs
 from cognav.scenes.scene import Scene
 from cognav.sim.episodes import Episode
 
@@ -80,6 +82,7 @@ def run_suite(
     console: Console | None = None,
     rules: FailureRules | None = None,
     pairs: Sequence[tuple[Scene, Episode]] | None = None,
+    items: Sequence[RunItem] | None = None,
 ) -> dict[str, Any]:
     """Run every (variant, scene, episode) of ``suite`` not yet in ``out_dir/results.jsonl``
     and write ``suite.yaml``, the results, the traces and ``summary.json``.
@@ -93,7 +96,9 @@ def run_suite(
     ``workers``: None = ``suite.workers``; 0 = one per CPU (``local``) or per cluster CPU
     (``ray``). ``backend``: ``local`` (process pool; one worker runs in this process) or
     ``ray`` (``address``: the cluster, None = start a local one). ``pairs``: the (scene,
-    episode) pairs when already loaded (default: :meth:`SuiteConfig.load_pairs`).
+    episode) pairs when already loaded, or ``items`` the episodes to run (default:
+    :meth:`SuiteConfig.load_items`: the paired scenes and episodes, or with ``env:
+    habitat`` habitat's own dataset; each worker opens its own environment).
 
     Returns the summary (see :mod:`cognav.eval.aggregate`; a one-variant suite also gets
     :func:`summarize`'s flat keys at the top level).
@@ -104,12 +109,12 @@ def run_suite(
     if n_workers < 0:
         raise CognavError(f"--workers {n_workers}: must be >= 0")
     check_suite_setup(suite)  # a missing backend or key: once, not once per episode
-    if pairs is None:
-        pairs = suite.load_pairs()  # every input error surfaces before anything runs
+    if items is None:  # every input error surfaces before anything runs
+        items = items_of_pairs(pairs) if pairs is not None else suite.load_items()
     make_output_dir(out_dir)
     with _exclusive(out_dir):
         return _run_suite_locked(
-            suite, out_dir, pairs, n_workers, backend, address, quiet, console, rules
+            suite, out_dir, items, n_workers, backend, address, quiet, console, rules
         )
 
 
@@ -165,7 +170,7 @@ def _exclusive(out_dir: Path) -> Iterator[None]:
 def _run_suite_locked(
     suite: SuiteConfig,
     out_dir: Path,
-    pairs: Sequence[tuple[Scene, Episode]],
+    items: Sequence[RunItem],
     n_workers: int,
     backend: str,
     address: str | None,
@@ -196,15 +201,17 @@ def _run_suite_locked(
     tasks: list[Task] = []
     totals = dict.fromkeys(names, 0)
     wanted: set[tuple[str, str, str]] = set()
-    for i, (scene, episode) in enumerate(pairs):
+    for i, item in enumerate(items):
+        episode = item.episode
         for variant in suite.variants:
             name = variant.label
             if variant.max_episodes is not None and i >= variant.max_episodes:
                 continue
             totals[name] += 1
-            wanted.add((name, scene.name, episode.episode_id))
-            if (name, scene.name, episode.episode_id) not in done:
-                tasks.append(Task(len(tasks), name, scene.name, episode, scene))
+            key = (name, item.scene_name, episode.episode_id)
+            wanted.add(key)
+            if key not in done:
+                tasks.append(Task(len(tasks), name, item.scene_name, episode, item.scene))
     recorded = [line for line in existing if result_key(line) in wanted]
     errors: list[str] = []
     errors_path = out_dir / ERRORS_FILE

@@ -3,8 +3,10 @@
 A suite file (examples under ``configs/``)::
 
     name: smoke                     # names the suite in summary.json
-    scenes: procedural:0:2          # scene SPEC, or a list of SPECs
+    scenes: procedural:0:2          # scene SPEC, or a list of SPECs (env: sim)
     episodes: sample:2              # sample:N per scene, or a path/glob of .json.gz files
+    env: sim                        # sim | habitat (habitat_config: FILE; habitat's own
+                                    # episodes and scenes: no scenes/episodes keys)
     seed: 0                         # episode sampling and agents' seed
     max_episodes: null              # keep the first N (scene, episode) pairs
     categories: null                # keep only episodes of these goal categories
@@ -64,6 +66,7 @@ from cognav.agents.specs import AgentSpec, spec_from_mapping
 from cognav.core.errors import CognavError, InputFileError
 
 if TYPE_CHECKING:
+    from cognav.eval.pairs import RunItem
     from cognav.scenes.scene import Scene
     from cognav.sim.env import SimConfig
     from cognav.sim.episodes import Episode
@@ -190,8 +193,10 @@ class SuiteConfig(_Strict):
     """A validated suite (see the module docstring)."""
 
     name: str
-    scenes: str | list[str]
-    episodes: str
+    #: Scene SPEC(s) (``env: sim``; with ``env: habitat`` habitat's dataset names them).
+    scenes: str | list[str] | None = None
+    #: Episode SPEC (``env: sim``; with ``env: habitat`` the episodes are habitat's own).
+    episodes: str | None = None
     #: Episode sampling and agents' seed (numpy seeds are non-negative).
     seed: int = Field(default=0, ge=0)
     max_episodes: int | None = Field(default=None, ge=1)
@@ -253,7 +258,18 @@ class SuiteConfig(_Strict):
         if self.env != "habitat":
             if self.habitat_config is not None:
                 raise _VariantProblem("habitat_config: only with env: habitat")
+            for key in ("scenes", "episodes"):
+                if getattr(self, key) is None:
+                    raise _VariantProblem(f"{key}: required key missing")
             return self
+        # refused rather than ignored: a user who names scenes expects them to be run
+        for key in ("scenes", "episodes"):
+            if getattr(self, key) is not None:
+                raise _VariantProblem(
+                    f"{key}: not with env: habitat (the episodes and scenes are those of "
+                    "habitat's dataset in habitat_config; choose them there, e.g. "
+                    "habitat.dataset.split / content_scenes)"
+                )
         from cognav.core.errors import CognavError
         from cognav.eval.envs import check_env_kind
 
@@ -277,6 +293,9 @@ class SuiteConfig(_Strict):
     # ------------------------------------------------------------------ views
     @property
     def scene_specs(self) -> list[str]:
+        """The scene SPECs (none with ``env: habitat``)."""
+        if self.scenes is None:
+            return []
         return [self.scenes] if isinstance(self.scenes, str) else list(self.scenes)
 
     def variant(self, name: str) -> AgentSpec:
@@ -296,8 +315,12 @@ class SuiteConfig(_Strict):
     def fingerprint(self, variant: AgentSpec) -> str:
         """A short hash of everything that changes ``variant``'s episodes here (its agent's
         semantics, the simulator settings, the seed); results recorded under another
-        fingerprint are not resumed."""
-        return variant.fingerprint(sim=self.sim.fingerprint_fields(), seed=self.seed)
+        fingerprint are not resumed. With ``env: habitat`` the environment and its config
+        file (as given) are part of it; ``env: sim`` fingerprints are unchanged."""
+        sim = self.sim.fingerprint_fields()
+        if self.env != "sim":
+            sim = {**sim, "env": self.env, "habitat_config": self.habitat_config}
+        return variant.fingerprint(sim=sim, seed=self.seed)
 
     def fingerprints(self) -> dict[str, str]:
         return {v.label: self.fingerprint(v) for v in self.variants}
@@ -308,11 +331,40 @@ class SuiteConfig(_Strict):
         return yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
 
     # --------------------------------------------------------------- episodes
+    def load_items(self) -> list[RunItem]:
+        """Every episode to run, checked before anything runs: ``env: sim``, the scenes and
+        episodes paired (:meth:`load_pairs`); ``env: habitat``, habitat's own dataset
+        episodes (filtered by ``categories``, cut to ``max_episodes``), with no cognav
+        scene. Raises CognavError (one line) for bad input."""
+        from cognav.eval.envs import habitat_episode_list, uses_cognav_scenes
+        from cognav.eval.pairs import habitat_items, items_of_pairs
+
+        if uses_cognav_scenes(self.env):
+            return items_of_pairs(self.load_pairs())
+        episodes = habitat_episode_list(self.habitat_config)
+        if self.categories is not None:
+            keep = set(self.categories)
+            episodes = [e for e in episodes if e.object_category in keep]
+        items = habitat_items(episodes, where=f"habitat_config {self.habitat_config}")
+        if self.max_episodes is not None:
+            items = items[: self.max_episodes]
+        if not items:
+            raise SuiteError(
+                f"suite {self.name}: no episode to run (habitat_config {self.habitat_config})"
+            )
+        return items
+
     def load_pairs(self) -> list[tuple[Scene, Episode]]:
         """Load the scenes and episodes and pair them (filtered by ``categories``, cut to
-        ``max_episodes``). Raises CognavError (naming the spec or file) for bad input."""
+        ``max_episodes``). Raises CognavError (naming the spec or file) for bad input,
+        SuiteError for ``env: habitat`` (no cognav scenes: :meth:`load_items`)."""
         from cognav.eval.pairs import load_episodes, match_episodes
         from cognav.scenes.spec import load_scenes
+
+        if self.episodes is None or self.scenes is None:
+            raise SuiteError(
+                f"suite {self.name}: env {self.env} runs its own episodes, not cognav scenes"
+            )
 
         scenes: list[Scene] = []
         names: set[str] = set()

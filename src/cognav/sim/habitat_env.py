@@ -42,14 +42,16 @@ and the shortest path habitat's DistanceToGoal at reset.
 **Episodes.** habitat draws episodes from its own dataset. :meth:`HabitatEnv.reset` takes a
 cognav :class:`~cognav.sim.episodes.Episode`, finds habitat's episode with the same
 ``episode_id`` and scene, points habitat's episode iterator at it, resets and checks the
-start matches. :func:`habitat_episodes` lists habitat's episodes as cognav episodes (what a
-runner pairs with the environment).
+start matches. :func:`habitat_episodes` lists habitat's episodes as cognav episodes, and
+:func:`habitat_dataset_episodes` those of a task config's dataset (``habitat.make_dataset``,
+no simulator started): what ``cognav run/eval --env habitat`` runs, with habitat's own
+``episode_id`` and ``scene_id``.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -177,13 +179,26 @@ class HabitatGroundTruth:
     """What habitat can tell the simulated/gt detector: the instance buffer (``semantic``)
     of the last observation and an instance id -> category table (from habitat's semantic
     scene). The geodesic field and the collision rule are not available: the oracle needs
-    the embedded simulator (:meth:`goal_distance` and :meth:`forward` raise CognavError)."""
+    the embedded simulator (:meth:`goal_distance` and :meth:`forward` raise CognavError).
+
+    ``categories``: a fixed table, or a function of the scene id giving the current scene's
+    (habitat changes scenes between episodes; it is asked once per scene)."""
 
     def __init__(
-        self, env: HabitatEnv, categories: Mapping[int, str], turn_angle: float, success: float
+        self,
+        env: HabitatEnv,
+        categories: Mapping[int, str] | Callable[[str], Mapping[int, str]],
+        turn_angle: float,
+        success: float,
     ) -> None:
         self._env = env
-        self._categories = dict(categories)
+        self._table: Callable[[str], Mapping[int, str]] | None = None
+        if callable(categories):
+            self._table = categories
+            self._categories: dict[int, str] = {}
+        else:
+            self._categories = dict(categories)
+        self._scene: str | None = None
         self._turn = turn_angle
         self._success = success
 
@@ -196,6 +211,12 @@ class HabitatGroundTruth:
         return self._success
 
     def instance_categories(self) -> Mapping[int, str]:
+        if self._table is not None:
+            cur = getattr(self._env.habitat_env, "current_episode", None)
+            scene = str(cur.scene_id) if cur is not None else ""
+            if scene != self._scene:
+                self._categories = dict(self._table(scene))
+                self._scene = scene
         return self._categories
 
     def instance_ids(self) -> IntArray | None:
@@ -469,22 +490,73 @@ def habitat_available() -> None:
             raise CognavError(HABITAT_MISSING) from None
 
 
+def _first_line(e: BaseException) -> str:
+    lines = str(e).strip().splitlines()
+    return lines[0] if lines else type(e).__name__
+
+
+def load_habitat_config(config_path: str | None) -> Any:
+    """habitat-lab's config (``habitat.get_config``) of the task file ``config_path``.
+
+    Raises:
+        CognavError: habitat is not installed (:data:`HABITAT_MISSING`), no config given, a
+            missing file, or one habitat cannot read (one line naming the file).
+    """
+    habitat_available()
+    if not config_path:
+        raise CognavError("env habitat: needs habitat_config (--habitat-config FILE)")
+    import importlib
+    import os
+
+    # habitat-lab also resolves names of its bundled configs (benchmark/nav/objectnav/...)
+    if os.path.sep in config_path and not os.path.exists(config_path):
+        raise CognavError(f"habitat_config {config_path}: no such file")
+    habitat = importlib.import_module("habitat")
+    try:
+        return habitat.get_config(config_path)
+    except Exception as e:  # hydra/omegaconf errors of every kind
+        raise CognavError(
+            f"habitat_config {config_path}: habitat cannot read it ({_first_line(e)})"
+        ) from None
+
+
+def habitat_dataset_episodes(config_path: str | None) -> list[Episode]:
+    """The episodes of the task config's dataset (``habitat.make_dataset`` of
+    ``habitat.dataset``, which starts no simulator) as cognav episodes
+    (:func:`habitat_episodes`), in habitat's order.
+
+    Raises:
+        CognavError: as :func:`load_habitat_config`, or a dataset habitat cannot load (its
+            files missing: one line naming the config).
+    """
+    import importlib
+
+    cfg = load_habitat_config(config_path)
+    habitat = importlib.import_module("habitat")
+    try:
+        dataset = habitat.make_dataset(cfg.habitat.dataset.type, config=cfg.habitat.dataset)
+    except Exception as e:
+        raise CognavError(
+            f"habitat_config {config_path}: cannot load its dataset ({_first_line(e)})"
+        ) from None
+    return habitat_episodes(dataset)
+
+
 def open_habitat(
     config_path: str | None, config: SimConfig
 ) -> tuple[HabitatEnv, HabitatGroundTruth | None]:
     """``habitat.Env`` of the task config file ``config_path`` wrapped in a
     :class:`HabitatEnv` (camera, depth, step settings read from the config), with a
-    :class:`HabitatGroundTruth` when habitat's scene has semantic annotations.
+    :class:`HabitatGroundTruth` reading each scene's semantic annotations (asked again when
+    habitat changes scenes) when the first scene has them, else None.
 
     Raises:
-        CognavError: habitat is not installed (:data:`HABITAT_MISSING`), or no config given.
+        CognavError: as :func:`load_habitat_config`.
     """
-    habitat_available()
-    if not config_path:
-        raise CognavError("env habitat: needs habitat_config (--habitat-config FILE)")
-    import habitat  # type: ignore[import-not-found]
+    import importlib
 
-    cfg = habitat.get_config(config_path)
+    cfg = load_habitat_config(config_path)
+    habitat = importlib.import_module("habitat")
     depth_cfg = cfg.habitat.simulator.agents.main_agent.sim_sensors.depth_sensor
     rgb_cfg = cfg.habitat.simulator.agents.main_agent.sim_sensors.rgb_sensor
     camera = Camera(
@@ -505,16 +577,13 @@ def open_habitat(
         tilt_angle=float(cfg.habitat.simulator.tilt_angle),
         max_tilt=config.max_tilt,
     )
-    cats = _semantic_categories(env)
-    truth = (
-        HabitatGroundTruth(
-            wrapped,
-            cats,
-            math.radians(float(cfg.habitat.simulator.turn_angle)),
-            float(cfg.habitat.task.measurements.success.success_distance),
-        )
-        if cats
-        else None
+    if not _semantic_categories(env):  # no semantic scene: no ground truth (one-line errors)
+        return wrapped, None
+    truth = HabitatGroundTruth(
+        wrapped,
+        lambda _scene: _semantic_categories(env),
+        math.radians(float(cfg.habitat.simulator.turn_angle)),
+        float(cfg.habitat.task.measurements.success.success_distance),
     )
     return wrapped, truth
 

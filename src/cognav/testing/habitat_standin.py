@@ -16,22 +16,50 @@ computes them, in Habitat's frame (x right, y up, z backward), with quaternions:
 
 Metrics are the simulator's :meth:`~cognav.sim.env.Simulator.result` (``success`` as 0/1,
 ``spl``, ``soft_spl``, ``distance_to_goal``) and habitat's ``collisions`` measure.
+
+**A stand-in ``habitat`` package.** :func:`write_fake_habitat` writes importable ``habitat``
+and ``habitat_sim`` packages into a folder; put it first on ``sys.path`` (and on
+``PYTHONPATH`` for worker processes) and ``cognav run/eval --env habitat`` runs through
+:func:`get_config`, :func:`make_dataset` and :class:`Env` here, exactly as it would through
+habitat-lab. The config file is YAML in habitat-lab's layout (``habitat.simulator...``,
+``habitat.environment.max_episode_steps``, ``habitat.task.measurements.success``); the
+dataset section names cognav scenes and episodes instead of habitat's files::
+
+    habitat:
+      dataset:
+        type: ObjectNav-v1
+        scenes: procedural:4:2      # a cognav scene SPEC
+        episodes: sample:2          # a cognav episode SPEC
+        seed: 1
+        renumber: true              # episode ids "0", "1", ... per scene, as in HM3D
+      environment: {max_episode_steps: 60}
+      simulator:
+        agents: {main_agent: {sim_sensors: {rgb_sensor: {width: 64, height: 48}}}}
+
+Scene ids become ``standin/<scene>/<scene>.basis.glb``. Every episode's last metrics are
+kept in :data:`FINAL_METRICS` (per process) for tests to compare with the results lines.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import itertools
 import math
-from collections.abc import Iterator, Sequence
+import textwrap
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from cognav.core.errors import CognavError
 from cognav.core.frames import world_to_habitat, yaw_to_quaternion
-from cognav.core.types import Action, Pose
-from cognav.sim.env import Simulator
+from cognav.core.types import Action, Camera, Pose
+from cognav.sim.env import SimConfig, Simulator
 from cognav.sim.episodes import Episode
 
 _F64 = npt.NDArray[np.float64]
@@ -123,10 +151,39 @@ class StandinEpisode:
         )
 
 
+class _SemanticCategory:
+    """habitat-sim's ``SemanticCategory``: ``name()``."""
+
+    def __init__(self, name: str) -> None:
+        self._name = name
+
+    def name(self) -> str:
+        return self._name
+
+
+class _StandinSim:
+    """The part of ``habitat_sim.Simulator`` cognav reads (``env.sim``):
+    ``semantic_annotations().objects``, each with ``semantic_id`` and ``category.name()``,
+    from the current scene's instance table."""
+
+    def __init__(self, owner: HabitatStandin) -> None:
+        self._owner = owner
+
+    def semantic_annotations(self) -> SimpleNamespace:
+        cats = self._owner.simulator.instance_categories()
+        objects = [
+            SimpleNamespace(semantic_id=int(i), category=_SemanticCategory(c))
+            for i, c in sorted(cats.items())
+        ]
+        return SimpleNamespace(objects=objects)
+
+
 class HabitatStandin:
     """``habitat.Env``'s surface over a :class:`~cognav.sim.env.Simulator` (module
     docstring). ``episodes`` run in order (cycling) unless ``episode_iterator`` is set.
-    ``gps_dtype``: float32 as in habitat, float64 for bit-for-bit comparisons."""
+    ``gps_dtype``: float32 as in habitat, float64 for bit-for-bit comparisons.
+    ``simulators``: one simulator per scene name, for episodes of several scenes (each
+    episode runs in the one of its scene id's name; ``sim`` is the first one's)."""
 
     def __init__(
         self,
@@ -137,8 +194,10 @@ class HabitatStandin:
         semantic: bool = True,
         gps_dtype: type[np.floating[Any]] = np.float32,
         categories: Sequence[str] | None = None,
+        simulators: Mapping[str, Simulator] | None = None,
     ) -> None:
-        self.sim = sim
+        self.simulator = sim
+        self._simulators = dict(simulators or {})
         self._episodes = [StandinEpisode.of(e) for e in episodes]
         self.normalize_depth = normalize_depth
         self.semantic = semantic
@@ -148,6 +207,11 @@ class HabitatStandin:
         self._current: StandinEpisode | None = None
         self.actions: list[int] = []
         self._collided = False
+
+    @property
+    def sim(self) -> _StandinSim:
+        """habitat-sim's simulator surface (semantic annotations of the current scene)."""
+        return _StandinSim(self)
 
     @property
     def episodes(self) -> list[StandinEpisode]:
@@ -167,33 +231,38 @@ class HabitatStandin:
 
     @property
     def episode_over(self) -> bool:
-        return self._current is not None and self.sim.done
+        return self._current is not None and self.simulator.done
 
     def reset(self) -> dict[str, Any]:
         self._current = next(self._iter)
-        assert self._current.cognav is not None
+        episode = self._current.cognav
+        assert episode is not None
+        if self._simulators:
+            from cognav.sim.episodes import scene_name_from_id
+
+            self.simulator = self._simulators[scene_name_from_id(episode.scene_id)]
         self.actions = []
         self._collided = False
-        self.sim.reset(self._current.cognav)
+        self.simulator.reset(episode)
         return self._observations()
 
     def step(self, action: int) -> dict[str, Any]:
-        if self._current is None or self.sim.done:
+        if self._current is None or self.simulator.done:
             raise AssertionError("Episode over, call reset before calling step")
         self.actions.append(int(action))
-        before = self.sim.collisions
-        self.sim.step(ACTION_IDS[int(action)])
-        self._collided = self.sim.collisions > before
+        before = self.simulator.collisions
+        self.simulator.step(ACTION_IDS[int(action)])
+        self._collided = self.simulator.collisions > before
         return self._observations()
 
     def get_metrics(self) -> dict[str, Any]:
-        res = self.sim.result()
+        res = self.simulator.result()
         out: dict[str, Any] = {
             "success": 1.0 if res.success else 0.0,
             "spl": res.spl,
             "soft_spl": res.soft_spl,
             "distance_to_goal": res.distance_to_goal,
-            "collisions": {"count": self.sim.collisions, "is_collision": self._collided},
+            "collisions": {"count": self.simulator.collisions, "is_collision": self._collided},
         }
         return out
 
@@ -201,15 +270,15 @@ class HabitatStandin:
     def agent_state(self) -> tuple[_F64, _F64]:
         """The agent's Habitat position and ``[x, y, z, w]`` rotation."""
         assert self._current is not None
-        p: Pose = self.sim.pose
+        p: Pose = self.simulator.pose
         height = self._current.start_position[1]
         pos = np.array(world_to_habitat((p.x, p.y, height)))
         return pos, np.array(yaw_to_quaternion(p.yaw))
 
     def _observations(self) -> dict[str, Any]:
         assert self._current is not None
-        frame = self.sim.render_frame()
-        cam = self.sim.config.camera
+        frame = self.simulator.render_frame()
+        cam = self.simulator.config.camera
         d = np.clip(frame.depth.astype(np.float64), cam.min_depth, cam.max_depth)
         if self.normalize_depth:
             d = (d - cam.min_depth) / (cam.max_depth - cam.min_depth)
@@ -225,3 +294,214 @@ class HabitatStandin:
         if self.semantic:
             obs["semantic"] = frame.instance_ids.astype(np.uint32)
         return obs
+
+
+# ------------------------------------------------- a stand-in habitat package
+#: The defaults of the stand-in config: habitat-lab's ``objectnav_hm3d.yaml`` values.
+STANDIN_DEFAULTS: dict[str, Any] = {
+    "habitat": {
+        "dataset": {
+            "type": "ObjectNav-v1",
+            "split": "val",
+            "scenes": "procedural:4:1",
+            "episodes": "sample:2",
+            "seed": 0,
+            "renumber": False,
+        },
+        "environment": {"max_episode_steps": 500},
+        "simulator": {
+            "forward_step_size": 0.25,
+            "turn_angle": 30,
+            "tilt_angle": 30,
+            "agents": {
+                "main_agent": {
+                    "sim_sensors": {
+                        "rgb_sensor": {
+                            "width": 640,
+                            "height": 480,
+                            "hfov": 79,
+                            "position": [0.0, 0.88, 0.0],
+                        },
+                        "depth_sensor": {
+                            "width": 640,
+                            "height": 480,
+                            "hfov": 79,
+                            "min_depth": 0.5,
+                            "max_depth": 5.0,
+                            "normalize_depth": True,
+                            "position": [0.0, 0.88, 0.0],
+                        },
+                    }
+                }
+            },
+        },
+        "task": {"measurements": {"success": {"success_distance": 0.1}}},
+    }
+}
+
+#: (scene_id, episode_id) -> the last ``get_metrics()`` of that episode in this process.
+FINAL_METRICS: dict[tuple[str, str], dict[str, Any]] = {}
+
+
+def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _namespace(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return SimpleNamespace(**{str(k): _namespace(v) for k, v in value.items()})
+    return value
+
+
+def get_config(path: str) -> Any:
+    """habitat-lab's ``habitat.get_config``: the YAML file ``path`` over
+    :data:`STANDIN_DEFAULTS`, as nested attribute namespaces (``cfg.habitat.dataset``)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text()) or {}
+    except FileNotFoundError:
+        raise FileNotFoundError(f"config {path} not found") from None
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{path}: expected a mapping")
+    return _namespace(_merge(STANDIN_DEFAULTS, data))
+
+
+def _standin_scene_id(name: str) -> str:
+    return f"standin/{name}/{name}.basis.glb"
+
+
+@dataclass
+class StandinDataset:
+    """habitat-lab's ``Dataset``: ``episodes`` (and the cognav scenes they run in)."""
+
+    episodes: list[StandinEpisode]
+    scenes: dict[str, Any]
+
+
+def _dataset(config: Any) -> tuple[list[Episode], dict[str, Any]]:
+    """The cognav episodes (scene ids in habitat's form) and scenes of a dataset section
+    (built once per process and settings: generating houses takes seconds)."""
+    episodes, scenes = _dataset_of(
+        str(config.scenes), str(config.episodes), int(config.seed), bool(config.renumber)
+    )
+    return list(episodes), dict(scenes)
+
+
+@functools.lru_cache(maxsize=8)
+def _dataset_of(
+    scenes_spec: str, episodes_spec: str, seed: int, renumber: bool
+) -> tuple[tuple[Episode, ...], tuple[tuple[str, Any], ...]]:
+    from cognav.eval.pairs import load_episodes, match_episodes
+    from cognav.scenes.spec import load_scenes
+
+    scenes = load_scenes(scenes_spec)
+    pairs = match_episodes(scenes, load_episodes(episodes_spec, scenes, seed))
+    out: list[Episode] = []
+    counts: dict[str, int] = {}
+    for scene, ep in pairs:
+        n = counts.get(scene.name, 0)
+        counts[scene.name] = n + 1
+        out.append(
+            dataclasses.replace(
+                ep,
+                episode_id=str(n) if renumber else ep.episode_id,
+                scene_id=_standin_scene_id(scene.name),
+            )
+        )
+    return tuple(out), tuple((s.name, s) for s in scenes)
+
+
+def make_dataset(id_dataset: str, config: Any) -> StandinDataset:
+    """habitat-lab's ``habitat.make_dataset``: the episodes of the dataset section
+    ``config`` (``scenes``, ``episodes``, ``seed``, ``renumber``; module docstring)."""
+    if id_dataset != "ObjectNav-v1":
+        raise ValueError(f"the stand-in has only ObjectNav-v1 datasets, not {id_dataset!r}")
+    episodes, scenes = _dataset(config)
+    return StandinDataset([StandinEpisode.of(e) for e in episodes], scenes)
+
+
+def _sim_config(cfg: Any) -> SimConfig:
+    """The embedded simulator's settings from a stand-in (habitat-layout) config."""
+    h = cfg.habitat
+    sensors = h.simulator.agents.main_agent.sim_sensors
+    rgb, depth = sensors.rgb_sensor, sensors.depth_sensor
+    camera = Camera(
+        width=int(rgb.width),
+        height=int(rgb.height),
+        hfov_deg=float(rgb.hfov),
+        height_m=float(rgb.position[1]),
+        min_depth=float(depth.min_depth),
+        max_depth=float(depth.max_depth),
+    )
+    return SimConfig(
+        camera=camera,
+        max_steps=int(h.environment.max_episode_steps),
+        forward_step=float(h.simulator.forward_step_size),
+        turn_angle=float(h.simulator.turn_angle),
+        tilt_angle=float(h.simulator.tilt_angle),
+        success_distance=float(h.task.measurements.success.success_distance),
+    )
+
+
+class Env(HabitatStandin):
+    """habitat-lab's ``habitat.Env(config=...)`` over the embedded simulator: the dataset
+    of ``config.habitat.dataset`` (:func:`make_dataset`), one simulator per scene, the
+    config's camera, step and success settings; each episode's metrics are recorded in
+    :data:`FINAL_METRICS`."""
+
+    def __init__(self, config: Any) -> None:
+        episodes, scenes = _dataset(config.habitat.dataset)
+        if not episodes:
+            raise CognavError("stand-in habitat: the dataset has no episodes")
+        sim_config = _sim_config(config)
+        sims = {name: Simulator(scene, sim_config) for name, scene in scenes.items()}
+        first = next(iter(sims.values()))
+        depth = config.habitat.simulator.agents.main_agent.sim_sensors.depth_sensor
+        super().__init__(
+            first, episodes, normalize_depth=bool(depth.normalize_depth), simulators=sims
+        )
+
+    def reset(self) -> dict[str, Any]:
+        obs = super().reset()
+        self._record()
+        return obs
+
+    def step(self, action: int) -> dict[str, Any]:
+        obs = super().step(action)
+        self._record()
+        return obs
+
+    def _record(self) -> None:
+        cur = self.current_episode
+        assert cur is not None
+        FINAL_METRICS[(cur.scene_id, cur.episode_id)] = self.get_metrics()
+
+
+def write_fake_habitat(folder: Path) -> Path:
+    """Write importable ``habitat`` and ``habitat_sim`` packages that are this stand-in
+    into ``folder`` (created) and return it; put it first on ``sys.path`` / ``PYTHONPATH``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "habitat").mkdir(exist_ok=True)
+    (folder / "habitat_sim").mkdir(exist_ok=True)
+    (folder / "habitat" / "__init__.py").write_text(
+        textwrap.dedent(
+            '''\
+            """A stand-in for habitat-lab: cognav.testing.habitat_standin (tests only)."""
+
+            from cognav.testing.habitat_standin import Env, get_config, make_dataset
+
+            __all__ = ["Env", "get_config", "make_dataset"]
+            '''
+        )
+    )
+    (folder / "habitat_sim" / "__init__.py").write_text(
+        '"""A stand-in for habitat-sim (tests only): see cognav.testing.habitat_standin."""\n'
+    )
+    return folder
