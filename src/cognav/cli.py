@@ -9,7 +9,9 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
@@ -306,8 +308,8 @@ def _add_agent_flags(p: argparse.ArgumentParser) -> None:
 
 def _run(
     variant: Mapping[str, Any],
-    scenes_spec: str,
-    episodes_spec: str,
+    scenes_spec: str | None,
+    episodes_spec: str | None,
     out: Path,
     max_episodes: int | None,
     seed: int,
@@ -320,15 +322,18 @@ def _run(
     habitat_config: str | None = None,
 ) -> dict[str, object]:
     """``cognav run``: a one-variant suite through :func:`cognav.eval.runner.run_suite`
-    (``protocol``: the measurement protocol, ``sim.protocol``; None: the default)."""
+    (``protocol``: the measurement protocol, ``sim.protocol``; None: the default;
+    ``scenes_spec``/``episodes_spec`` None with ``env`` habitat: habitat's own episodes)."""
     from cognav.eval.runner import run_suite
     from cognav.eval.suite import suite_from_mapping
 
     agent = str(variant["agent"])
-    data: dict[str, Any] = {
-        "name": f"run-{agent}",
-        "scenes": scenes_spec,
-        "episodes": episodes_spec,
+    data: dict[str, Any] = {"name": f"run-{agent}"}
+    if scenes_spec is not None:
+        data["scenes"] = scenes_spec
+    if episodes_spec is not None:
+        data["episodes"] = episodes_spec
+    data |= {
         "seed": seed,
         "max_episodes": max_episodes,
         "workers": workers,
@@ -380,8 +385,33 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_run_sources(env: str | None, scenes: str | None, episodes: str | None) -> None:
+    """``cognav run``'s episode sources: ``--scenes`` and ``--episodes`` with the embedded
+    simulator; neither with ``--env habitat``, whose episodes and scenes are habitat's own
+    dataset (refused rather than ignored: a user who names scenes expects them to run).
+
+    Raises:
+        CognavError: one line naming the flag.
+    """
+    if env == "habitat":
+        for flag, value in (("--scenes", scenes), ("--episodes", episodes)):
+            if value is not None:
+                raise CognavError(
+                    f"cognav run: {flag}: not with --env habitat (the episodes and scenes are "
+                    "those of habitat's dataset in --habitat-config; choose them there)"
+                )
+        return
+    for flag, value in (("--scenes", scenes), ("--episodes", episodes)):
+        if value is None:
+            raise CognavError(
+                f"cognav run: {flag} is required (with --env habitat the episodes come from "
+                "--habitat-config)"
+            )
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     check_out_dir(Path(args.out))
+    check_run_sources(args.env, args.scenes, args.episodes)
     summary = _run(
         variant_mapping(args),
         args.scenes,
@@ -480,11 +510,28 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             "sees the token and the images; prefer an SSH tunnel to 127.0.0.1"
         )
     print(f"serving agent {variant['agent']} on {server.url} (Ctrl-C stops)", flush=True)
+    previous = _stop_on_sigterm()
     try:
         server.serve_forever()
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (a service manager's stop)
+        print("cognav serve: stopped; open episodes were dropped", file=sys.stderr, flush=True)
     finally:
         server.shutdown()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return 0
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def _stop_on_sigterm() -> Any:
+    """Make SIGTERM stop ``cognav serve`` like Ctrl-C (socket closed, exit 0); returns the
+    previous handler (None outside the main thread, where Python sets no handlers)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_interrupt)
 
 
 def _cmd_data_fetch(args: argparse.Namespace) -> int:
@@ -544,8 +591,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run one agent on episodes")
     r.add_argument("--agent", required=True)
-    r.add_argument("--scenes", required=True, help=SCENE_SPEC_HELP)
-    r.add_argument("--episodes", required=True, help="sample:N, or a path/glob of .json.gz")
+    r.add_argument(
+        "--scenes", default=None, help=f"{SCENE_SPEC_HELP} (required unless --env habitat)"
+    )
+    r.add_argument(
+        "--episodes",
+        default=None,
+        help="sample:N, or a path/glob of .json.gz (required unless --env habitat, which "
+        "runs habitat's own episodes)",
+    )
     r.add_argument("--max-episodes", type=_int_at_least(1), default=None)
     r.add_argument("--seed", type=_int_at_least(0), default=0)
     r.add_argument("--out", required=True)
