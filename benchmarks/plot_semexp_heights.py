@@ -6,6 +6,12 @@ For each house it writes ``DIR/semexp_heights_<house>.png`` with two panels:
 * left, the old rule: every unlabelled obstacle beyond the 0.10 m wall gap is a 2.6 m wall;
 * right, the scene as :func:`cognav.scenes.semexp.semexp_scene_from_map` builds it now.
 
+With ``--rules`` it writes ``DIR/semexp_rules_<house>.png`` instead: left, the scene and view
+points with the goal-object rules of docs/scenes.md ("Goal objects and their view points")
+switched off (the ablations of ``bench_view_points.py``, all at once); right, as built now.
+``--around ID,ID`` crops both panels to those instances (ids of the scene as built now)
+with 1.5 m around them.
+
 Colours: white = navigable, light grey = empty non-navigable (gap, clearance ring), dark
 grey = wall (2.6 m), orange = furniture along a wall (0.9 m), yellow = free-standing
 furniture (0.75 m), brown = other low structure (TV stands, supports of small objects),
@@ -17,7 +23,10 @@ red ring (the left panel with the old 2-D rule on the old walls, the right one w
 from __future__ import annotations
 
 import argparse
+import contextlib
+import sys
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -36,6 +45,9 @@ from cognav.scenes.semexp import (
     semexp_scene_from_map,
 )
 from cognav.sim.geodesic import instance_view_points
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_view_points import ABLATIONS, _patched  # noqa: E402
 
 _COLOURS = {
     "nav": (1.0, 1.0, 1.0),
@@ -139,6 +151,75 @@ def plot(path: Path, house: str, out: Path) -> Path:
     return target
 
 
+def _panel(
+    ax: Any, scene: Scene, window: tuple[int, int, int, int], title: str, around: list[int]
+) -> None:
+    """One panel of the current colours, view points and red rings, cropped to ``window``
+    ``(r0, r1, c0, c1)``; the ``around`` instances outlined in magenta, and only their view
+    points drawn (all goal instances' when it is empty)."""
+    r0, r1, c0, c1 = window
+    ax.imshow(
+        _image(scene, _structure_top(scene))[r0:r1, c0:c1],
+        origin="lower",
+        interpolation="nearest",
+        extent=(c0 - 0.5, c1 - 0.5, r0 - 0.5, r1 - 0.5),
+    )
+    missing = 0
+    for inst in scene.instances:
+        if inst.category not in GOAL_CATEGORIES:
+            continue
+        vps = instance_view_points(scene, inst.id)
+        if not around or inst.id in around:
+            rr, cc = np.nonzero(vps)
+            ax.plot(cc, rr, ".", color=(0.1, 0.7, 0.2), markersize=1.5)
+        if inst.id in around:
+            ax.contour(scene.footprint(inst.id), levels=[0.5], colors="magenta", linewidths=1.5)
+        if not vps.any():
+            missing += 1
+            rr, cc = np.nonzero(scene.footprint(inst.id))
+            ax.plot(cc.mean(), rr.mean(), "o", mfc="none", mec="red", markersize=14, mew=2)
+    ax.set_xlim(c0 - 0.5, c1 - 0.5)
+    ax.set_ylim(r0 - 0.5, r1 - 0.5)
+    ax.set_title(f"{title}\ngoal instances without view points (whole house): {missing}")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def plot_rules(path: Path, house: str, out: Path, around: list[int]) -> Path:
+    """Before/after the goal-object rules (see the module docstring)."""
+    entry = read_semexp_file(path)[house][0]
+    scene = semexp_scene_from_map(house, entry["sem_map"], entry["origin"])
+    h, w = scene.frame.shape
+    window = (0, h, 0, w)
+    if around:
+        fp = np.zeros((h, w), dtype=bool)
+        for iid in around:
+            fp |= scene.footprint(iid)
+        rr, cc = np.nonzero(fp)
+        pad = 30  # 1.5 m
+        window = (
+            max(int(rr.min()) - pad, 0),
+            min(int(rr.max()) + pad + 1, h),
+            max(int(cc.min()) - pad, 0),
+            min(int(cc.max()) + pad + 1, w),
+        )
+    size = (window[3] - window[2], window[1] - window[0])
+    scale = 12.0 / max(2 * size[0], size[1])
+    fig, axes = plt.subplots(1, 2, figsize=(2 * size[0] * scale + 0.5, size[1] * scale + 1.0))
+    with contextlib.ExitStack() as stack:
+        for _, module, values in ABLATIONS:
+            stack.enter_context(_patched(module, **values))
+        before = semexp_scene_from_map(house, entry["sem_map"], entry["origin"])
+        _panel(axes[0], before, window, f"{house}: before (goal-object rules off)", around)
+    _panel(axes[1], scene, window, f"{house}: after", around)
+    fig.tight_layout()
+    out.mkdir(parents=True, exist_ok=True)
+    target = out / f"semexp_rules_{house}.png"
+    fig.savefig(target, dpi=90)
+    plt.close(fig)
+    return target
+
+
 def _old_view_points(scene: Scene, instance_id: int) -> npt.NDArray[np.bool_]:
     """The old rule: a 2-D ray at eye height to the nearest footprint cell, cut by walls."""
     import math
@@ -172,9 +253,15 @@ def main() -> None:
     parser.add_argument("pbz2", type=Path)
     parser.add_argument("houses", nargs="+")
     parser.add_argument("--out", type=Path, default=Path("docs/img"))
+    parser.add_argument("--rules", action="store_true", help="before/after the goal rules")
+    parser.add_argument("--around", default="", help="comma-separated instance ids to crop to")
     args = parser.parse_args()
+    around = [int(v) for v in args.around.split(",") if v]
     for house in args.houses:
-        print(plot(args.pbz2, house, args.out))
+        if args.rules:
+            print(plot_rules(args.pbz2, house, args.out, around))
+        else:
+            print(plot(args.pbz2, house, args.out))
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from cognav.core.frames import GridFrame
+from cognav.scenes import semexp
 from cognav.scenes.scene import (
     STRUCTURE_ID,
     ObjectInstance,
@@ -19,7 +20,6 @@ from cognav.scenes.scene import (
 from cognav.scenes.semexp import (
     MAX_MARGIN_GAP,
     SEMEXP_HEIGHTS,
-    _block_fits,
     semexp_scene_from_map,
     structure_layers,
 )
@@ -107,26 +107,20 @@ def test_a_wide_band_before_an_object_stays_a_wall() -> None:
     assert _structure_top(scene, 44, 67) > 0.0
 
 
-def test_leftover_thinner_than_a_wall_beside_an_object_is_empty() -> None:
+def test_margin_beside_an_object_in_a_corner_is_empty(monkeypatch: pytest.MonkeyPatch) -> None:
     closed = np.zeros((30, 30), dtype=bool)
     closed[:, :10] = True
     objects = np.zeros((30, 30), dtype=bool)
     objects[10:20, 16:22] = True
     walls, along, free = structure_layers(closed, objects, wall_gap=0.10)
     structure = walls | along | free
-    # the one cell left between the ring and the object (column 15) is not a wall
-    assert not structure[10:20, 15].any()
+    # the object is 0.30 m from the floor's edge: every cell between them is its margin
+    assert not structure[10:20, 10:16].any()
     assert structure[10:20, 25].all()  # far from the floor and behind the object: wall
-
-
-def test_block_fits_is_an_opening_by_a_square() -> None:
-    m = np.zeros((8, 8), dtype=bool)
-    m[1:4, 1:4] = True  # a 3 x 3 block
-    m[6, 1:7] = True  # a one-cell strip
-    out = _block_fits(m, 2)
-    assert out[1:4, 1:4].all() and not out[6].any()
-    assert (_block_fits(m, 1) == m).all()
-    assert not _block_fits(m, 9).any()
+    # by the clearance ring alone (0.25 m from both), a one-cell wall stays beside it
+    monkeypatch.setattr(semexp, "MAX_MARGIN_GAP", -1.0)
+    walls, along, free = structure_layers(closed, objects, wall_gap=0.10)
+    assert (walls | along | free)[10:20, 15].all()
 
 
 def _scene(size: tuple[int, int] = (80, 120)) -> tuple[Scene, GridFrame]:

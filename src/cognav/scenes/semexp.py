@@ -154,11 +154,6 @@ MIN_WALL_LENGTH = 1.0
 #: rasterisation of both the object and the sampled floor adds up to a cell on each side
 #: plus the speckle the closing leaves. The cells between them are its margin, left empty.
 MAX_MARGIN_GAP = 0.35
-#: Thinnest real wall or furniture side (m): a drywall partition is 0.10-0.15 m thick. Structure
-#: thinner than this (no 2 x 2 cell block fits) within :data:`CLEARANCE_RING` of an object is
-#: the rest of the object's navmesh margin, left over where the object stands a little more
-#: than the ring from the floor, not a wall: it is left empty.
-MIN_STRUCTURE_THICKNESS = 0.10
 #: Goal categories that people stand on furniture (a potted plant on a table, a counter or
 #: a toilet tank; a TV on a cabinet); chairs, sofas, beds and toilets stand on the floor.
 STACKABLE_CATEGORIES: frozenset[str] = frozenset({"plant", "tv_monitor"})
@@ -460,25 +455,6 @@ def _disk_fits(mask: npt.NDArray[np.bool_], radius_cells: float) -> npt.NDArray[
     return np.asarray(mask & (reach <= radius_cells), dtype=np.bool_)
 
 
-def _block_fits(mask: npt.NDArray[np.bool_], n: int) -> npt.NDArray[np.bool_]:
-    """(H, W) bool: cells of ``mask`` covered by an ``n`` x ``n`` block of cells lying inside
-    it (a morphological opening by a square of side ``n``)."""
-    if n <= 1:
-        return mask.copy()
-    h, w = mask.shape
-    if h < n or w < n:
-        return np.zeros(mask.shape, dtype=np.bool_)
-    blocks = np.ones((h - n + 1, w - n + 1), dtype=np.bool_)
-    for dr in range(n):
-        for dc in range(n):
-            blocks &= mask[dr : h - n + 1 + dr, dc : w - n + 1 + dc]
-    out = np.zeros(mask.shape, dtype=np.bool_)
-    for dr in range(n):
-        for dc in range(n):
-            out[dr : h - n + 1 + dr, dc : w - n + 1 + dc] |= blocks
-    return out
-
-
 def _runs(grid: npt.NDArray[np.bool_]) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """Per cell of ``grid`` (H, W) bool, along its row: ``(gap, near)``, the length (cells) of
     the stretch of False cells it lies in when True cells close it at both ends (else a
@@ -557,9 +533,6 @@ def structure_layers(
         # between an object and a floor edge it stops (their gap at most MAX_MARGIN_GAP)
         ring |= d_obj + d_floor <= MAX_MARGIN_GAP + resolution + 1e-9
         structure &= ~ring
-        # what is left of the margin beside an object is thinner than any wall
-        thin_cells = max(int(round(MIN_STRUCTURE_THICKNESS / resolution)), 1)
-        structure &= ~(near_obj & ~_block_fits(structure, thin_cells))
     d_stand = ndimage.distance_transform_edt(~stand) * resolution
     deep = structure & (d_stand > MAX_FURNITURE_REACH + 1e-9)
     thick = _disk_fits(structure, 0.5 * MAX_WALL_BAND / resolution)
