@@ -488,8 +488,11 @@ def _cmd_video(args: argparse.Namespace) -> int:
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     from cognav.agents.specs import spec_from_mapping
-    from cognav.serve.app import TOKEN_ENV, RobotServer, ServerLimits
+    from cognav.serve.app import TOKEN_ENV, RobotServer, ServerLimits, tls_context
 
+    if args.keyfile is not None and args.certfile is None:
+        raise CognavError("cognav serve: --keyfile needs --certfile (the certificate)")
+    tls = tls_context(args.certfile, args.keyfile) if args.certfile is not None else None
     variant = variant_mapping(args)
     limits = ServerLimits(
         max_body_bytes=int(args.max_body_mb * 1024 * 1024),
@@ -503,11 +506,12 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         args.port,
         seed=args.seed,
         limits=limits,
+        tls=tls,
     )
-    if args.host not in ("127.0.0.1", "localhost", "::1"):
+    if tls is None and args.host not in ("127.0.0.1", "localhost", "::1"):
         console.print(
             f"[yellow]warning:[/] listening on {args.host}: plain HTTP, anyone on the network "
-            "sees the token and the images; prefer an SSH tunnel to 127.0.0.1"
+            "sees the token and the images; use --certfile/--keyfile (HTTPS) or an SSH tunnel"
         )
     print(f"serving agent {variant['agent']} on {server.url} (Ctrl-C stops)", flush=True)
     previous = _stop_on_sigterm()
@@ -652,6 +656,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sv.add_argument("--max-sessions", type=_int_at_least(1), default=8)
     sv.add_argument("--max-body-mb", type=_positive_float, default=16.0)
+    sv.add_argument(
+        "--certfile", default=None, help="PEM certificate (chain): serve HTTPS only (TLS 1.2+)"
+    )
+    sv.add_argument(
+        "--keyfile", default=None, help="PEM private key of --certfile (default: in --certfile)"
+    )
     _add_agent_flags(sv)
     sv.set_defaults(func=_cmd_serve)
 

@@ -22,15 +22,21 @@ JSON only, need a ``Content-Length`` and are capped (:attr:`ServerLimits.max_bod
 413 without reading them); image sizes are capped and checked from their headers before
 decoding; every field is validated before a session is touched (one JSON error naming the
 field, 4xx, the session unharmed); idle sessions expire; a slow client is cut off after
-:attr:`ServerLimits.request_timeout_s`.
+:attr:`ServerLimits.request_timeout_s`. With a certificate and key (:func:`tls_context`,
+``cognav serve --certfile --keyfile``) it speaks HTTPS only (TLS 1.2+, the standard
+library's :mod:`ssl`); each connection's handshake runs in its own thread, so a client that
+stalls it holds no one else up.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hmac
 import logging
 import re
 import secrets
+import socket
+import ssl
 import threading
 import time
 from collections import OrderedDict
@@ -61,7 +67,7 @@ if TYPE_CHECKING:
     from cognav.agents.specs import AgentSpec
     from cognav.sim.geodesic import GoalDistance
 
-__all__ = ["MIN_TOKEN_CHARS", "RobotServer", "ServerLimits", "check_token"]
+__all__ = ["MIN_TOKEN_CHARS", "RobotServer", "ServerLimits", "check_token", "tls_context"]
 
 log = logging.getLogger(__name__)
 
@@ -110,6 +116,31 @@ def check_token(token: str | None) -> str:
 
 
 # ------------------------------------------------------------------------------ sessions
+
+
+def tls_context(certfile: str, keyfile: str | None = None) -> ssl.SSLContext:
+    """A server-side TLS context (TLS 1.2 or newer) with the PEM certificate chain
+    ``certfile`` and its private key ``keyfile`` (None: the key is in ``certfile``).
+
+    Raises:
+        CognavError: a missing or unreadable file, or a key that does not match (one line
+            naming the file).
+    """
+    ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+    ctx.minimum_version = ssl.TLSVersion.TLSv1_2
+    try:
+        ctx.load_cert_chain(certfile, keyfile)
+    except FileNotFoundError as exc:
+        raise CognavError(
+            f"--certfile/--keyfile: {exc.filename or certfile}: no such file"
+        ) from None
+    except (ssl.SSLError, OSError) as exc:
+        reason = getattr(exc, "reason", None) or exc.strerror or type(exc).__name__
+        raise CognavError(
+            f"--certfile {certfile} --keyfile {keyfile or certfile}: cannot load the "
+            f"certificate and key ({reason})"
+        ) from None
+    return ctx
 
 
 class _RemoteTruth:
@@ -223,6 +254,7 @@ class RobotServer:
         seed: the agents' seed when an episode does not give one.
         limits: :class:`ServerLimits`.
         clock: seconds, monotonic (tests pass a fake one to expire sessions).
+        tls: a server-side TLS context (:func:`tls_context`): HTTPS only; None: plain HTTP.
 
     Raises:
         CognavError: a bad token, an agent that cannot be served, or an address that
@@ -239,8 +271,10 @@ class RobotServer:
         seed: int = 0,
         limits: ServerLimits | None = None,
         clock: Callable[[], float] = time.monotonic,
+        tls: ssl.SSLContext | None = None,
     ) -> None:
         self._token = check_token(token).encode("ascii")
+        self.tls = tls
         if spec.privileged:
             raise CognavError(
                 f"agent {spec.agent}: privileged (needs the world's ground truth); "
@@ -276,9 +310,10 @@ class RobotServer:
 
     @property
     def url(self) -> str:
-        """``http://host:port``."""
+        """``http://host:port`` (``https://`` with TLS)."""
         host, port = self.address
-        return f"http://[{host}]:{port}" if ":" in host else f"http://{host}:{port}"
+        scheme = "https" if self.tls is not None else "http"
+        return f"{scheme}://[{host}]:{port}" if ":" in host else f"{scheme}://{host}:{port}"
 
     def serve_forever(self) -> None:
         """Serve until :meth:`shutdown` (or Ctrl-C in the caller)."""
@@ -557,6 +592,26 @@ class _HTTPServer(ThreadingHTTPServer):
 
     def service_actions(self) -> None:  # called by serve_forever between polls
         self.app.sweep()
+
+    def finish_request(self, request: Any, client_address: Any) -> None:
+        """With TLS, the handshake in this connection's thread (bounded by the request
+        timeout); a failed one closes the connection quietly."""
+        tls = self.app.tls
+        if tls is None:
+            super().finish_request(request, client_address)
+            return
+        request.settimeout(self.app.limits.request_timeout_s)
+        try:
+            wrapped = tls.wrap_socket(request, server_side=True)
+        except (ssl.SSLError, OSError) as exc:  # plain HTTP, a bad client, a stall
+            log.debug("TLS handshake with %s failed: %s", client_address, exc)
+            return
+        try:
+            super().finish_request(wrapped, client_address)
+        finally:
+            with contextlib.suppress(OSError):
+                wrapped.shutdown(socket.SHUT_WR)
+            wrapped.close()
 
 
 class _Handler(BaseHTTPRequestHandler):
