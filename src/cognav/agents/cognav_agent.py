@@ -83,6 +83,7 @@ class CogNavAgent:
         self._last_decision_step = -(10**9)
         self._unreachable = 0
         self._spin_left = 0
+        self._tilt_left = 0
         self._started = False
         self.decisions: list[Decision] = []
         self.states: list[str] = []
@@ -115,6 +116,8 @@ class CogNavAgent:
         self._unreachable = 0
         turns = round(360 / self.config.planner.turn_angle)
         self._spin_left = turns if self.config.initial_spin else 0
+        search = self.policy.config.search
+        self._tilt_left = search.tilt_targets.get(self._target, 0) if search.look_tilt else 0
         self._started = False
         self.decisions = []
         self.states = []
@@ -143,6 +146,10 @@ class CogNavAgent:
         if self._spin_left > 0:
             self._spin_left -= 1
             return Action.TURN_LEFT
+        if self._tilt_left != 0:  # a low or high target: tilt the camera once, then search
+            up = self._tilt_left > 0
+            self._tilt_left += -1 if up else 1
+            return Action.LOOK_UP if up else Action.LOOK_DOWN
         step = obs.step
         due = step - self._last_decision_step >= self.policy.config.decide_every
         if self._decision is None or due:

@@ -458,9 +458,17 @@ class CogNavSpec(AgentSpec, CogNavConfig):
         return PromptOptions.ablation(self.prompt_ablation, self.prompts)
 
     def semantics(self) -> dict[str, Any]:
+        from cognav.reasoning.policy import SearchConfig
+
         data = super().semantics()
         data["prompts"] = self.prompt_options().model_dump(mode="json")
         data.pop("prompt_ablation", None)
+        policy = data.get("policy")
+        # the search refinements, all off, change nothing: fingerprints stay as they were
+        if isinstance(policy, dict) and policy.get("search") == SearchConfig().model_dump(
+            mode="json"
+        ):
+            del policy["search"]
         return data
 
     def build(self, ctx: BuildContext) -> Agent:

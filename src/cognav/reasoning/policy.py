@@ -59,6 +59,52 @@ class Relatedness(Protocol):
     def room_likelihoods(self, target: str, rooms: Sequence[str]) -> dict[str, float]: ...
 
 
+class SearchConfig(Config):
+    """The paper's search refinements of the evidence engine, each behind its own switch
+    (all off by default: the engine then decides exactly as before).
+
+    * ``beyond`` — Broad Search ranks its frontier landmarks by what lies beyond them
+      (:func:`beyond_scores`): the target's commonsense likelihood of the room type γ of the
+      mapped region the frontier adjoins (relative to the target's likeliest room:
+      ``+room_weight / 2`` there, ``-room_weight / 2`` in a room where it never is, 0 for an
+      unknown room) plus the relatedness of the objects mapped within ``object_radius_m``
+      (``object_weight * tanh`` of the best relatedness), against ``distance_weight`` per
+      metre of path, instead of nearest-unexplored;
+    * ``room_order`` — Contextual Search orders its landmarks by the room-type likelihood
+      of the target (``room_weight * p(room) / max p``) instead of a flat bonus for any
+      likely room;
+    * ``look_tilt`` — when the target is low or high (``tilt_targets``: category -> camera
+      notches, negative looks down), the agent tilts the camera that many notches after its
+      first look-around and keeps it there;
+    * ``cheap_views`` — Candidate Verification goes to the nearest (path length) unexplored
+      view that sees the candidate at least ``min_view_sep_deg`` away from every viewpoint
+      it was seen from, the most novel view only when none is that different.
+
+    The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
+    landmark prompt (``Target score``), so that an LLM sees the same evidence.
+
+    Raises:
+        ConfigError: a value out of range, naming ``policy.search.<field>``.
+    """
+
+    _section: ClassVar[str] = "policy.search"
+
+    beyond: bool = False
+    room_order: bool = False
+    look_tilt: bool = False
+    cheap_views: bool = False
+    room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
+    object_weight: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
+    object_radius_m: float = Field(default=2.5, gt=0.0, allow_inf_nan=False)
+    min_view_sep_deg: float = Field(default=45.0, ge=0.0, le=180.0)
+    tilt_targets: dict[str, int] = Field(default_factory=lambda: {"plant": -1, "tv_monitor": 1})
+
+    @property
+    def any_scores(self) -> bool:
+        """Whether the landmark ranking uses a score the prompt must show."""
+        return self.beyond or self.room_order
+
+
 class PolicyConfig(Config):
     """Policy settings.
 
@@ -72,6 +118,7 @@ class PolicyConfig(Config):
     ``room_min_probability``: a room type counts as likely for the target at or above it.
     ``done_radius``: landmarks within this distance (m) of a goal point the agent reached or
     gave up on (:meth:`CognitivePolicy.goal_done`) are no longer BS, CS, OT or CV candidates.
+    ``search``: the search refinements (:class:`SearchConfig`, all off by default).
     """
 
     _section: ClassVar[str] = "policy"
@@ -89,6 +136,7 @@ class PolicyConfig(Config):
     room_min_probability: float = 0.25
     distance_weight: float = 0.15
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
+    search: SearchConfig = Field(default_factory=SearchConfig)
 
     @field_validator("enabled_states", mode="before")
     @classmethod
@@ -157,6 +205,10 @@ class EpisodeMemory:
     history: list[str] = field(default_factory=list)
     relevant: tuple[str, ...] | None = None
     likely_rooms: tuple[str, ...] | None = None
+    #: p(room | target) over ROOM_TYPES (the scorer's room likelihoods; empty without one).
+    room_probs: dict[str, float] = field(default_factory=dict)
+    #: Landmark id -> the search score of the last ranking (``SearchConfig``), if any.
+    scores: dict[int, float] = field(default_factory=dict)
     #: Goal points (world x, y m) the agent reached or gave up on.
     done: list[tuple[float, float]] = field(default_factory=list)
     #: The instance under Candidate Verification (kept until confirmed or refuted).
@@ -234,6 +286,53 @@ def _distances(graph: LandmarkGraph, pose: Pose) -> dict[int, float]:
     return out
 
 
+def room_score(room: str | None, probs: Mapping[str, float], weight: float) -> float:
+    """``weight * p(room | target) / max_r p(r | target)`` (0 for an unknown room or
+    without likelihoods): the room-type ordering of :class:`SearchConfig`."""
+    if not probs or room is None or room not in probs:
+        return 0.0
+    top = max(probs.values())
+    return weight * probs[room] / top if top > 0 else 0.0
+
+
+def beyond_scores(
+    landmarks: Sequence[Landmark],
+    instances: Sequence[MapInstance],
+    target: str,
+    room_probs: Mapping[str, float],
+    scorer: Relatedness | None,
+    search: SearchConfig,
+) -> dict[int, float]:
+    """Landmark id -> what lies beyond it, for Broad Search (:class:`SearchConfig`
+    ``beyond``): ``room_score - room_weight / 2`` for a known room type (so +w/2 in the
+    target's likeliest room, -w/2 where it never is, 0 for an unknown room), plus
+    ``object_weight * tanh(best relatedness)`` of the objects mapped within
+    ``object_radius_m`` (an object labelled with the target counts as related by 2 nats)."""
+    out: dict[int, float] = {}
+    centres = [(float(i.centroid[0]), float(i.centroid[1]), i.label) for i in instances]
+    rel_cache: dict[str, float] = {}
+
+    def rel(label: str) -> float:
+        if label == target:
+            return 2.0
+        if scorer is None:
+            return 0.0
+        if label not in rel_cache:
+            rel_cache[label] = float(scorer.relatedness(label, target))
+        return rel_cache[label]
+
+    r = search.object_radius_m
+    for lm in landmarks:
+        s = 0.0
+        if lm.room_type is not None and lm.room_type in room_probs:
+            s += room_score(lm.room_type, room_probs, search.room_weight) - search.room_weight / 2
+        near = [rel(lab) for x, y, lab in centres if math.hypot(x - lm.xy[0], y - lm.xy[1]) <= r]
+        if near:
+            s += search.object_weight * math.tanh(max(near))
+        out[lm.id] = round(s, 4)
+    return out
+
+
 class EvidenceEngine:
     """Deterministic transitions from map evidence; landmarks ranked by scores."""
 
@@ -253,6 +352,7 @@ class EvidenceEngine:
         scored = sorted(others, key=lambda c: (-self.scorer.relatedness(c, target), c))  # type: ignore[union-attr]
         memory.relevant = tuple(scored[: self.config.relevant_top_k])
         probs = self.scorer.room_likelihoods(target, ROOM_TYPES)
+        memory.room_probs = {str(r): float(v) for r, v in probs.items()}
         best = max(probs, key=lambda r: (probs[r], r)) if probs else None
         memory.likely_rooms = tuple(
             sorted(
@@ -364,7 +464,19 @@ class EvidenceEngine:
             return []
         dist = _distances(graph, view.agent_pose)
         w = self.config.distance_weight
+        search = self.config.search
+        memory.scores = {}
         if state == "BS":
+            if search.beyond:
+                beyond = beyond_scores(
+                    pool, view.instances(), target, memory.room_probs, self.scorer, search
+                )
+                memory.scores = beyond
+
+                def value(lm: Landmark) -> float:
+                    return beyond.get(lm.id, 0.0) - w * dist.get(lm.id, math.inf)
+
+                return sorted(pool, key=lambda lm: (lm.explored, -value(lm), lm.id))
             return sorted(pool, key=lambda lm: (lm.explored, dist.get(lm.id, math.inf), lm.id))
         if state == "CS":
             by_id = {i.id: i for i in view.instances()}
@@ -374,13 +486,19 @@ class EvidenceEngine:
                 s = 0.0
                 if lm.target in by_id and self.scorer is not None:
                     s += self.scorer.relatedness(by_id[lm.target].label, target)
-                if lm.room_type in rooms:
+                if search.room_order:
+                    s += room_score(lm.room_type, memory.room_probs, search.room_weight)
+                elif lm.room_type in rooms:
                     s += 1.0
                 if lm.explored:
                     s -= 2.0
-                return s - w * dist.get(lm.id, math.inf)
+                return s
 
-            return sorted(pool, key=lambda lm: (-score(lm), lm.id))
+            if search.room_order:
+                memory.scores = {lm.id: score(lm) for lm in pool}
+            return sorted(
+                pool, key=lambda lm: (-(score(lm) - w * dist.get(lm.id, math.inf)), lm.id)
+            )
         if state == "CV" and candidate is not None:
             seen = candidate.viewpoints
             cx, cy = float(candidate.centroid[0]), float(candidate.centroid[1])
@@ -399,6 +517,16 @@ class EvidenceEngine:
                 ]
                 return min(diffs)
 
+            if search.cheap_views:
+                sep = math.radians(search.min_view_sep_deg)
+                return sorted(
+                    pool,
+                    key=lambda lm: (
+                        novelty(lm) < sep,
+                        dist.get(lm.id, math.inf) if novelty(lm) >= sep else -novelty(lm),
+                        lm.id,
+                    ),
+                )
             return sorted(
                 pool, key=lambda lm: (-novelty(lm) + w * dist.get(lm.id, math.inf), lm.id)
             )
@@ -579,9 +707,15 @@ class CognitivePolicy:
                 return self._fall_back(
                     fallback, exchanges, f"LLM chose {state}, which has no candidate landmark"
                 )
-            msgs2, schema2, offered = self.prompts.landmark_query(
-                view, target, state, pool, list(mem.history)
-            )
+            scores = self._prompt_scores(state, cands, view, target, candidate)
+            if scores:
+                msgs2, schema2, offered = self.prompts.landmark_query(
+                    view, target, state, pool, list(mem.history), scores=scores
+                )
+            else:
+                msgs2, schema2, offered = self.prompts.landmark_query(
+                    view, target, state, pool, list(mem.history)
+                )
             ans2 = self.client.chat_json(msgs2, schema2)
             exchanges.append({"query": "landmark", "messages": msgs2, "answer": ans2})
             choice = coerce_choice(str(ans2.get("landmark", "")), [str(i) for i in offered])
@@ -606,6 +740,22 @@ class CognitivePolicy:
             )
         except CognavError as e:  # LLMError after the client's bounded retries, bad prompts
             return self._fall_back(fallback, exchanges, f"LLM call failed: {e}")
+
+    def _prompt_scores(
+        self,
+        state: State,
+        cands: Candidates,
+        view: MapView,
+        target: str,
+        candidate: MapInstance | None,
+    ) -> dict[int, float]:
+        """The evidence engine's search scores of ``state``'s candidates (empty when no
+        :class:`SearchConfig` score is on for it), for the landmark prompt."""
+        search = self.config.search
+        if not ((state == "BS" and search.beyond) or (state == "CS" and search.room_order)):
+            return {}
+        self.evidence.rank(state, cands, view, target, candidate, self.memory)
+        return dict(self.memory.scores)
 
     def _fall_back(self, fallback: Decision, exchanges: list[dict[str, Any]], why: str) -> Decision:
         log.warning("policy: %s; falling back to the evidence engine (%s)", why, fallback.state)

@@ -328,6 +328,8 @@ class _Renderer:
         self._dist: dict[int, float] | None = None
         #: While rendering a block: objects whose relations were already given.
         self._described: set[int] | None = None
+        #: Landmark id -> the evidence engine's search score, shown as ``Target score``.
+        self.scores: Mapping[int, float] = {}
 
     # -- graph
     def need_graph(self) -> LandmarkGraph:
@@ -439,6 +441,8 @@ class _Renderer:
             parts.append(f"Location: {{{self.location(lm)}}}")
         if opt.history:
             parts.append(f"Explored: {_yes_no(lm.explored)}")
+        if lm.id in self.scores:
+            parts.append(f"Target score: {float(self.scores[lm.id]):.2f}")
         return " | ".join(parts)
 
     def location(self, lm: Landmark) -> str:
@@ -723,8 +727,9 @@ class PromptBuilder:
         return {k: t.path for k, t in self._templates.items()}
 
     # -- shared parts
-    def legend(self) -> str:
-        """What the fields of a landmark line mean, for the enabled components."""
+    def legend(self, scores: bool = False) -> str:
+        """What the fields of a landmark line mean, for the enabled components (``scores``:
+        the landmark lines carry the evidence engine's ``Target score``)."""
         opt = self.options
         near = f"- Nearby: other objects within {_num(opt.object_radius_m)}m"
         if opt.categories_only:
@@ -742,10 +747,18 @@ class PromptBuilder:
             )
         if opt.history:
             lines.append("- Explored: the robot has been there")
+        if scores:
+            lines.append(
+                "- Target score: how likely the target lies there or beyond, from the room "
+                "type's commonsense likelihood and the related objects nearby (higher is "
+                "more likely; the path length is not included)"
+            )
         return "\n".join(lines)
 
-    def _messages(self, user: _Template, values: dict[str, str]) -> list[Message]:
-        system = self._system.render({"legend": self.legend(), "target": values["target"]})
+    def _messages(
+        self, user: _Template, values: dict[str, str], scores: bool = False
+    ) -> list[Message]:
+        system = self._system.render({"legend": self.legend(scores), "target": values["target"]})
         return [
             {"role": "system", "content": system},
             {"role": "user", "content": user.render(values)},
@@ -879,10 +892,14 @@ class PromptBuilder:
         state: str,
         candidates: Sequence[int],
         history: Sequence[str],
+        scores: Mapping[int, float] | None = None,
     ) -> list[Message]:
         """Chat messages asking to choose one landmark of :meth:`shortlist` ``(candidates)``
         (all of them when there are at most ``max_landmarks``) for ``state``. Pair the answer
-        with ``LANDMARK_SCHEMA(candidates)`` (or :meth:`landmark_query`).
+        with ``LANDMARK_SCHEMA(candidates)`` (or :meth:`landmark_query`). ``scores``: landmark
+        id -> the evidence engine's search score (:class:`~cognav.reasoning.policy.
+        SearchConfig`), shown on each landmark line as ``Target score`` (None or empty: the
+        prompt is the one without scores, word for word).
 
         Raises:
             CognavError: an unknown state, no landmark graph, no candidates, an id not in the
@@ -891,6 +908,7 @@ class PromptBuilder:
         code = as_state(state)
         offered = self.shortlist(view, candidates)
         r = _Renderer(view, self.options)
+        r.scores = dict(scores or {})
         choices = ", ".join(str(i) for i in sorted(offered))
         answer = (
             'Answer with a JSON object: {"landmark": <one of '
@@ -909,7 +927,7 @@ class PromptBuilder:
             "choices": choices,
             "answer_format": answer,
         }
-        return self._messages(self._templates["landmark"], values)
+        return self._messages(self._templates["landmark"], values, bool(r.scores))
 
     def landmark_query(
         self,
@@ -918,9 +936,21 @@ class PromptBuilder:
         state: str,
         candidates: Sequence[int],
         history: Sequence[str],
+        scores: Mapping[int, float] | None = None,
     ) -> tuple[list[Message], dict[str, Any], list[int]]:
         """:meth:`landmark_prompt`, its :func:`LANDMARK_SCHEMA` and the offered ids (the
-        shortlist, ascending), consistent even when the candidates exceed ``max_landmarks``."""
-        offered = sorted(self.shortlist(view, candidates))
-        msgs = self.landmark_prompt(view, target, state, offered, history)
+        shortlist, ascending), consistent even when the candidates exceed ``max_landmarks``.
+        With ``scores``, the shortlist keeps the best-scored candidates (ties: nearest first)
+        rather than the nearest."""
+        if scores:
+            ids = _candidate_ids(candidates)
+            if len(set(ids)) > self.options.max_landmarks:
+                r = _Renderer(view, self.options)
+                ids = sorted(
+                    set(ids), key=lambda i: (-float(scores.get(i, 0.0)), r.distance(i), i)
+                )[: self.options.max_landmarks]
+            offered = sorted(self.shortlist(view, ids))
+        else:
+            offered = sorted(self.shortlist(view, candidates))
+        msgs = self.landmark_prompt(view, target, state, offered, history, scores=scores)
         return msgs, LANDMARK_SCHEMA(offered), offered

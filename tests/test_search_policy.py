@@ -1,0 +1,185 @@
+"""The search refinements of the evidence engine (:class:`cognav.reasoning.policy.
+SearchConfig`) on a small hand-made house: a 9 m corridor with unexplored space beyond both
+ends. The agent stands 4 m from the west end and 5 m from the east end, so nearest-frontier
+Broad Search goes west; what lies beyond the ends decides the refinements."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+from conftest import box_points, rect_cells
+
+from cognav.core.frames import GridFrame
+from cognav.core.types import Pose
+from cognav.mapping.instances import InstanceConfig, InstanceStore
+from cognav.mapping.landmarks import Landmark, LandmarkGraph, build_landmark_graph
+from cognav.mapping.scene_graph import SceneGraph
+from cognav.reasoning.commonsense import PriorScorer
+from cognav.reasoning.policy import (
+    Candidates,
+    CognitivePolicy,
+    PolicyConfig,
+    SearchConfig,
+    beyond_scores,
+    room_score,
+)
+from cognav.reasoning.prompts import PromptBuilder
+from cognav.reasoning.prompts import StaticMapView as View
+
+FRAME = GridFrame(0.0, 0.0, 0.05, (220, 220))
+CORRIDOR = rect_cells(FRAME, 0.5, 9.5, 3.0, 4.0)
+WEST = np.nonzero(rect_cells(FRAME, 0.3, 0.45, 3.0, 4.0))
+EAST = np.nonzero(rect_cells(FRAME, 9.55, 9.7, 3.0, 4.0))
+AGENT = Pose(4.5, 3.5, 0.0)
+
+
+def view(
+    store: InstanceStore | None = None,
+    rooms: dict[str, str] | None = None,
+    agent: Pose = AGENT,
+) -> View:
+    """The corridor's landmark graph from ``agent``; ``rooms``: "west"/"east" -> the room
+    type of the landmarks at that end (the middle stays untyped)."""
+    store = store or InstanceStore(InstanceConfig(merge_every=0))
+    cells = {i.id: i.footprint_cells(FRAME) for i in store}
+    lg = build_landmark_graph(
+        CORRIDOR,
+        FRAME,
+        (agent.x, agent.y),
+        cells,
+        frontiers=[(1, WEST[0], WEST[1]), (2, EAST[0], EAST[1])],
+        visited=np.array([[agent.x, agent.y]], dtype=np.float64),
+        step=0,
+    )
+    for lm in lg.landmarks():
+        side = "west" if lm.xy[0] < 2.0 else ("east" if lm.xy[0] > 7.0 else None)
+        if rooms and side in rooms:
+            lg.set_room_type(lm.id, rooms[side])
+    return View(lg, SceneGraph(store), agent, 0)
+
+
+def graph(v: View) -> LandmarkGraph:
+    assert v.landmarks is not None
+    return v.landmarks
+
+
+def side(v: View, lm_id: int | None) -> str:
+    assert lm_id is not None
+    x = graph(v).node(lm_id).xy[0]
+    return "west" if x < 4.5 else "east"
+
+
+def policy(states: tuple[str, ...] | None = None, **search: object) -> CognitivePolicy:
+    """The evidence engine with the prior scorer; ``states``: the enabled states."""
+    extra = {} if states is None else {"enabled_states": states}
+    cfg = PolicyConfig(search=SearchConfig(**search), **extra)  # type: ignore[arg-type]
+    return CognitivePolicy(cfg, scorer=PriorScorer())
+
+
+#: Without Contextual Search, so that Broad Search decides (a likely room or a related
+#: object would otherwise make the landmark a CS candidate).
+NO_CS = ("BS", "OT", "CV", "TC")
+
+
+def sees(store: InstanceStore, points: npt.NDArray[np.float64], label: str) -> int:
+    iid = store.add_points(points, label, 0.9, AGENT, 0)
+    assert iid is not None
+    return iid
+
+
+def test_the_corridor_has_a_frontier_landmark_at_each_end() -> None:
+    v = view()
+    fronts = [lm for lm in graph(v).landmarks() if lm.is_frontier]
+    assert {side(v, lm.id) for lm in fronts} == {"west", "east"}
+    d = graph(v).distances_from_agent()
+    west = min(d[lm.id] for lm in fronts if side(v, lm.id) == "west")
+    east = min(d[lm.id] for lm in fronts if side(v, lm.id) == "east")
+    assert west < east  # the west end is the nearest frontier
+
+
+def test_broad_search_goes_first_to_the_frontier_beyond_which_the_targets_room_lies() -> None:
+    """The toilet's room (a bathroom) lies beyond the second-nearest frontier: with
+    ``beyond`` the commonsense ordering goes there first; nearest-frontier goes west."""
+    v = view(rooms={"west": "living_room", "east": "bathroom"})
+    off = policy(NO_CS).decide(v, "toilet", 10)
+    on = policy(NO_CS, beyond=True).decide(v, "toilet", 10)
+    assert off.state == on.state == "BS"
+    assert side(v, off.landmark) == "west"
+    assert side(v, on.landmark) == "east"
+    # a chair is as likely in either room type's neighbourhood: the nearer end stays first
+    v2 = view(rooms={"west": "dining_room", "east": "office"})
+    assert side(v2, policy(NO_CS, beyond=True).decide(v2, "chair", 10).landmark) == "west"
+
+
+def test_broad_search_goes_towards_objects_related_to_the_target() -> None:
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    sees(store, box_points((8.8, 4.15, 0.0), (9.3, 4.5, 0.9)), "sink")  # by the east end
+    sees(store, box_points((0.8, 4.15, 0.0), (1.6, 4.6, 0.5)), "bed")  # by the west end
+    v = view(store)
+    assert side(v, policy(NO_CS).decide(v, "toilet", 10).landmark) == "west"
+    d = policy(NO_CS, beyond=True).decide(v, "toilet", 10)
+    assert d.state == "BS" and side(v, d.landmark) == "east"
+
+
+def test_beyond_scores_add_room_likelihood_and_related_objects() -> None:
+    search = SearchConfig(beyond=True)
+    probs = PriorScorer().room_likelihoods("toilet")
+    assert room_score("bathroom", probs, 1.0) == pytest.approx(1.0)
+    assert room_score(None, probs, 1.0) == 0.0 and room_score("kitchen", {}, 1.0) == 0.0
+    v = view(rooms={"west": "living_room", "east": "bathroom"})
+    lms: list[Landmark] = [lm for lm in graph(v).landmarks() if lm.is_frontier]
+    scores = beyond_scores(lms, [], "toilet", probs, PriorScorer(), search)
+    by_side = {side(v, i): s for i, s in scores.items()}
+    assert by_side["east"] == pytest.approx(0.5) and by_side["west"] < 0.0
+
+
+def test_contextual_search_orders_likely_rooms_by_their_likelihood() -> None:
+    """Both ends are rooms likely to hold a tv (bedroom, living room); with ``room_order``
+    the likelier living room goes first although it is farther."""
+    v = view(rooms={"west": "bedroom", "east": "living_room"})
+    off = policy().decide(v, "tv_monitor", 10)
+    on = policy(room_order=True).decide(v, "tv_monitor", 10)
+    assert off.state == on.state == "CS"
+    assert side(v, off.landmark) == "west" and side(v, on.landmark) == "east"
+
+
+def test_verification_goes_to_the_cheapest_novel_view() -> None:
+    """A chair above the corridor seen once from the south-east (60 degrees below the
+    horizontal); the agent stands 3 m from the east end, 6 m from the west end. Both ends
+    see the chair at least 45 degrees from that sighting; the west end more so. The
+    most-novel rule goes west; ``cheap_views`` goes to the nearer east end."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    chair = box_points((4.8, 4.1, 0.0), (5.2, 4.5, 0.9))
+    store.add_points(chair, "chair", 0.9, Pose(5.46, 3.5, 0.0), 0)
+    agent = Pose(6.5, 3.5, 0.0)
+    v = view(store, agent=agent)
+    ends = {side(v, lm.id): lm for lm in graph(v).landmarks() if lm.is_frontier}
+    picks = {}
+    for cheap in (False, True):
+        pol = policy(cheap_views=cheap)
+        pol.evidence.prepare("chair", pol.memory)
+        cand = pol.evidence.candidate(v.instances(), "chair", pol.memory)
+        assert cand is not None
+        cands = Candidates(graph(v), "chair", v.instances(), pol.memory, cand)
+        cands.by_state["CV"] = [ends["west"], ends["east"]]
+        ranked = pol.evidence.rank("CV", cands, v, "chair", cand, pol.memory)
+        picks[cheap] = side(v, ranked[0].id)
+    assert picks == {False: "west", True: "east"}
+
+
+def test_the_landmark_prompt_shows_the_search_scores_only_when_given() -> None:
+    v = view(rooms={"west": "living_room", "east": "bathroom"})
+    ids = [lm.id for lm in graph(v).landmarks() if lm.is_frontier]
+    pb = PromptBuilder()
+    plain, _, offered = pb.landmark_query(v, "toilet", "BS", ids, [])
+    again, _, _ = pb.landmark_query(v, "toilet", "BS", ids, [], scores={})
+    assert plain == again  # no scores: the same prompt, word for word
+    text = " ".join(m["content"] for m in plain)
+    assert "Target score" not in text
+    scores = {i: 0.5 if side(v, i) == "east" else -0.4 for i in ids}
+    msgs, _, offered2 = pb.landmark_query(v, "toilet", "BS", ids, [], scores=scores)
+    assert offered2 == offered
+    user = msgs[1]["content"]
+    assert "Target score: 0.50" in user and "Target score: -0.40" in user
+    assert "Target score" in msgs[0]["content"]  # the legend explains it
