@@ -204,9 +204,16 @@ def test_suite_env_habitat_refuses_scenes_and_episodes_and_filters(
     assert plain.fingerprints()["fbe"] != hab.fingerprints()["fbe"]
 
 
-def test_habitat_dataset_problems_are_one_line(fake_habitat: Path, tmp_path: Path) -> None:
+def test_habitat_dataset_problems_are_one_line(
+    fake_habitat: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     with pytest.raises(CognavError, match="no such file"):
         habitat_dataset_episodes(str(tmp_path / "nope" / "objectnav.yaml"))
+    # a relative name goes to habitat (its bundled configs); what it cannot read is one line
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(CognavError) as missing:
+        habitat_dataset_episodes("benchmark/nav/objectnav/nope.yaml")
+    assert "habitat cannot read it" in str(missing.value) and "\n" not in str(missing.value)
     bad = tmp_path / "bad.yaml"
     bad.write_text("habitat: {dataset: {type: PointNav-v1}}\n")
     with pytest.raises(CognavError) as info:

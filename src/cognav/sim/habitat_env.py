@@ -508,8 +508,9 @@ def load_habitat_config(config_path: str | None) -> Any:
     import importlib
     import os
 
-    # habitat-lab also resolves names of its bundled configs (benchmark/nav/objectnav/...)
-    if os.path.sep in config_path and not os.path.exists(config_path):
+    # a relative name may be one of habitat-lab's bundled configs
+    # (benchmark/nav/objectnav/objectnav_hm3d.yaml): habitat resolves those itself
+    if os.path.isabs(config_path) and not os.path.exists(config_path):
         raise CognavError(f"habitat_config {config_path}: no such file")
     habitat = importlib.import_module("habitat")
     try:
