@@ -566,6 +566,40 @@ class _Field:
     window: Window
 
 
+class _FieldCache:
+    """The last few marches, keyed by everything a march depends on (the blocked and stop
+    cells of the window, the band, the agent's cell and the read radius): an agent turning
+    on the spot, or asking for the same goal twice in a step, plans on identical inputs,
+    and then gets the same (read-only) field back without marching again."""
+
+    size = 8
+
+    def __init__(self) -> None:
+        self._entries: deque[
+            tuple[tuple[Any, ...], BoolArray, BoolArray, npt.NDArray[np.float64]]
+        ] = deque(maxlen=self.size)
+        #: Calls answered from the cache, and all calls (since construction).
+        self.hits = 0
+        self.calls = 0
+
+    def clear(self) -> None:
+        self._entries.clear()
+
+    def march(
+        self, blocked: BoolArray, stop: BoolArray, band: float, ar: int, ac: int, radius: int
+    ) -> npt.NDArray[np.float64]:
+        key = (blocked.shape, band, ar, ac, radius)
+        self.calls += 1
+        for k, b, s, dist in self._entries:
+            if k == key and np.array_equal(b, blocked) and np.array_equal(s, stop):
+                self.hits += 1
+                return dist
+        dist = _march_kernel(blocked, stop, band, ar, ac, radius)
+        dist.flags.writeable = False
+        self._entries.append((key, blocked.copy(), stop.copy(), dist))
+        return dist
+
+
 _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
 
@@ -582,6 +616,7 @@ class FMMPlanner:
         self._recoveries = 0
         self._history: deque[tuple[float, float, bool]] = deque()
         self._actions: deque[Action] = deque(maxlen=4)
+        self._fields = _FieldCache()
 
     def reset(self) -> None:
         """Forget the collision map and the recovery state (call at each episode start)."""
@@ -593,6 +628,7 @@ class FMMPlanner:
         self._recoveries = 0
         self._history.clear()
         self._actions.clear()
+        self._fields.clear()
 
     @property
     def collision_map(self) -> BoolArray | None:
@@ -839,7 +875,7 @@ class FMMPlanner:
         band = 2.0 * straight + 1.0 / frame.resolution
         if band >= max(blocked.shape) * 1.5:
             band = 0.0
-        filled = _march_kernel(blocked, stop, band, ar, ac, self._read_radius(frame))
+        filled = self._fields.march(blocked, stop, band, ar, ac, self._read_radius(frame))
         return _Field(dist=filled, blocked=blocked, stop=stop, window=window)
 
     def _read_radius(self, frame: GridFrame) -> int:
