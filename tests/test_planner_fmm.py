@@ -100,7 +100,7 @@ def test_cached_plan_equals_a_fresh_plan_after_map_changes() -> None:
     pose = Pose(-2.0, -2.5, 0.3)
     cached = FMMPlanner()
     fresh = FMMPlanner()
-    fresh._fields.march = _march_kernel  # type: ignore[method-assign]
+    fresh._fields.march = _march_kernel  # type: ignore[method-assign,assignment]
     for k in range(60):
         if k == 15:
             obstacle = obstacle.copy()
