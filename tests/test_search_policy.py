@@ -38,6 +38,7 @@ def view(
     store: InstanceStore | None = None,
     rooms: dict[str, str] | None = None,
     agent: Pose = AGENT,
+    visited: npt.NDArray[np.float64] | None = None,
 ) -> View:
     """The corridor's landmark graph from ``agent``; ``rooms``: "west"/"east" -> the room
     type of the landmarks at that end (the middle stays untyped)."""
@@ -49,7 +50,7 @@ def view(
         (agent.x, agent.y),
         cells,
         frontiers=[(1, WEST[0], WEST[1]), (2, EAST[0], EAST[1])],
-        visited=np.array([[agent.x, agent.y]], dtype=np.float64),
+        visited=np.array([[agent.x, agent.y]], dtype=np.float64) if visited is None else visited,
         step=0,
     )
     for lm in lg.landmarks():
@@ -166,6 +167,27 @@ def test_verification_goes_to_the_cheapest_novel_view() -> None:
         ranked = pol.evidence.rank("CV", cands, v, "chair", cand, pol.memory)
         picks[cheap] = side(v, ranked[0].id)
     assert picks == {False: "west", True: "east"}
+
+
+def test_a_candidate_without_unexplored_views_is_looked_at_up_close_before_refuting() -> None:
+    """The whole corridor has been walked (every landmark explored), a chair was seen once:
+    near it, plain verification refutes it for want of an unexplored view; ``close_look``
+    approaches it first and refutes it only from within 0.75 m of its footprint."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    chair = box_points((4.8, 4.1, 0.0), (5.2, 4.5, 0.9))
+    iid = store.add_points(chair, "chair", 0.9, Pose(4.0, 3.5, 0.0), 0)
+    walked = np.array([[x, 3.5] for x in np.arange(0.5, 9.51, 0.25)], dtype=np.float64)
+    far = view(store, agent=Pose(4.0, 3.5, 0.0), visited=walked)
+    assert all(lm.explored for lm in graph(far).landmarks())
+    plain = policy().decide(far, "chair", 10)
+    assert plain.state != "CV" and plain.instance is None  # refuted
+    pol = policy(close_look=True)
+    d = pol.decide(far, "chair", 10)
+    assert d.state == "CV" and d.instance == iid and d.goal_is_instance
+    assert "up close" in d.reason
+    close = view(store, agent=Pose(4.9, 3.6, 0.0), visited=walked)
+    d2 = pol.decide(close, "chair", 20)
+    assert d2.state != "CV" and iid in pol.memory.refuted
 
 
 def test_the_landmark_prompt_shows_the_search_scores_only_when_given() -> None:

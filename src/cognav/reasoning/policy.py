@@ -35,6 +35,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal, Protocol
 
+import numpy as np
 from pydantic import Field, field_validator
 
 from cognav.core.config import Config
@@ -78,7 +79,11 @@ class SearchConfig(Config):
       first look-around and keeps it there;
     * ``cheap_views`` — Candidate Verification goes to the nearest (path length) unexplored
       view that sees the candidate at least ``min_view_sep_deg`` away from every viewpoint
-      it was seen from, the most novel view only when none is that different.
+      it was seen from, the most novel view only when none is that different;
+    * ``close_look`` — a candidate under verification with no unexplored view left is
+      approached up close (until within ``close_look_m`` of its footprint) before it is
+      refuted, rather than refuted at once: the failure analysis found true targets (share
+      1.00) refuted for want of a second landmark facing them.
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
     landmark prompt (``Target score``), so that an LLM sees the same evidence.
@@ -93,6 +98,8 @@ class SearchConfig(Config):
     room_order: bool = False
     look_tilt: bool = False
     cheap_views: bool = False
+    close_look: bool = False
+    close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
     room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
     object_weight: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
     object_radius_m: float = Field(default=2.5, gt=0.0, allow_inf_nan=False)
@@ -423,6 +430,11 @@ class EvidenceEngine:
                         "CV",
                         f"verify {target}#{candidate.id} from another view (share {share:.2f})",
                     )
+                if cfg.search.close_look and not self._close(view.agent_pose, candidate):
+                    return "CV", (
+                        f"verify {target}#{candidate.id} up close: no unexplored view left "
+                        f"(share {share:.2f})"
+                    )
                 memory.refuted.add(candidate.id)
                 return self._search_state(cands), (
                     f"{target}#{candidate.id} not confirmed and no unexplored view left"
@@ -442,6 +454,15 @@ class EvidenceEngine:
         if "CS" in self.config.enabled_states and cands.by_state["CS"]:
             return "CS"
         return "BS"
+
+    def _close(self, pose: Pose, inst: MapInstance) -> bool:
+        """Whether the agent stands within ``search.close_look_m`` of the instance's
+        footprint (its nearest occupied column)."""
+        xy = inst.footprint_xy()
+        if len(xy) == 0:
+            return self._near(pose, inst)
+        d = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y)
+        return float(d.min()) <= self.config.search.close_look_m
 
     def _near(self, pose: Pose, inst: MapInstance) -> bool:
         cx, cy = float(inst.centroid[0]), float(inst.centroid[1])
