@@ -24,12 +24,15 @@ Layers built from the map:
 * instances: 8-connected components (>= :data:`MIN_COMPONENT_CELLS` cells) of each object
   channel, with an axis-aligned box from the component's extent and an assumed vertical
   interval per category (:data:`SEMEXP_HEIGHTS`; small objects in :data:`SMALL_OBJECT_HEIGHTS`
-  stand on the instance below them, or on an unlabelled 0.8 m support).
+  stand on the instance below them, or on an unlabelled 0.8 m support; plants and TVs,
+  :data:`STACKABLE_CATEGORIES`, stand on a larger floor-standing instance that holds at
+  least :data:`MIN_STACK_SUPPORT` of their footprint).
 * structure (id 0): every cell that is neither (closed) floor nor an object and lies more
   than ``wall_gap`` metres from the closed floor (the agent-radius margin the navmesh was
   shrunk by, so walls render where the real walls are), split by :func:`structure_layers`
   into walls (``[0, STRUCTURE_HEIGHT)``), furniture along walls and free-standing furniture
-  (lower columns); the clearance ring around objects is left empty.
+  (lower columns); the clearance ring around objects and the margin between an object and
+  the floor edge it stops (:data:`MAX_MARGIN_GAP`) are left empty.
 * ``Scene.semexp``: the raw channel 0 and object channels, flipped like the rest
   (:class:`~cognav.scenes.scene.SemexpLayers`), for SemExp's own measurement protocol
   (:mod:`cognav.sim.protocols`).
@@ -506,7 +509,8 @@ def structure_layers(
         columns of :data:`STRUCTURE_HEIGHT`, :data:`WALL_FURNITURE_HEIGHT` and
         :data:`FREE_FURNITURE_HEIGHT`. Obstacle cells (neither floor nor object) that are in
         none of them are empty: the ``wall_gap`` band along the floor's edge and the
-        clearance ring (:data:`CLEARANCE_RING`) around objects.
+        clearance ring (:data:`CLEARANCE_RING`) around objects, and the cells between an
+        object and a floor edge at most :data:`MAX_MARGIN_GAP` from it (the object's margin).
 
     The rule (heights in the docs' *Structure* section): a structure cell is wall when it
     lies in a band at most :data:`MAX_WALL_BAND` wide (a wall between two floors), farther
