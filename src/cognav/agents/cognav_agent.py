@@ -84,6 +84,7 @@ class CogNavAgent:
         self._unreachable = 0
         self._spin_left = 0
         self._tilt_left = 0
+        self._lost_tilt = 0
         self._started = False
         self.decisions: list[Decision] = []
         self.states: list[str] = []
@@ -118,6 +119,7 @@ class CogNavAgent:
         self._spin_left = turns if self.config.initial_spin else 0
         search = self.policy.config.search
         self._tilt_left = search.tilt_targets.get(self._target, 0) if search.look_tilt else 0
+        self._lost_tilt = 0
         self._started = False
         self.decisions = []
         self.states = []
@@ -161,7 +163,15 @@ class CogNavAgent:
             if goal is None:
                 goal = self._nearest_frontier(obs)
             if goal is None:
+                if self.policy.config.search.look_down_when_lost and self._lost_tilt == 0:
+                    # a level camera never sees the floor within ~1.4 m: look down so that
+                    # the map frees it and frontiers appear, then turn around
+                    self._lost_tilt = 1
+                    return Action.LOOK_DOWN
                 return Action.TURN_LEFT  # nothing mapped to go to: look around
+            if self._lost_tilt > 0:  # somewhere to go again: the camera back up first
+                self._lost_tilt = 0
+                return Action.LOOK_UP
             res = self._plan(obs, goal)
             if res.reached:
                 if decision.state == self.policy.config.stop_state and decision.goal_is_instance:

@@ -83,7 +83,12 @@ class SearchConfig(Config):
     * ``close_look`` — a candidate under verification with no unexplored view left is
       approached up close (until within ``close_look_m`` of its footprint) before it is
       refuted, rather than refuted at once: the failure analysis found true targets (share
-      1.00) refuted for want of a second landmark facing them.
+      1.00) refuted for want of a second landmark facing them;
+    * ``look_down_when_lost`` — when the agent has nowhere to go (no candidate landmark and
+      no frontier at least ``cognav.min_frontier_distance`` away) it tilts the camera down
+      one notch while it turns, so that the floor a level camera never sees (within about
+      1.4 m) is mapped and frontiers appear; it looks up again before it moves on. The
+      failure analysis found agents turning in place for hundreds of steps.
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
     landmark prompt (``Target score``), so that an LLM sees the same evidence.
@@ -99,6 +104,7 @@ class SearchConfig(Config):
     look_tilt: bool = False
     cheap_views: bool = False
     close_look: bool = False
+    look_down_when_lost: bool = False
     close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
     room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
     object_weight: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)

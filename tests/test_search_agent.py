@@ -1,0 +1,104 @@
+"""The agent's search refinements (:class:`cognav.reasoning.policy.SearchConfig`) on a small
+generated house: the camera tilt for low targets and the look-down when the agent has
+nowhere to go."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import pytest
+
+from cognav.agents.cognav_agent import CogNavAgent
+from cognav.agents.specs import BuildContext, spec_from_mapping
+from cognav.core.types import Action, Camera, EpisodeInfo
+from cognav.scenes.procedural import generate_house
+from cognav.sim.env import SimConfig, Simulator
+from cognav.sim.episodes import Episode, sample_episodes
+
+CAMERA = Camera(width=96, height=72)
+
+
+def _setup(
+    search: dict[str, Any], target: str | None = None
+) -> tuple[CogNavAgent, Simulator, Episode]:
+    scene = generate_house(seed=0, n_rooms=4)
+    sim = Simulator(scene, SimConfig(camera=CAMERA, max_steps=40))
+    episode = sample_episodes(scene, 1, seed=0)[0]
+    if target is not None:
+        episode = replace(episode, object_category=target, goal_ids=(), geodesic_distance=None)
+    spec = spec_from_mapping({"agent": "cognav", "policy": {"search": search}})
+    agent = spec.build(BuildContext(seed=0, truth=sim))
+    assert isinstance(agent, CogNavAgent)
+    return agent, sim, episode
+
+
+def _actions(agent: CogNavAgent, sim: Simulator, episode: Episode, n: int) -> list[Action]:
+    obs = sim.reset(episode)
+    agent.reset(
+        EpisodeInfo(
+            episode_id=episode.episode_id,
+            scene_id=episode.scene_id,
+            object_category=episode.object_category,
+            max_steps=sim.max_steps,
+        )
+    )
+    out = []
+    for _ in range(n):
+        a = agent.act(obs)
+        out.append(a)
+        obs = sim.step(a)
+        if sim.done:
+            break
+    return out
+
+
+SPIN = 12  # a full turn at 30 degrees
+
+
+@pytest.mark.parametrize("on", [False, True])
+def test_a_plant_is_searched_with_the_camera_tilted_down_once(on: bool) -> None:
+    agent, sim, episode = _setup({"look_tilt": on}, target="plant")
+    acts = _actions(agent, sim, episode, SPIN + 5)
+    assert acts[:SPIN] == [Action.TURN_LEFT] * SPIN
+    tilts = [a for a in acts if a in (Action.LOOK_DOWN, Action.LOOK_UP)]
+    assert tilts == ([Action.LOOK_DOWN] if on else [])
+    if on:
+        assert acts[SPIN] == Action.LOOK_DOWN and sim.tilt < 0
+
+
+def test_a_sofa_is_not_a_tilt_target() -> None:
+    agent, sim, episode = _setup({"look_tilt": True}, target="sofa")
+    acts = _actions(agent, sim, episode, SPIN + 5)
+    assert Action.LOOK_DOWN not in acts and Action.LOOK_UP not in acts
+
+
+@pytest.mark.parametrize("on", [False, True])
+def test_an_agent_with_nowhere_to_go_looks_down_then_up_when_a_goal_appears(
+    on: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """No goal from the policy and no frontier (patched: as in the Gibson episodes where the
+    agent turned in place): with ``look_down_when_lost`` it tilts the camera down once while
+    it turns; once a frontier is there again it looks back up before it moves."""
+    agent, sim, episode = _setup({"look_down_when_lost": on})
+    lost = {"now": True}
+    real = agent._nearest_frontier
+
+    def frontier(obs: Any) -> Any:
+        return None if lost["now"] else real(obs)
+
+    monkeypatch.setattr(agent, "_goal", lambda d: None)
+    monkeypatch.setattr(agent, "_nearest_frontier", frontier)
+    acts = _actions(agent, sim, episode, SPIN + 6)
+    after = acts[SPIN:]
+    if on:
+        assert after[0] == Action.LOOK_DOWN and set(after[1:]) == {Action.TURN_LEFT}
+        assert sim.tilt < 0
+    else:
+        assert set(after) == {Action.TURN_LEFT}
+    lost["now"] = False
+    obs = sim.step(Action.TURN_LEFT)
+    if real(obs) is None:
+        pytest.fail("the house has no frontier left to test with")
+    nxt = agent.act(obs)
+    assert (nxt == Action.LOOK_UP) == on
