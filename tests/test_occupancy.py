@@ -241,3 +241,19 @@ def test_dilate_cells() -> None:
     d = dilate_cells(m, 2.0)
     assert d[5, 7] and d[3, 5] and not d[7, 7] and d.sum() == 13
     assert np.array_equal(dilate_cells(m, 0.5), m)
+
+
+def test_bounds_cover_every_written_cell_over_many_updates() -> None:
+    """Cells seen again are not re-marked; the bounds still cover exactly what was written,
+    and integrating a frame twice changes nothing."""
+    scene = scene_of([WALL_2M])
+    om = fresh_map()
+    poses = [Pose(0.1 * k, 0.05 * k, 0.4 * k) for k in range(8)]
+    for k, pose in enumerate(poses):
+        om.update(observe(scene, pose, step=k))
+        rr, cc = np.nonzero(om.explored | om.obstacle | om.visited)
+        assert (rr.min(), rr.max(), cc.min(), cc.max()) == om.bounds
+    before = (om.explored.copy(), om.obstacle.copy(), om.bounds)
+    om.update(observe(scene, poses[-1], step=len(poses)))
+    assert np.array_equal(before[0], om.explored) and np.array_equal(before[1], om.obstacle)
+    assert before[2] == om.bounds

@@ -196,6 +196,8 @@ def _pixel_table(camera: Camera, tilt: float, stride: int) -> _PixelTable:
 
 @_jit
 def _mark(explored: npt.NDArray[np.bool_], r: int, c: int, bounds: npt.NDArray[np.int64]) -> None:
+    if explored[r, c]:
+        return  # written before, so already inside the bounds
     explored[r, c] = True
     if r < bounds[0]:
         bounds[0] = r
