@@ -166,3 +166,16 @@ def test_top_face_of_a_low_object_is_seen_over_a_low_rim() -> None:
     assert not instance_view_points(tall, 1)[eye]
     _, _, tz = geodesic._surface_samples(low, 1, *np.nonzero(low.footprint(1)))
     assert tz.max() == pytest.approx(0.5)  # the top face itself is a target
+
+
+def test_object_reached_from_its_room_keeps_the_band_behind_it() -> None:
+    """A bed against a 0.35 m band between two rooms: its own room's floor comes within the
+    clearance ring, so the band behind it is not its margin (the floor across it is another
+    room's) and keeps its structure."""
+    sem = np.zeros((16, 60, 100))
+    sem[0, 10:50, 10:41] = 1.0  # left room, its edge at column 40
+    sem[0, 10:50, 48:90] = 1.0  # right room, from column 48: a 7-cell band between
+    sem[0, 18:42, 48:64] = 0.0  # the bed against the band, with a 0.1 m ring round it
+    sem[4, 20:40, 48:62] = 1.0
+    scene = semexp_scene_from_map("Rooms", sem, ORIGIN)
+    assert all(_structure_top(scene, r, c) > 0.0 for r in range(25, 35) for c in (46, 47))

@@ -152,10 +152,11 @@ MAX_RECESS_LENGTH = 4.0
 #: A free-standing thin structure piece at least this long (m; the bounding box diagonal) is
 #: a wall (a partition); shorter thin pieces are parts of furniture.
 MIN_WALL_LENGTH = 1.0
-#: An object at most this far (m, edge to edge) from the floor's edge is what stops the
-#: floor there: the navmesh keeps the agent radius (0.18 m) from it, and the map's 5 cm
-#: rasterisation of both the object and the sampled floor adds up to a cell on each side
-#: plus the speckle the closing leaves. The cells between them are its margin, left empty.
+#: An object that no floor comes within :data:`CLEARANCE_RING` of, but a floor edge comes
+#: within this distance (m, edge to edge) of, is what stops the floor there: the navmesh keeps
+#: the agent radius (0.18 m) from it, and the map's 5 cm rasterisation of both the object and
+#: the sampled floor adds up to a cell on each side plus the speckle the closing leaves. The
+#: cells between them are its margin, left empty.
 MAX_MARGIN_GAP = 0.35
 #: Goal categories that people stand on furniture (a potted plant on a table, a counter or
 #: a toilet tank; a TV on a cabinet); chairs, sofas, beds and toilets stand on the floor.
@@ -495,6 +496,7 @@ def structure_layers(
     objects: npt.NDArray[np.bool_],
     wall_gap: float = DEFAULT_WALL_GAP,
     resolution: float = SEMEXP_RESOLUTION,
+    object_ids: npt.NDArray[np.int32] | None = None,
 ) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
     """Split a SemExp map's unlabelled obstacles into walls and furniture.
 
@@ -503,14 +505,17 @@ def structure_layers(
         objects: (H, W) bool, the kept object footprints.
         wall_gap: width (m) of the empty band left between the closed floor and structure.
         resolution: cell size (m).
+        object_ids: (H, W) int, which object (1, 2, ...) each footprint cell belongs to, 0
+            elsewhere; by default each 8-connected component of ``objects`` is one object.
 
     Returns:
         ``(walls, wall_furniture, free_furniture)``, three disjoint (H, W) bool masks, for
         columns of :data:`STRUCTURE_HEIGHT`, :data:`WALL_FURNITURE_HEIGHT` and
         :data:`FREE_FURNITURE_HEIGHT`. Obstacle cells (neither floor nor object) that are in
         none of them are empty: the ``wall_gap`` band along the floor's edge and the
-        clearance ring (:data:`CLEARANCE_RING`) around objects, and the cells between an
-        object and a floor edge at most :data:`MAX_MARGIN_GAP` from it (the object's margin).
+        clearance ring (:data:`CLEARANCE_RING`) around objects, and, for an object that no
+        floor comes within the ring of, the cells between it and a floor edge at most
+        :data:`MAX_MARGIN_GAP` from it (the object's margin).
 
     The rule (heights in the docs' *Structure* section): a structure cell is wall when it
     lies in a band at most :data:`MAX_WALL_BAND` wide (a wall between two floors), farther
@@ -531,12 +536,24 @@ def structure_layers(
     d_floor = ndimage.distance_transform_edt(~closed) * resolution
     structure = obstacle & (d_floor > wall_gap + 1e-9) if wall_gap > 0 else obstacle.copy()
     if objects.any():
-        d_obj = ndimage.distance_transform_edt(~objects) * resolution
-        near_obj = d_obj <= CLEARANCE_RING + 1e-9
-        ring = near_obj & (d_floor <= CLEARANCE_RING + 1e-9)
-        # between an object and a floor edge it stops (their gap at most MAX_MARGIN_GAP)
-        ring |= d_obj + d_floor <= MAX_MARGIN_GAP + resolution + 1e-9
+        d_obj, (near_r, near_c) = ndimage.distance_transform_edt(~objects, return_indices=True)
+        d_obj = d_obj * resolution
+        ring = (d_obj <= CLEARANCE_RING + 1e-9) & (d_floor <= CLEARANCE_RING + 1e-9)
+        # between an object that no floor reaches within the ring and the floor edge it stops
+        # (their gap at most MAX_MARGIN_GAP); an object the floor reaches is reached from
+        # there, and a floor across a thin wall behind it is another room's
+        if object_ids is None:
+            comp, n_comp = ndimage.label(objects, structure=_EIGHT)
+        else:
+            comp = np.where(objects, object_ids, 0)
+            n_comp = int(comp.max())
+        gap = ndimage.minimum(d_floor, comp, index=np.arange(1, n_comp + 1))
+        stranded = np.concatenate([[False], np.asarray(gap) > CLEARANCE_RING + 1e-9])
+        lens = d_obj + d_floor <= MAX_MARGIN_GAP + resolution + 1e-9
+        margin = lens & stranded[comp[near_r, near_c]]
         structure &= ~ring
+    else:
+        margin = np.zeros((h, w), dtype=np.bool_)
     d_stand = ndimage.distance_transform_edt(~stand) * resolution
     deep = structure & (d_stand > MAX_FURNITURE_REACH + 1e-9)
     thick = _disk_fits(structure, 0.5 * MAX_WALL_BAND / resolution)
@@ -575,10 +592,12 @@ def structure_layers(
         rest = thin & ~is_wall
         wall_furniture |= rest & walled
         free_furniture |= rest & ~walled
+    # the objects' margins are emptied last, so that they do not cut a wall off from the
+    # walls it joins (which would make the rest of it furniture)
     return (
-        np.asarray(walls, dtype=np.bool_),
-        np.asarray(wall_furniture, dtype=np.bool_),
-        np.asarray(free_furniture, dtype=np.bool_),
+        np.asarray(walls & ~margin, dtype=np.bool_),
+        np.asarray(wall_furniture & ~margin, dtype=np.bool_),
+        np.asarray(free_furniture & ~margin, dtype=np.bool_),
     )
 
 
@@ -619,6 +638,7 @@ def semexp_scene_from_map(
     # kept components per channel: (channel, category, labels, bounding slice, label)
     comps: list[tuple[int, str, npt.NDArray[np.int32], tuple[slice, slice], int]] = []
     objects = np.zeros((h, w), dtype=np.bool_)
+    object_ids = np.zeros((h, w), dtype=np.int32)
     for ch, raw_name in enumerate(SEMEXP_CHANNELS, start=1):
         labels, n = ndimage.label(ours[ch], structure=_EIGHT)
         if n == 0:
@@ -629,11 +649,12 @@ def semexp_scene_from_map(
             if sl is not None and sizes[lab] >= MIN_COMPONENT_CELLS:
                 comps.append((ch, category, labels, sl, lab))
                 objects[sl] |= labels[sl] == lab
+                object_ids[sl][labels[sl] == lab] = len(comps)
     navigable = np.asarray(closed & ~objects, dtype=np.bool_)
 
     col_lo, col_hi, col_id = empty_columns((h, w))
     for mask, height in zip(
-        structure_layers(closed, objects, wall_gap, res),
+        structure_layers(closed, objects, wall_gap, res, object_ids),
         (STRUCTURE_HEIGHT, WALL_FURNITURE_HEIGHT, FREE_FURNITURE_HEIGHT),
         strict=True,
     ):
