@@ -416,3 +416,20 @@ def test_config_validation() -> None:
     assert cfg.semantic("bed", "sofa") == 1.0
     assert cfg.required_overlap("bed", "sofa") == pytest.approx(0.3)
     assert cfg.required_overlap("bed", "toilet") == pytest.approx(0.75)
+
+
+def test_dbscan_labels_match_scikit_learn() -> None:
+    """The frame's denoising calls scikit-learn's steps directly; the labels are DBSCAN's."""
+    from sklearn.cluster import DBSCAN
+
+    from cognav.mapping.instances import _dbscan_labels
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        n = int(rng.integers(1, 600))
+        x = np.concatenate(
+            [rng.normal(size=(n, 3)) * rng.uniform(0.3, 4), rng.uniform(0, 20, (n // 2, 3))]
+        )
+        x[:, 0] += (np.arange(x.shape[0]) % 3) * 1e4
+        want = DBSCAN(eps=1.0 + 1e-6, min_samples=3, algorithm="ball_tree").fit_predict(x)
+        assert np.array_equal(_dbscan_labels(x, 1.0 + 1e-6, 3), want)

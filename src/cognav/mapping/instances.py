@@ -59,6 +59,12 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field, field_validator
 from sklearn.cluster import DBSCAN
+from sklearn.neighbors import BallTree
+
+try:  # scikit-learn's own cluster expansion (what DBSCAN.fit runs after its neighbour query)
+    from sklearn.cluster._dbscan_inner import dbscan_inner as _dbscan_inner
+except ImportError:  # pragma: no cover - a scikit-learn without it: use DBSCAN itself
+    _dbscan_inner = None
 
 from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.frames import GridFrame
@@ -230,6 +236,26 @@ def box_overlap(lo_a: Int64Array, hi_a: Int64Array, lo_b: Int64Array, hi_b: Int6
     va = float(np.prod(hi_a - lo_a + 1))
     vb = float(np.prod(hi_b - lo_b + 1))
     return float(np.prod(inter)) / min(va, vb)
+
+
+def _dbscan_labels(x: Float64Array, eps: float, min_samples: int) -> npt.NDArray[np.intp]:
+    """``DBSCAN(eps, min_samples, algorithm="ball_tree").fit_predict(x)``, the same steps
+    without the estimator around them (parameter checks, a thread pool for one chunk): a
+    ball tree of leaf size 30, every point's neighbours within ``eps`` (itself included),
+    the core points, and scikit-learn's cluster expansion. Same labels."""
+    if _dbscan_inner is None:  # pragma: no cover
+        out: npt.NDArray[np.intp] = DBSCAN(
+            eps=eps, min_samples=min_samples, algorithm="ball_tree"
+        ).fit_predict(x)
+        return out
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    tree = BallTree(x, 30, metric="euclidean")
+    neighborhoods = tree.query_radius(x, eps, return_distance=False, sort_results=False)
+    counts = np.fromiter(map(len, neighborhoods), dtype=np.intp, count=x.shape[0])
+    labels = np.full(x.shape[0], -1, dtype=np.intp)
+    core = np.asarray(counts >= min_samples, dtype=np.uint8)
+    _dbscan_inner(core, neighborhoods, labels)
+    return labels
 
 
 def _cap_keys(keys: Int64Array, max_voxels: int) -> Int64Array:
@@ -744,9 +770,7 @@ class InstanceStore:
             blocks.append(rel)
         if not blocks:
             return out
-        labels = DBSCAN(
-            eps=1.0 + 1e-6, min_samples=cfg.dbscan_min_samples, algorithm="ball_tree"
-        ).fit_predict(np.concatenate(blocks))
+        labels = _dbscan_labels(np.concatenate(blocks), 1.0 + 1e-6, cfg.dbscan_min_samples)
         start = 0
         for n, ijk in enumerate(vox_list):
             m = ijk.shape[0]
