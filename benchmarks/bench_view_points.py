@@ -16,7 +16,10 @@ instances), or ``several`` when no single kind alone hides it.
 
 ``--ablation`` also prints the table with each of the world-building rules of
 docs/scenes.md ("Goal objects and their view points") switched off in turn, to measure
-what each one contributes.
+what each one contributes. ``--leaks`` prints, with the object-floor margin rule on and off,
+the goal instances whose view points fall into parts (8-connected) more than
+:data:`SPLIT_GEODESIC` metres apart by geodesic distance from the largest part: where a rule
+might let an object be seen from a second room, to be drawn and looked at.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 from cognav.scenes import semexp
 from cognav.scenes.categories import GOAL_CATEGORIES
@@ -38,7 +42,7 @@ from cognav.scenes.scene import STRUCTURE_ID, Scene
 from cognav.scenes.semexp import STRUCTURE_HEIGHT, load_semexp
 from cognav.sim import geodesic
 from cognav.sim.episodes import sample_episodes
-from cognav.sim.geodesic import GoalDistance, instance_view_points
+from cognav.sim.geodesic import GoalDistance, geodesic_field, instance_view_points
 
 DEFAULT = (
     Path(__file__).resolve().parents[1].parent
@@ -127,6 +131,35 @@ ABLATIONS: tuple[tuple[str, Any, dict[str, Any]], ...] = (
 )
 
 
+#: Geodesic distance (m) beyond which a part of an instance's view points is reported by
+#: ``--leaks``.
+SPLIT_GEODESIC = 2.5
+
+
+def split_view_points(scenes: list[Scene]) -> list[str]:
+    """Goal instances whose view points fall into parts far apart (see ``--leaks``)."""
+    out: list[str] = []
+    for scene in scenes:
+        for inst in scene.instances:
+            if inst.category not in GOAL_CATEGORIES:
+                continue
+            vps = instance_view_points(scene, inst.id)
+            labels, n = ndimage.label(vps, structure=np.ones((3, 3), dtype=bool))
+            if n < 2:
+                continue
+            sizes = np.bincount(labels.ravel())[1:]
+            main_part = 1 + int(sizes.argmax())
+            fld = geodesic_field(scene.navigable, labels == main_part, scene.frame.resolution)
+            for k in range(1, n + 1):
+                if k != main_part and float(fld[labels == k].min()) > SPLIT_GEODESIC:
+                    far = float(fld[labels == k].min())
+                    out.append(
+                        f"{scene.name} {inst.category} {inst.id}: {int(sizes[k - 1])} cells "
+                        f"{far:.1f} m away"
+                    )
+    return out
+
+
 def main(argv: list[str]) -> None:
     args = [a for a in argv if not a.startswith("--")]
     path = Path(args[0]) if args else DEFAULT
@@ -170,6 +203,13 @@ def main(argv: list[str]) -> None:
     for pair in unusable:
         print(f"  {pair}")
     print(f"GoalDistance.build, {builds} (house, category) pairs: {build_s:.1f} s in all")
+    if "--leaks" in argv:
+        for label, values in (("on", {}), ("off", {"MAX_MARGIN_GAP": -1.0})):
+            with _patched(semexp, **values):
+                parts = split_view_points(load_semexp(path))
+            print(f"\nsplit view points, object-floor margin {label}: {len(parts)}")
+            for line in parts:
+                print(f"  {line}")
     if "--ablation" in argv:
         for label, module, values in ABLATIONS:
             with _patched(module, **values):
