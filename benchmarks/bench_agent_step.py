@@ -19,10 +19,12 @@ their entry points:
 * ``agent`` all of ``Agent.act``; ``own`` = agent minus detection (what CogNav itself costs);
   ``sim`` the simulator step with its rendering.
 
-Prints CPU ms per call, calls per episode and CPU ms per step for each component, and the
-results of every episode (success, steps, SPL, path length and a digest of the states) so
-that two code versions can be compared on identical behaviour: run the script once with
-``PYTHONPATH=<other checkout>/src`` and once without, and diff the ``--results`` files.
+A 30-step warm-up episode per agent (numba compiling or loading its kernels) runs first and
+is not counted. Prints CPU ms per call, calls per episode and CPU ms per step for each
+component, and the results of every episode (success, steps, SPL, path length and a digest
+of the states) so that two code versions can be compared on identical behaviour: run the
+script once with ``PYTHONPATH=<other checkout>/src`` and once without, and diff the
+``--results`` files.
 """
 
 from __future__ import annotations
@@ -132,7 +134,13 @@ def _install(clock: _Clock) -> None:
     clock.wrap(Simulator, "step", "sim")
 
 
-def _suite(agent: str, args: argparse.Namespace, scenes: str) -> SuiteConfig:
+def _suite(
+    agent: str,
+    args: argparse.Namespace,
+    scenes: str,
+    episodes: int | None = None,
+    max_steps: int | None = None,
+) -> SuiteConfig:
     variant: dict[str, Any] = {"name": agent, "agent": agent, "detector": {"kind": args.detector}}
     if agent == "cognav":
         variant["engine"] = "evidence"
@@ -141,10 +149,10 @@ def _suite(agent: str, args: argparse.Namespace, scenes: str) -> SuiteConfig:
         "scenes": scenes,
         "episodes": "sample:1",
         "seed": 0,
-        "max_episodes": args.episodes,
+        "max_episodes": episodes or args.episodes,
         "save_traces": False,
         "sim": {
-            "max_steps": args.max_steps,
+            "max_steps": max_steps or args.max_steps,
             "camera": {"width": args.width, "height": args.height},
         },
         "variants": [variant],
@@ -189,6 +197,9 @@ def main() -> int:
         for agent in [a.strip() for a in args.agents.split(",") if a.strip()]:
             suite = _suite(agent, args, scenes)
             pairs = suite.load_pairs()
+            # warm-up: numba compiles (or loads) its kernels on first use; not counted
+            warm = _suite(agent, args, scenes, episodes=1, max_steps=30)
+            run_suite(warm, root / f"{agent}-warm", workers=1, quiet=True, pairs=pairs[:1])
             clock.reset()
             run_suite(suite, root / agent, workers=1, quiet=True, pairs=pairs)
             text = (root / agent / "results.jsonl").read_text()
