@@ -214,8 +214,11 @@ def test_cognav_stops_only_in_the_stopping_state(runs: dict[str, list[Run]]) -> 
 def test_with_bs_and_ot_only_the_agent_stops_in_ot() -> None:
     scene = generate_house(2)
     sim = Simulator(scene, SimConfig(camera=CAMERA, max_steps=200))
-    ep = sample_episodes(scene, 1, seed=1)[0]  # an episode that ends with a stop in 200 steps
-    r = _run(sim, "cognav", ep, {"policy": {"enabled_states": ["BS", "OT"]}})
+    # An episode that ends with a stop in 200 steps; perfect labels, so that the states (not
+    # the detector's noise model, whose calibration may change) decide how it ends.
+    ep = sample_episodes(scene, 1, seed=2)[0]
+    options = {"policy": {"enabled_states": ["BS", "OT"]}, "detector": {"kind": "gt"}}
+    r = _run(sim, "cognav", ep, options)
     agent = r.agent
     assert isinstance(agent, CogNavAgent)
     assert set(agent.states) <= {"BS", "OT"}

@@ -25,10 +25,13 @@ def _answer(request: dict[str, Any]) -> str:
 def test_vlm_refiner_is_consulted_with_images() -> None:
     scene = generate_house(3, n_rooms=4)
     sim = Simulator(scene, SimConfig(camera=Camera(width=160, height=120), max_steps=40))
-    ep = sample_episodes(scene, 1, seed=6)[0]  # its first 40 steps raise an ambiguous query
+    # Its first 40 steps raise an ambiguous query; perfect labels, so that the query does not
+    # hang on the noise model's calibration.
+    ep = sample_episodes(scene, 1, seed=5)[0]
     with FakeOpenAIServer(_answer, default='{"relation": "next to"}') as server:
         vlm = {"model": "fake-vlm", "base_url": server.base_url, "max_retries": 0}
-        agent = spec_from_mapping({"agent": "cognav", "vlm": vlm}).build(BuildContext(0, sim))
+        spec = spec_from_mapping({"agent": "cognav", "vlm": vlm, "detector": {"kind": "gt"}})
+        agent = spec.build(BuildContext(0, sim))
         run = run_episode(sim, agent, ep, "cognav", 0)
         assert run.record.steps > 0
         images = [r for r in server.chat_requests if "image_url" in json.dumps(r.body)]

@@ -186,10 +186,10 @@ class SimDetectorConfig(Config):
     #: Depth step (m) of the range part of a view bin.
     view_range_m: float = Field(default=1.5, gt=0)
     #: Probability that an instance seen from a view bin also carries a hallucinated label.
-    false_positive_rate: float = Field(default=0.05, ge=0, le=1)
+    false_positive_rate: float = Field(default=0.20, ge=0, le=1)
     #: A structure patch is a hallucination anchor with probability
     #: ``false_positive_rate * false_positive_surface_factor`` (capped at 1).
-    false_positive_surface_factor: float = Field(default=0.1, ge=0)
+    false_positive_surface_factor: float = Field(default=0.6, ge=0)
     #: Edge (m) of the world cubes that cut walls and floor into structure patches.
     false_positive_patch_m: float = Field(default=1.0, gt=0)
     #: Labels that hallucinations take (uniformly; never the object's own).
@@ -209,8 +209,8 @@ class SimDetectorConfig(Config):
     #: Share of the score noise's variance that is fixed per anchor and view bin.
     score_view_share: float = Field(default=0.6, ge=0, le=1)
     #: Score level of a hallucination anchor: ``N(mean, sd)``, plus the frame noise.
-    score_false_positive_mean: float = 0.55
-    score_false_positive_sd: float = Field(default=0.15, ge=0)
+    score_false_positive_mean: float = 0.68
+    score_false_positive_sd: float = Field(default=0.12, ge=0)
 
     @field_validator("confusions")
     @classmethod
