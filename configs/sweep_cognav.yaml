@@ -1,0 +1,20 @@
+# CogNav's (evidence engine) thresholds, chosen by a sweep on the 25 Gibson training houses
+# (one episode per house, seed 1, as configs/sweep_fbe.yaml), one at a time around the
+# defaults: the detection score below which detections are not mapped
+# (map.instances.min_score), the vote share that confirms a candidate (policy.confirm_share)
+# and the detections it needs (policy.confirm_detections). The winners are the defaults.
+#
+#   cognav eval --config configs/sweep_cognav.yaml --workers 2 --out runs/sweep_cognav
+name: sweep_cognav
+scenes: semexp:data:semexp-gibson/train/train_info.pbz2
+episodes: sample:1
+seed: 1
+workers: 2
+variants:
+  - {name: defaults, agent: cognav}
+  - {name: min_score-0.5, agent: cognav, map: {instances: {min_score: 0.5}}}
+  - {name: min_score-0.7, agent: cognav, map: {instances: {min_score: 0.7}}}
+  - {name: confirm_share-0.5, agent: cognav, policy: {confirm_share: 0.5}}
+  - {name: confirm_share-0.7, agent: cognav, policy: {confirm_share: 0.7}}
+  - {name: confirm_detections-2, agent: cognav, policy: {confirm_detections: 2}}
+  - {name: confirm_detections-6, agent: cognav, policy: {confirm_detections: 6}}
