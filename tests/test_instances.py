@@ -433,3 +433,31 @@ def test_dbscan_labels_match_scikit_learn() -> None:
         x[:, 0] += (np.arange(x.shape[0]) % 3) * 1e4
         want = DBSCAN(eps=1.0 + 1e-6, min_samples=3, algorithm="ball_tree").fit_predict(x)
         assert np.array_equal(_dbscan_labels(x, 1.0 + 1e-6, 3), want)
+
+
+def test_dbscan_labels_match_scikit_learn_on_voxel_lattices() -> None:
+    """Voxel centres in eps units (the denoiser's input: lattice points, sheared along a
+    viewing ray, several detections shifted apart) give scikit-learn's labels, border points
+    and noise included."""
+    from sklearn.cluster import DBSCAN
+
+    from cognav.mapping.instances import _dbscan_labels
+
+    rng = np.random.default_rng(11)
+    for trial in range(12):
+        blocks = []
+        for n in range(int(rng.integers(1, 5))):
+            ijk = rng.integers(0, 25, size=(int(rng.integers(1, 700)), 3))
+            rel = (np.unique(ijk, axis=0) + 0.5) * 0.05 - rng.uniform(-2, 2, 3)
+            ray = rel.mean(axis=0)
+            ray /= np.linalg.norm(ray)
+            rel -= 0.7 * (rel @ ray)[:, None] * ray[None, :]
+            rel -= rel.min(axis=0)
+            rel /= rng.choice([0.05, 0.08, 0.1])
+            rel[:, 0] += n * 1e4
+            blocks.append(rel)
+        x = np.concatenate(blocks)
+        for min_samples in (1, 3, 8):
+            want = DBSCAN(eps=1.0 + 1e-6, min_samples=min_samples, algorithm="ball_tree")
+            assert np.array_equal(_dbscan_labels(x, 1.0 + 1e-6, min_samples), want.fit_predict(x))
+    assert _dbscan_labels(np.zeros((0, 3)), 1.0, 3).shape == (0,)

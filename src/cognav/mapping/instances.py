@@ -51,20 +51,15 @@ instances touched since the last run); the lower id survives and
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Annotated, ClassVar, Protocol
+from typing import Annotated, Any, ClassVar, Protocol, TypeVar, cast
 
 import numpy as np
 import numpy.typing as npt
 from pydantic import Field, field_validator
+import numba
 from sklearn.cluster import DBSCAN
-from sklearn.neighbors import BallTree
-
-try:  # scikit-learn's own cluster expansion (what DBSCAN.fit runs after its neighbour query)
-    from sklearn.cluster._dbscan_inner import dbscan_inner as _dbscan_inner
-except ImportError:  # pragma: no cover - a scikit-learn without it: use DBSCAN itself
-    _dbscan_inner = None
 
 from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.frames import GridFrame
@@ -102,6 +97,13 @@ _HASH_MULT = np.uint64(0x9E3779B97F4A7C15)
 #: DBSCAN runs once per frame on all detections; detection ``n`` is shifted by ``n`` times
 #: this many eps units along x so that no neighbourhood ever spans two detections.
 _BATCH_SHIFT = 1.0e4
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _jit(fn: _F) -> _F:
+    """``numba.njit(cache=True)`` keeping the function's type for mypy."""
+    return cast(_F, numba.njit(cache=True)(fn))
 
 
 # ----------------------------------------------------------------------------- voxel keys
@@ -238,24 +240,132 @@ def box_overlap(lo_a: Int64Array, hi_a: Int64Array, lo_b: Int64Array, hi_b: Int6
     return float(np.prod(inter)) / min(va, vb)
 
 
-def _dbscan_labels(x: Float64Array, eps: float, min_samples: int) -> npt.NDArray[np.intp]:
-    """``DBSCAN(eps, min_samples, algorithm="ball_tree").fit_predict(x)``, the same steps
-    without the estimator around them (parameter checks, a thread pool for one chunk): a
-    ball tree of leaf size 30, every point's neighbours within ``eps`` (itself included),
-    the core points, and scikit-learn's cluster expansion. Same labels."""
-    if _dbscan_inner is None:  # pragma: no cover
-        out: npt.NDArray[np.intp] = DBSCAN(
-            eps=eps, min_samples=min_samples, algorithm="ball_tree"
-        ).fit_predict(x)
-        return out
-    x = np.ascontiguousarray(x, dtype=np.float64)
-    tree = BallTree(x, 30, metric="euclidean")
-    neighborhoods = tree.query_radius(x, eps, return_distance=False, sort_results=False)
-    counts = np.fromiter(map(len, neighborhoods), dtype=np.intp, count=x.shape[0])
-    labels = np.full(x.shape[0], -1, dtype=np.intp)
-    core = np.asarray(counts >= min_samples, dtype=np.uint8)
-    _dbscan_inner(core, neighborhoods, labels)
+@_jit
+def _grid_pairs(
+    x: Float64Array,
+    ci: Int64Array,
+    order: Int64Array,
+    skeys: Int64Array,
+    n1: int,
+    n2: int,
+    r2: float,
+    at: Int64Array,
+    start: Int64Array,
+    nbr: Int64Array,
+    count: bool,
+) -> None:  # pragma: no cover - numba
+    """For every point ``i`` and every ``j`` within ``sqrt(r2)`` (in ``order``'s order
+    through the 27 cells around ``i``'s): with ``count``, count (``at[i] += 1``), else
+    store ``nbr[at[i]] = j`` and advance ``at[i]``."""
+    for i in range(x.shape[0]):
+        a0 = ci[i, 0]
+        a1 = ci[i, 1]
+        a2 = ci[i, 2]
+        for d0 in range(-1, 2):
+            for d1 in range(-1, 2):
+                base = ((a0 + d0) * n1 + (a1 + d1)) * n2 + a2
+                lo = np.searchsorted(skeys, base - 1)
+                hi = np.searchsorted(skeys, base + 1, side="right")
+                for t in range(lo, hi):
+                    j = order[t]
+                    e0 = x[i, 0] - x[j, 0]
+                    e1 = x[i, 1] - x[j, 1]
+                    e2 = x[i, 2] - x[j, 2]
+                    if e0 * e0 + e1 * e1 + e2 * e2 <= r2:
+                        if count:
+                            at[i] += 1
+                        else:
+                            nbr[at[i]] = j
+                            at[i] += 1
+
+
+@_jit
+def _dbscan_grid(
+    x: Float64Array, eps: float, min_samples: int
+) -> npt.NDArray[np.intp]:  # pragma: no cover - numba
+    """DBSCAN labels of the (N, 3) points ``x``: neighbours within ``eps`` (itself included,
+    squared distances summed per axis in order and compared with ``eps * eps``, as
+    scikit-learn's ball tree does) found through a grid of cells a hair larger than ``eps``
+    (a neighbour lies in one of the 27 cells around a point's own), then scikit-learn's
+    cluster expansion (``dbscan_inner``): clusters numbered in order of their lowest core
+    point, each expanded depth-first before the next, so a border point reachable from
+    several clusters goes to the first. Labels do not depend on neighbour order."""
+    n = x.shape[0]
+    labels = np.full(n, -1, dtype=np.intp)
+    if n == 0:
+        return labels
+    cell = eps * (1.0 + 1e-9)
+    lo0 = x[0, 0]
+    lo1 = x[0, 1]
+    lo2 = x[0, 2]
+    for i in range(1, n):
+        lo0 = min(lo0, x[i, 0])
+        lo1 = min(lo1, x[i, 1])
+        lo2 = min(lo2, x[i, 2])
+    ci = np.empty((n, 3), dtype=np.int64)
+    for i in range(n):
+        ci[i, 0] = int(math.floor((x[i, 0] - lo0) / cell)) + 1
+        ci[i, 1] = int(math.floor((x[i, 1] - lo1) / cell)) + 1
+        ci[i, 2] = int(math.floor((x[i, 2] - lo2) / cell)) + 1
+    n1 = ci[:, 1].max() + 2
+    n2 = ci[:, 2].max() + 2
+    keys = (ci[:, 0] * n1 + ci[:, 1]) * n2 + ci[:, 2]
+    order = np.argsort(keys, kind="mergesort")
+    skeys = keys[order]
+    r2 = eps * eps
+    counts = np.zeros(n, dtype=np.int64)
+    start = np.zeros(n + 1, dtype=np.int64)
+    _grid_pairs(x, ci, order, skeys, n1, n2, r2, counts, start, counts, True)
+    for i in range(n):
+        start[i + 1] = start[i] + counts[i]
+    nbr = np.empty(start[n], dtype=np.int64)
+    fill = start[:n].copy()
+    _grid_pairs(x, ci, order, skeys, n1, n2, r2, fill, start, nbr, False)
+    core = counts >= min_samples
+    stack = np.empty(n, dtype=np.int64)
+    label_num = 0
+    for i0 in range(n):
+        if labels[i0] != -1 or not core[i0]:
+            continue
+        top = 0
+        i = i0
+        while True:
+            if labels[i] == -1:
+                labels[i] = label_num
+                if core[i]:
+                    for t in range(start[i], start[i + 1]):
+                        v = nbr[t]
+                        if labels[v] == -1:
+                            if top == stack.shape[0]:
+                                grown = np.empty(2 * top, dtype=np.int64)
+                                grown[:top] = stack
+                                stack = grown
+                            stack[top] = v
+                            top += 1
+            if top == 0:
+                break
+            top -= 1
+            i = stack[top]
+        label_num += 1
     return labels
+
+
+def _dbscan_reference(x: Float64Array, eps: float, min_samples: int) -> npt.NDArray[np.intp]:
+    """``DBSCAN(eps, min_samples, algorithm="ball_tree").fit_predict(x)`` (scikit-learn);
+    what :func:`_dbscan_labels` computes, kept for the tests."""
+    out: npt.NDArray[np.intp] = DBSCAN(
+        eps=eps, min_samples=min_samples, algorithm="ball_tree"
+    ).fit_predict(x)
+    return out
+
+
+def _dbscan_labels(x: Float64Array, eps: float, min_samples: int) -> npt.NDArray[np.intp]:
+    """``DBSCAN(eps, min_samples, algorithm="ball_tree").fit_predict(x)``, the same labels
+    from a numba kernel (:func:`_dbscan_grid`: a cell grid instead of the ball tree, and
+    scikit-learn's cluster expansion)."""
+    x = np.ascontiguousarray(x, dtype=np.float64).reshape(-1, 3)
+    out: npt.NDArray[np.intp] = _dbscan_grid(x, float(eps), int(min_samples))
+    return out
 
 
 def _cap_keys(keys: Int64Array, max_voxels: int) -> Int64Array:
