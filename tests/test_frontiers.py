@@ -109,3 +109,30 @@ def test_frontier_matches_its_definition(explored: np.ndarray, obstacle: np.ndar
             )
             expected = bool(explored[r, c] and not obstacle[r, c] and near_unknown)
             assert f[r, c] == expected
+
+
+def test_find_frontiers_equals_mask_then_clusters() -> None:
+    """The windowed search gives exactly the clusters of the full-grid mask, for boxes that
+    hold every explored cell (touching the grid's edge or not) and for an empty box."""
+    from cognav.mapping.frontiers import find_frontiers
+
+    rng = np.random.default_rng(5)
+    frame = GridFrame(x0=-3.0, y0=-3.5, resolution=0.05, shape=(120, 140))
+    for trial in range(8):
+        explored = np.zeros(frame.shape, dtype=bool)
+        r0, c0 = (0, 0) if trial % 3 == 0 else (int(rng.integers(1, 40)), int(rng.integers(1, 40)))
+        r1, c1 = r0 + int(rng.integers(20, 80)), c0 + int(rng.integers(20, 100))
+        explored[r0:r1, c0:c1] = rng.random((r1 - r0, c1 - c0)) < 0.85
+        obstacle = explored & (rng.random(frame.shape) < 0.1)
+        box = (max(r0 - 1, 0), r1 + 1, max(c0 - 1, 0), c1 + 1)
+        for lo, hi in ((1, None), (10, 25), (3, 40)):
+            want = cluster_frontiers(frontier_cells(explored, obstacle, box), frame, lo, hi)
+            got = find_frontiers(explored, obstacle, frame, box, lo, hi)
+            assert len(got) == len(want)
+            for g, w in zip(got, want, strict=True):
+                assert np.array_equal(g.cells, w.cells)
+                assert (g.id, g.size, g.anchor_cell) == (w.id, w.size, w.anchor_cell)
+                assert g.centroid == w.centroid and g.anchor == w.anchor
+    empty = np.zeros(frame.shape, dtype=bool)
+    assert find_frontiers(empty, empty, frame, (5, 5, 0, 10)) == []
+    assert find_frontiers(empty, empty, frame) == []

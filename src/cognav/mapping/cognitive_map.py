@@ -50,7 +50,7 @@ from scipy.spatial import cKDTree
 from cognav.core.config import Config
 from cognav.core.frames import GridFrame
 from cognav.core.types import Detection, Observation, Pose
-from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells
+from cognav.mapping.frontiers import Frontier, find_frontiers
 from cognav.mapping.instances import InstanceConfig, InstanceStore, Int64Array, MapInstance
 from cognav.mapping.landmarks import (
     LandmarkConfig,
@@ -339,9 +339,13 @@ class CognitiveMap:
     def _update_frontiers(self) -> None:
         occ = self._occupancy
         cfg = self.config
-        mask = frontier_cells(occ.explored, occ.obstacle, occ.crop_box(1))
-        clusters = cluster_frontiers(
-            mask, occ.frame, cfg.frontier_min_cells, cfg.frontier_max_cells
+        clusters = find_frontiers(
+            occ.explored,
+            occ.obstacle,
+            occ.frame,
+            occ.crop_box(1),
+            cfg.frontier_min_cells,
+            cfg.frontier_max_cells,
         )
         for f in clusters:
             f.cells.flags.writeable = False

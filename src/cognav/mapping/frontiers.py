@@ -17,7 +17,7 @@ from scipy import ndimage
 from cognav.core.frames import GridFrame
 from cognav.core.types import BoolArray
 
-__all__ = ["Frontier", "cluster_frontiers", "frontier_cells"]
+__all__ = ["Frontier", "cluster_frontiers", "find_frontiers", "frontier_cells"]
 
 Bounds = tuple[int, int, int, int]
 
@@ -63,11 +63,26 @@ def frontier_cells(
             f"explored {explored.shape} and obstacle {obstacle.shape} must be the same (H, W)"
         )
     h, w = explored.shape
+    out = np.zeros((h, w), dtype=np.bool_)
+    sub, r0, c0 = _window_mask(explored, obstacle, bounds)
+    out[r0 : r0 + sub.shape[0], c0 : c0 + sub.shape[1]] = sub
+    return out
+
+
+def _window_mask(
+    explored: BoolArray, obstacle: BoolArray, bounds: Bounds | None
+) -> tuple[BoolArray, int, int]:
+    """The frontier mask of :func:`frontier_cells` inside ``bounds`` (clipped to the grid):
+    ``(window, row_start, col_start)``; an empty window for an empty box."""
+    if explored.shape != obstacle.shape or explored.ndim != 2:
+        raise ValueError(
+            f"explored {explored.shape} and obstacle {obstacle.shape} must be the same (H, W)"
+        )
+    h, w = explored.shape
     r0, r1, c0, c1 = bounds if bounds is not None else (0, h, 0, w)
     r0, r1, c0, c1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
-    out = np.zeros((h, w), dtype=np.bool_)
     if r0 >= r1 or c0 >= c1:
-        return out
+        return np.zeros((0, 0), dtype=np.bool_), 0, 0
     # One ring of context around the window, padded as "known" beyond the grid.
     pr0, pr1, pc0, pc1 = max(r0 - 1, 0), min(r1 + 1, h), max(c0 - 1, 0), min(c1 + 1, w)
     known = np.pad(
@@ -81,8 +96,7 @@ def frontier_cells(
     unknown = ~known
     near_unknown = unknown[:-2, 1:-1] | unknown[2:, 1:-1] | unknown[1:-1, :-2] | unknown[1:-1, 2:]
     free = explored[r0:r1, c0:c1] & ~obstacle[r0:r1, c0:c1]
-    out[r0:r1, c0:c1] = free & near_unknown
-    return out
+    return free & near_unknown, r0, c0
 
 
 def cluster_frontiers(
@@ -108,12 +122,48 @@ def cluster_frontiers(
         raise ValueError(f"frontier mask {mask.shape} does not match the frame {frame.shape}")
     if max_size_cells is not None and max_size_cells < 1:
         raise ValueError(f"max_size_cells must be >= 1, got {max_size_cells}")
+    return _cluster_window(mask, 0, 0, frame, min_size_cells, max_size_cells)
+
+
+def find_frontiers(
+    explored: BoolArray,
+    obstacle: BoolArray,
+    frame: GridFrame,
+    bounds: Bounds | None = None,
+    min_size_cells: int = 10,
+    max_size_cells: int | None = None,
+) -> list[Frontier]:
+    """``cluster_frontiers(frontier_cells(explored, obstacle, bounds), frame, ...)``, the
+    same clusters, working on the ``bounds`` window only (no full-grid mask).
+
+    Raises:
+        ValueError: as :func:`frontier_cells` and :func:`cluster_frontiers`.
+    """
+    if explored.shape != frame.shape:
+        raise ValueError(f"frontier mask {explored.shape} does not match the frame {frame.shape}")
+    if max_size_cells is not None and max_size_cells < 1:
+        raise ValueError(f"max_size_cells must be >= 1, got {max_size_cells}")
+    sub, r0, c0 = _window_mask(explored, obstacle, bounds)
+    return _cluster_window(sub, r0, c0, frame, min_size_cells, max_size_cells)
+
+
+def _cluster_window(
+    mask: BoolArray,
+    off_r: int,
+    off_c: int,
+    frame: GridFrame,
+    min_size_cells: int,
+    max_size_cells: int | None,
+) -> list[Frontier]:
+    """:func:`cluster_frontiers` of a window ``mask`` whose cell (0, 0) is the frame's
+    cell ``(off_r, off_c)``."""
     rows = np.flatnonzero(mask.any(axis=1))
     if rows.size == 0:
         return []
     cols = np.flatnonzero(mask.any(axis=0))
     r0, c0 = int(rows[0]), int(cols[0])
     sub = mask[r0 : int(rows[-1]) + 1, c0 : int(cols[-1]) + 1]
+    r0, c0 = r0 + off_r, c0 + off_c
     labels, _ = ndimage.label(sub, structure=np.ones((3, 3), dtype=bool))
     rr, cc = np.nonzero(labels)
     lab = labels[rr, cc]

@@ -503,8 +503,10 @@ class MapInstance:
         xy = self.footprint_xy()
         rows, cols = frame.world_to_cells(xy[:, 0], xy[:, 1])
         ok = (rows >= 0) & (rows < frame.shape[0]) & (cols >= 0) & (cols < frame.shape[1])
-        pairs = np.unique(np.stack([rows[ok], cols[ok]], axis=1), axis=0)
-        return pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
+        # Unique (row, col) pairs in lexicographic order, as one sorted 1-D key set.
+        width = int(frame.shape[1])
+        keys = np.unique(rows[ok].astype(np.int64) * width + cols[ok].astype(np.int64))
+        return keys // width, keys % width
 
     # -- semantics
     @property
