@@ -27,7 +27,8 @@ from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
 
 
 class FBEConfig(Config):
-    """``score_threshold``: detections of the target below it are ignored (in [0, 1]);
+    """``score_threshold``: detections of the target below it are ignored (in [0, 1]; the
+    default 0.9 — SemExp's own — won the sweep on the training houses, configs/sweep_fbe.yaml);
     ``min_frontier_distance``: frontiers nearer than this (m, >= 0) are skipped (the unseen
     ring around a level camera); ``min_frontier_cells``: smaller frontier clusters are
     dropped (>= 1); ``initial_spin``: turn a full circle first to map the surroundings;
@@ -41,7 +42,7 @@ class FBEConfig(Config):
 
     _section: ClassVar[str] = "fbe"
 
-    score_threshold: float = Field(default=0.0, ge=0, le=1)
+    score_threshold: float = Field(default=0.9, ge=0, le=1)
     min_frontier_distance: float = Field(default=1.0, ge=0)
     min_frontier_cells: int = Field(default=10, ge=1)
     initial_spin: bool = True

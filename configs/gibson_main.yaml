@@ -1,0 +1,22 @@
+# The headline comparison (issues 10 and 11): the 25 real Gibson houses, 4 sampled episodes
+# per house (100, seed 0), the calibrated noisy detector, the Habitat protocol; the tuned
+# frontier baseline and CogNav (evidence engine), each also with perfect labels
+# (detector kind gt) beside it, and a random walk on the first 25 episodes as a floor.
+# Every threshold is its default, and the defaults are the winners of the sweeps on the
+# training houses (configs/sweep_fbe.yaml, configs/sweep_cognav.yaml, seed 1).
+#
+#   cognav data fetch semexp-gibson --only train        # once (add --from DIR for a copy)
+#   cognav eval --config configs/gibson_main.yaml --workers 2 --out runs/gibson_main
+#   cognav report runs/gibson_main
+# SemExp's own measurement rule on the same episodes: add --set sim.protocol=semexp.
+name: gibson_main
+scenes: semexp:data:semexp-gibson/train/train_info.pbz2
+episodes: sample:4
+seed: 0
+workers: 2
+variants:
+  - {name: random, agent: random, max_episodes: 25}
+  - {name: fbe, agent: fbe}
+  - {name: fbe-gt, agent: fbe, detector: {kind: gt}}
+  - {name: cognav, agent: cognav, engine: evidence}
+  - {name: cognav-gt, agent: cognav, engine: evidence, detector: {kind: gt}}
