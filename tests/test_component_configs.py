@@ -290,7 +290,8 @@ def test_defaults_are_the_old_defaults() -> None:
     assert (plan.stuck_window, plan.max_consecutive_collisions, plan.recovery_turns) == (8, 3, 3)
     assert (plan.safety_margin, plan.forget_radius, plan.max_goal_offset) == (0.05, 1.0, 1.5)
     det = SimDetectorConfig()
-    assert (det.p_max, det.area_scale_px, det.false_positive_rate) == (0.97, 1500.0, 0.05)
+    # false_positive_rate: the calibration's (docs/perception.md, issue 10)
+    assert (det.p_max, det.area_scale_px, det.false_positive_rate) == (0.97, 1500.0, 0.20)
     assert (det.near_range_m, det.range_decay_m, det.min_area_px) == (2.5, 3.5, 60.0)
     assert det.false_positive_categories == ALL_CATEGORIES  # over every class (issue 10)
     assert det.false_positive_radius_px == (15.0, 60.0)
@@ -308,8 +309,9 @@ def test_defaults_are_the_old_defaults() -> None:
     assert cmap.landmarks == LandmarkConfig() and cmap.landmark_period == 10
     assert cmap.occupancy == occ and cmap.relations == rel
     fbe = FBEConfig()
+    # score_threshold: the winner of configs/sweep_fbe.yaml (issue 10)
     assert (fbe.score_threshold, fbe.min_frontier_distance, fbe.min_frontier_cells) == (
-        0.0,
+        0.9,
         1.0,
         10,
     )

@@ -29,6 +29,7 @@ from cognav.agents.specs import (
     BuildContext,
     CogNavSpec,
     FBESpec,
+    GTDetectorSpec,
     OracleSpec,
     RandomSpec,
 )
@@ -40,7 +41,7 @@ from cognav.eval.suite import (
     offline_suite,
     suite_from_mapping,
 )
-from cognav.perception.sim_detector import SimDetector
+from cognav.perception.sim_detector import GTDetector, SimDetector
 from cognav.reasoning.commonsense import CommonsenseScorer, PriorScorer
 from cognav.reasoning.llm.config import LLMConfig
 from cognav.reasoning.llm.openai_client import OpenAIClient
@@ -92,7 +93,12 @@ def _dump(config: Any, exclude: set[str] | None = None) -> dict[str, Any]:
 
 
 def check_detector(agent: Any, spec: CogNavSpec | FBESpec) -> None:
-    """The simulated detector got every field of ``spec.detector`` and the run's seed."""
+    """The detector is the kind ``spec.detector`` names with every one of its fields; the
+    simulated one also got the run's seed."""
+    if isinstance(spec.detector, GTDetectorSpec):
+        assert isinstance(agent.detector, GTDetector)
+        assert _dump(agent.detector.config) == _dump(spec.detector, exclude={"kind"})
+        return
     assert isinstance(agent.detector, SimDetector)
     assert _dump(agent.detector.config) == _dump(spec.detector, exclude={"kind"})
     assert agent.detector.seed == SEED
@@ -349,9 +355,9 @@ OVERRIDES: list[tuple[str, Callable[[Any], Any], Any]] = [
     ("variants.cognav.initial_spin=false", lambda a: a.config.initial_spin, False),
     ("variants.cognav.policy.confirm_views=4", lambda a: a.policy.config.confirm_views, 4),
     (
-        "variants.cognav.detector.false_positive_rate=0.2",
+        "variants.cognav.detector.false_positive_rate=0.35",
         lambda a: a.detector.config.false_positive_rate,
-        0.2,
+        0.35,
     ),
     (
         "variants.cognav.map.occupancy.resolution=0.1",
