@@ -516,3 +516,38 @@ def test_graph_properties_on_random_rooms(
         assert d[a, b] == pytest.approx(d[b, a])
     for a, b, c in itertools.product(nodes, nodes, nodes):
         assert d[a, c] <= d[a, b] + d[b, c] + 1e-9
+
+
+def test_mcp_first_end_matches_skimage() -> None:
+    """The numba front gives skimage's MCP_Geometric answer (first end reached, its cost and
+    traceback) on random grids full of ties, with a start off the traversable area too."""
+    from skimage.graph import MCP_Geometric
+
+    from cognav.mapping.landmarks.kernels import mcp_first_end
+
+    rng = np.random.default_rng(7)
+    for _ in range(60):
+        h, w = (int(v) for v in rng.integers(3, 70, 2))
+        trav = rng.random((h, w)) < rng.uniform(0.3, 0.97)
+        start = (int(rng.integers(0, h)), int(rng.integers(0, w)))
+        k = int(rng.integers(1, 60))
+        cand = np.stack([rng.integers(0, h, k), rng.integers(0, w, k)], axis=1)
+        ok = trav[cand[:, 0], cand[:, 1]]
+        if not ok.any():
+            continue
+        ends = [tuple(int(v) for v in c) for c in cand[ok]]
+        costs = np.where(trav, 1.0, np.inf)
+        costs[start] = 1.0
+        mcp = MCP_Geometric(costs, fully_connected=True)
+        cum, _ = mcp.find_costs([start], ends=ends, find_all_ends=False)
+        vals = np.array([cum[e] for e in ends])
+        mask = np.zeros((h, w), np.uint8)
+        mask[cand[ok, 0], cand[ok, 1]] = 1
+        flat, cost, path = mcp_first_end(trav.astype(np.uint8), start[0], start[1], mask)
+        if not np.isfinite(vals).any():
+            assert flat == -1 and path.shape == (0, 2)
+            continue
+        end = ends[int(np.argmin(vals))]
+        assert flat == end[0] * w + end[1]
+        assert cost == vals.min()
+        assert np.array_equal(path, np.array(mcp.traceback(end), np.int64).reshape(-1, 2))

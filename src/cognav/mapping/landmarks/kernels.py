@@ -323,3 +323,191 @@ def first_free_line(
         if ok:
             return i
     return -1
+
+
+# ------------------------------------------------------- first reached end (skimage's MCP)
+#
+# ``MCP_Geometric(costs, fully_connected=True).find_costs([start], ends, find_all_ends=False)``
+# and its ``traceback``, step for step: the same Dijkstra front over Fortran-order flat indices
+# with the eight offsets in skimage's order, and a copy of skimage's FastUpdateBinaryHeap
+# (a tournament tree over the values in its last level, grown and shrunk by whole levels), so
+# that ties pop in the same order and the same end and path come out.
+
+_INF = np.inf
+
+
+@jit
+def _heap_update_one(values: npt.NDArray[np.float64], levels: int, i: int) -> None:
+    if i % 2 == 0:
+        i -= 1
+    for _level in range(levels, 1, -1):
+        ii = (i - 1) // 2
+        if values[i] < values[i + 1]:
+            values[ii] = values[i]
+        else:
+            values[ii] = values[i + 1]
+        if ii % 2:
+            i = ii
+        else:
+            i = ii - 1
+
+
+@jit
+def _heap_resize(
+    values: npt.NDArray[np.float64],
+    refs: npt.NDArray[np.int64],
+    levels: int,
+    new_levels: int,
+    count: int,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+    number = 1 << new_levels
+    nv = np.full(2 * number, _INF)
+    nr = np.full(number, -1, np.int64)
+    if count:
+        i1 = (1 << new_levels) - 1
+        i2 = (1 << levels) - 1
+        n = min(1 << new_levels, 1 << levels)
+        for i in range(n):
+            nv[i1 + i] = values[i2 + i]
+        for i in range(n):
+            nr[i] = refs[i]
+    for level in range(new_levels, 1, -1):
+        i0 = (1 << level) - 1
+        for i in range(i0, i0 + i0 + 1, 2):
+            ii = (i - 1) // 2
+            if nv[i] < nv[i + 1]:
+                nv[ii] = nv[i]
+            else:
+                nv[ii] = nv[i + 1]
+    return nv, nr
+
+
+@jit
+def mcp_first_end(
+    trav: npt.NDArray[np.uint8], r0: int, c0: int, ends: npt.NDArray[np.uint8]
+) -> tuple[int, float, npt.NDArray[np.int64]]:  # pragma: no cover - numba
+    """Cheapest 8-connected path over the traversable cells of ``trav`` (cost 1 per metre of
+    travel; the start ``(r0, c0)`` counts as traversable) from the start to the first cell
+    with ``ends`` set that the front reaches: ``(flat C-order index of that cell, its path
+    cost in cells, (K, 2) path cells from start to end)``, or ``(-1, inf, empty)`` when no
+    end is reachable. What skimage's ``MCP_Geometric`` gives for the same arguments."""
+    h, w = trav.shape
+    size = h * w
+    dr = np.array([-1, -1, -1, 0, 0, 1, 1, 1], np.int64)
+    dc = np.array([-1, 0, 1, -1, 1, -1, 0, 1], np.int64)
+    olen = np.empty(8, np.float64)
+    for i in range(8):
+        olen[i] = math.sqrt(float(dr[i] * dr[i] + dc[i] * dc[i]))
+    cum = np.full(size, _INF)
+    tb = np.full(size, -2, np.int64)
+    # heap state
+    min_levels = 7  # initial capacity 128
+    levels = min_levels
+    count = 0
+    values = np.full(2 * (1 << levels), _INF)
+    refs = np.full(1 << levels, -1, np.int64)
+    crossref = np.full(size, -1, np.int64)
+    start = r0 + c0 * h
+    tb[start] = -1
+    # push_fast(0, start)
+    i = ((1 << levels) - 1) + count
+    values[i] = 0.0
+    refs[count] = start
+    crossref[start] = count
+    count += 1
+    _heap_update_one(values, levels, i)
+    hit = -1
+    for _it in range(size):
+        if count == 0:
+            break
+        # pop_fast
+        i = 1
+        for _level in range(1, levels):
+            if values[i] <= values[i + 1]:
+                i = i * 2 + 1
+            else:
+                i = (i + 1) * 2 + 1
+        if not values[i] <= values[i + 1]:
+            i += 1
+        lead = (1 << levels) - 1
+        ir = i - lead
+        cumcost = values[i]
+        index = refs[ir]
+        # _remove(i)
+        i2 = lead + count - 1
+        r2 = count - 1
+        crossref[refs[r2]] = ir
+        crossref[refs[ir]] = -1
+        values[i] = values[i2]
+        refs[ir] = refs[r2]
+        values[i2] = _INF
+        count -= 1
+        if levels > min_levels and count < (1 << (levels - 2)):
+            values, refs = _heap_resize(values, refs, levels, levels - 1, count)
+            levels -= 1
+        else:
+            _heap_update_one(values, levels, i)
+            _heap_update_one(values, levels, i2)
+        cum[index] = cumcost
+        r = index % h
+        c = index // h
+        if ends[r, c]:
+            hit = index
+            break
+        cost = 1.0 if (trav[r, c] or index == start) else _INF
+        for k in range(8):
+            nr_ = r + dr[k]
+            nc_ = c + dc[k]
+            if nr_ < 0 or nr_ >= h or nc_ < 0 or nc_ >= w:
+                continue
+            new_index = nr_ + nc_ * h
+            if cum[new_index] != _INF:
+                continue
+            new_cost = 1.0 if (trav[nr_, nc_] or new_index == start) else _INF
+            if new_cost < 0 or new_cost == _INF:
+                continue
+            new_cumcost = cumcost + olen[k] * 0.5 * (cost + new_cost)
+            if new_cumcost != _INF:
+                # push_if_lower_fast(new_cumcost, new_index)
+                pushed = True
+                jr = crossref[new_index]
+                if jr != -1:
+                    j = (1 << levels) - 1 + jr
+                    if values[j] > new_cumcost:
+                        values[j] = new_cumcost
+                        _heap_update_one(values, levels, j)
+                    else:
+                        pushed = False
+                else:
+                    if count >= (1 << levels):
+                        values, refs = _heap_resize(values, refs, levels, levels + 1, count)
+                        levels += 1
+                    j = ((1 << levels) - 1) + count
+                    values[j] = new_cumcost
+                    refs[count] = new_index
+                    crossref[new_index] = count
+                    count += 1
+                    _heap_update_one(values, levels, j)
+                if pushed:
+                    tb[new_index] = k
+    if hit < 0:
+        return -1, _INF, np.zeros((0, 2), np.int64)
+    # traceback from the end to the start
+    n = 1
+    f = hit
+    while tb[f] != -1:
+        k = tb[f]
+        f -= dr[k] + dc[k] * h
+        n += 1
+    path = np.empty((n, 2), np.int64)
+    f = hit
+    m = n - 1
+    path[m, 0] = f % h
+    path[m, 1] = f // h
+    while tb[f] != -1:
+        k = tb[f]
+        f -= dr[k] + dc[k] * h
+        m -= 1
+        path[m, 0] = f % h
+        path[m, 1] = f // h
+    return (hit % h) * w + hit // h, cum[hit], path

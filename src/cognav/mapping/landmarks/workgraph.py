@@ -17,13 +17,12 @@ import networkx as nx
 import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
-from skimage.graph import MCP_Geometric
 
 from cognav.core.frames import GridFrame
 from cognav.core.types import BoolArray
 from cognav.mapping.landmarks.config import LandmarkConfig
 from cognav.mapping.landmarks.graph import IntPairs, LandmarkKind
-from cognav.mapping.landmarks.kernels import first_free_line
+from cognav.mapping.landmarks.kernels import first_free_line, mcp_first_end
 
 __all__ = ["EMPTY_PATH", "EdgeIndex", "WorkGraph", "step_lengths"]
 
@@ -304,21 +303,22 @@ class WorkGraph:
         """Shortest 8-connected traversable path from ``cell`` to any of the (N, 2)
         candidate cells: ``(candidate index, length m, (K, 2) interior path cells)``, or
         ``(-1, 0.0, EMPTY_PATH)`` when none is reachable."""
-        costs = np.where(self.trav, 1.0, np.inf)
-        costs[cell] = 1.0
         ok = self.trav[cand[:, 0], cand[:, 1]]
         if not ok.any():
             return -1, 0.0, EMPTY_PATH
         idx = np.flatnonzero(ok)
-        mcp = MCP_Geometric(costs, fully_connected=True)
-        cum, _ = mcp.find_costs([cell], ends=[tuple(c) for c in cand[idx]], find_all_ends=False)
-        vals = cum[cand[idx, 0], cand[idx, 1]]
-        j = int(np.argmin(vals))
-        if not np.isfinite(vals[j]):
+        ends = np.zeros(self.trav.shape, np.uint8)
+        ends[cand[idx, 0], cand[idx, 1]] = 1
+        # skimage's MCP_Geometric(costs, fully_connected=True).find_costs([cell], ends,
+        # find_all_ends=False) and its traceback, as one numba kernel (the same front, heap
+        # and ties, without building the MCP object and checking every end per step).
+        flat, cost, tb = mcp_first_end(self.trav_u8, int(cell[0]), int(cell[1]), ends)
+        if flat < 0 or not np.isfinite(cost):
             return -1, 0.0, EMPTY_PATH
+        w = self.trav.shape[1]
+        j = int(np.flatnonzero(cand[idx, 0] * w + cand[idx, 1] == flat)[0])
         hit = int(idx[j])
-        tb = np.array(mcp.traceback(tuple(cand[hit])), np.int64).reshape(-1, 2)
-        return hit, float(vals[j]) * self.res, tb[1:-1]
+        return hit, float(cost) * self.res, tb[1:-1]
 
     def snap_to_traversable(self) -> None:
         """Move every non-agent node off the traversable area to the nearest traversable
