@@ -1,7 +1,8 @@
 # The headline comparison (issues 10 and 11): the 25 real Gibson houses, 4 sampled episodes
 # per house (100, seed 0), the calibrated noisy detector, the Habitat protocol; the tuned
 # frontier baseline and CogNav (evidence engine), each also with perfect labels
-# (detector kind gt) beside it, and a random walk on the first 25 episodes as a floor.
+# (detector kind gt) beside it (CogNav's on the first 50 episodes: CPU time), and a random
+# walk on the first 25 episodes as a floor.
 # Every threshold is its default, and the defaults are the winners of the sweeps on the
 # training houses (configs/sweep_fbe.yaml, configs/sweep_cognav.yaml, seed 1).
 #
@@ -19,4 +20,4 @@ variants:
   - {name: fbe, agent: fbe}
   - {name: fbe-gt, agent: fbe, detector: {kind: gt}}
   - {name: cognav, agent: cognav, engine: evidence}
-  - {name: cognav-gt, agent: cognav, engine: evidence, detector: {kind: gt}}
+  - {name: cognav-gt, agent: cognav, engine: evidence, detector: {kind: gt}, max_episodes: 50}
