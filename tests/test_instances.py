@@ -444,7 +444,7 @@ def test_dbscan_labels_match_scikit_learn_on_voxel_lattices() -> None:
     from cognav.mapping.instances import _dbscan_labels
 
     rng = np.random.default_rng(11)
-    for trial in range(12):
+    for _ in range(12):
         blocks = []
         for n in range(int(rng.integers(1, 5))):
             ijk = rng.integers(0, 25, size=(int(rng.integers(1, 700)), 3))

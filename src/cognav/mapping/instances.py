@@ -55,10 +55,10 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Annotated, Any, ClassVar, Protocol, TypeVar, cast
 
+import numba
 import numpy as np
 import numpy.typing as npt
 from pydantic import Field, field_validator
-import numba
 from sklearn.cluster import DBSCAN
 
 from cognav.core.config import Config, FieldProblem, key_path

@@ -346,10 +346,7 @@ def _heap_update_one(values: npt.NDArray[np.float64], levels: int, i: int) -> No
             values[ii] = values[i]
         else:
             values[ii] = values[i + 1]
-        if ii % 2:
-            i = ii
-        else:
-            i = ii - 1
+        i = ii if ii % 2 else ii - 1
 
 
 @jit
@@ -423,10 +420,7 @@ def mcp_first_end(
         # pop_fast
         i = 1
         for _level in range(1, levels):
-            if values[i] <= values[i + 1]:
-                i = i * 2 + 1
-            else:
-                i = (i + 1) * 2 + 1
+            i = i * 2 + 1 if values[i] <= values[i + 1] else (i + 1) * 2 + 1
         if not values[i] <= values[i + 1]:
             i += 1
         lead = (1 << levels) - 1

@@ -11,7 +11,7 @@ Builder node attributes: ``kind``, ``cell`` (crop row, col), ``target``, ``front
 from __future__ import annotations
 
 import math
-from typing import Any, cast
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -172,7 +172,8 @@ class WorkGraph:
 
     def cell(self, n: int) -> tuple[int, int]:
         """Crop cell (row, col) of node ``n``."""
-        return cast(tuple[int, int], self.g.nodes[n]["cell"])
+        c: tuple[int, int] = self.g.nodes[n]["cell"]
+        return c
 
     def path_from(self, u: int, v: int) -> npt.NDArray[np.int64]:
         """Interior path cells of edge (u, v), ordered from u."""
@@ -258,9 +259,10 @@ class WorkGraph:
         straight traversable segment, else along the shortest traversable path. Returns the
         node and whether it got connected."""
         n = self.new_node(cell, kind, **attrs)
-        others = [m for m in self.g.nodes if m != n]
+        nodes = self.g.nodes
+        others = [m for m in nodes if m != n]
         pts, elist, own = self.edge_points()
-        node_cells = np.array([self.cell(m) for m in others], np.int64).reshape(-1, 2)
+        node_cells = np.array([nodes[m]["cell"] for m in others], np.int64).reshape(-1, 2)
         cand = np.concatenate([node_cells, pts], axis=0)
         if len(cand) == 0:
             return n, False
