@@ -461,3 +461,20 @@ def test_dbscan_labels_match_scikit_learn_on_voxel_lattices() -> None:
             want = DBSCAN(eps=1.0 + 1e-6, min_samples=min_samples, algorithm="ball_tree")
             assert np.array_equal(_dbscan_labels(x, 1.0 + 1e-6, min_samples), want.fit_predict(x))
     assert _dbscan_labels(np.zeros((0, 3)), 1.0, 3).shape == (0,)
+
+
+def test_near_mask_matches_the_offset_scan() -> None:
+    """The kernel's per-key search gives what scanning every neighbour offset with
+    ``searchsorted`` gives, for several dilations and an empty target."""
+    from cognav.mapping.instances import _contains, _near_mask, _offsets
+
+    rng = np.random.default_rng(2)
+    for _ in range(15):
+        a = np.unique(pack_voxels(rng.integers(-6, 7, size=(int(rng.integers(1, 300)), 3))))
+        b = np.unique(pack_voxels(rng.integers(-6, 7, size=(int(rng.integers(1, 300)), 3))))
+        for dilation in (0, 1, 2):
+            want = np.zeros(a.shape, dtype=bool)
+            for d in _offsets(max(dilation, 0))[: 1 if dilation == 0 else None]:
+                want |= _contains(b, a + d)
+            assert np.array_equal(_near_mask(a, b, dilation), want)
+        assert not _near_mask(a, np.zeros(0, np.int64), 1).any()

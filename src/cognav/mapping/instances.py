@@ -50,6 +50,7 @@ instances touched since the last run); the lower id survives and
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -161,12 +162,16 @@ def voxel_keys(points: npt.ArrayLike, voxel_size: float = VOXEL_SIZE) -> Int64Ar
     return np.unique(pack_voxels(voxel_indices(points, voxel_size)))
 
 
+@functools.lru_cache(maxsize=8)
 def _offsets(radius: int) -> Int64Array:
-    """Key deltas of the chessboard neighbourhood of ``radius`` voxels, 0 first."""
+    """Key deltas of the chessboard neighbourhood of ``radius`` voxels, 0 first (cached,
+    read-only)."""
     deltas = [0]
     rng = range(-radius, radius + 1)
     deltas += [_key_delta(a, b, c) for a in rng for b in rng for c in rng if (a, b, c) != (0, 0, 0)]
-    return np.asarray(deltas, dtype=np.int64)
+    out = np.asarray(deltas, dtype=np.int64)
+    out.flags.writeable = False
+    return out
 
 
 def _contains(sorted_keys: Int64Array, query: Int64Array) -> npt.NDArray[np.bool_]:
@@ -181,18 +186,33 @@ def _contains(sorted_keys: Int64Array, query: Int64Array) -> npt.NDArray[np.bool
 
 def _near_mask(query: Int64Array, target: Int64Array, dilation: int) -> npt.NDArray[np.bool_]:
     """Which ``query`` keys lie within ``dilation`` voxels (chessboard) of a ``target`` key."""
-    hit = _contains(target, query)
-    if dilation <= 0:
-        return hit
-    offsets = _offsets(dilation)[1:]
-    rest = np.flatnonzero(~hit)
-    for d in offsets:
-        if rest.size == 0:
-            break
-        found = _contains(target, query[rest] + d)
-        hit[rest[found]] = True
-        rest = rest[~found]
-    return hit
+    if dilation <= 0 or target.size == 0:
+        return _contains(target, query)
+    out: npt.NDArray[np.bool_] = _near_kernel(
+        np.ascontiguousarray(query, dtype=np.int64),
+        np.ascontiguousarray(target, dtype=np.int64),
+        _offsets(dilation),
+    )
+    return out
+
+
+@_jit
+def _near_kernel(
+    query: Int64Array, target: Int64Array, deltas: Int64Array
+) -> npt.NDArray[np.bool_]:  # pragma: no cover - numba
+    """Per query key: is ``key + d`` in the sorted unique ``target`` for some delta ``d``
+    (binary searches, stopping at the first hit)."""
+    n = target.shape[0]
+    out = np.zeros(query.shape[0], dtype=np.bool_)
+    for i in range(query.shape[0]):
+        q = query[i]
+        for d in deltas:
+            v = q + d
+            p = np.searchsorted(target, v)
+            if p < n and target[p] == v:
+                out[i] = True
+                break
+    return out
 
 
 def voxel_overlap(
