@@ -1,10 +1,11 @@
 # CogNav's (evidence engine) thresholds, chosen by a sweep on the 25 Gibson training houses
 # (one episode per house, seed 1, as configs/sweep_fbe.yaml), one at a time around the
 # defaults: the detection score below which detections are not mapped
-# (map.instances.min_score) and the detections that confirm a candidate
-# (policy.confirm_detections), each made stricter (wrong stops were most of CogNav's
-# failures under the calibrated detector). The winners are the defaults. (On a 2-core
-# machine the sweep is kept to these two; policy.confirm_share is the next to add.)
+# (map.instances.min_score; fbe's own threshold won at 0.9), made stricter (wrong stops were
+# most of CogNav's failures under the calibrated detector). The winner is the default. On a
+# 2-core machine the sweep is kept to this one threshold; policy.confirm_detections = 6
+# gave the defaults' results on the first 11 of these episodes, and policy.confirm_share is
+# the next to add.
 #
 #   cognav eval --config configs/sweep_cognav.yaml --workers 2 --out runs/sweep_cognav
 name: sweep_cognav
@@ -15,4 +16,4 @@ workers: 2
 variants:
   - {name: defaults, agent: cognav}
   - {name: min_score-0.7, agent: cognav, map: {instances: {min_score: 0.7}}}
-  - {name: confirm_detections-6, agent: cognav, policy: {confirm_detections: 6}}
+  - {name: min_score-0.9, agent: cognav, map: {instances: {min_score: 0.9}}}
