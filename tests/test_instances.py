@@ -169,7 +169,7 @@ def test_two_separate_boxes_stay_two_instances() -> None:
 
 
 def test_label_votes_accumulate_and_label_flips() -> None:
-    store = InstanceStore()
+    store = InstanceStore(InstanceConfig(min_score=0.0))  # fuse every score (default: >= 0.7)
     pose = Pose(0.8, 0.0, 0.0)
     depth, ids = render_boxes([BOX], pose)
     for step, (label, score) in enumerate(
