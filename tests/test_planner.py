@@ -198,3 +198,35 @@ def test_bad_inputs() -> None:
         planner.plan(np.zeros((3, 3), bool), empty(), START, (1.0, 0.0), FRAME)
     with pytest.raises(CognavError, match="planner.goal_radius"):
         PlannerConfig(goal_radius=0.0)
+
+
+def test_a_blocked_agent_is_reported_stalled_once_per_window() -> None:
+    # Every forward step collides (an unmapped wall): the recoveries cannot get the agent
+    # out of its spot, so after stall_window calls the result says so, then counts again.
+    planner = FMMPlanner(PlannerConfig(stall_window=20))
+    goal = (3.0, 0.0)
+    pose = START
+    res = planner.plan(empty(), empty(), pose, goal, FRAME)
+    stalled_at = []
+    for k in range(1, 60):
+        if res.action is Action.TURN_LEFT:
+            pose = pose.rotated(math.radians(30.0))
+        elif res.action is Action.TURN_RIGHT:
+            pose = pose.rotated(-math.radians(30.0))
+        res = planner.plan(
+            empty(), empty(), pose, goal, FRAME, collided=res.action is Action.MOVE_FORWARD
+        )
+        if res.stalled:
+            stalled_at.append(k)
+    assert stalled_at == [19, 39, 59]
+
+
+def test_a_moving_agent_never_stalls_and_zero_turns_it_off() -> None:
+    floor = empty()
+    rect(floor, -4.0, 4.0, -4.0, 4.0)
+    nav = navigable_from_floor(floor, empty(), 0.05)
+    _, results = drive(FMMPlanner(PlannerConfig(stall_window=10)), nav, ~floor, (3.0, 0.0))
+    assert results[-1].reached and not any(r.stalled for r in results)
+    planner = FMMPlanner(PlannerConfig(stall_window=0))
+    results = [planner.plan(empty(), empty(), START, (3.0, 0.0), FRAME) for _ in range(50)]
+    assert not any(r.stalled for r in results)

@@ -31,7 +31,7 @@ from cognav.core.types import (
 )
 from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
 from cognav.perception.base import Detector
-from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
+from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
 from cognav.reasoning.policy import CognitivePolicy, Decision
 from cognav.report.cognitive_map_view import draw_cognitive_map
 
@@ -40,7 +40,10 @@ class CogNavConfig(Config):
     """``initial_spin``: look around (a full turn) before the first decision;
     ``max_unreachable``: consecutive unreachable plans before a new decision is forced
     (>= 1); ``min_frontier_distance``: the fallback frontier goal (when a decision has no
-    goal) is at least this far (m, >= 0); ``map`` / ``planner``: the cognitive map's and the
+    goal) is at least this far (m, >= 0); ``stall_stop_m``: when the planner stalls
+    (``planner.stall_window``) on the way to a confirmed target, stop if the agent stands
+    within this distance (m) of its mapped cells, else give the goal up and decide again;
+    ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
     Raises:
@@ -53,6 +56,7 @@ class CogNavConfig(Config):
     initial_spin: bool = True
     max_unreachable: int = Field(default=2, ge=1)
     min_frontier_distance: float = Field(default=1.0, ge=0)
+    stall_stop_m: float = Field(default=0.9, ge=0)
     map: CognitiveMapConfig = Field(default_factory=CognitiveMapConfig)
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
 
@@ -173,10 +177,17 @@ class CogNavAgent:
                 self._lost_tilt = 0
                 return Action.LOOK_UP
             res = self._plan(obs, goal)
+            stop_goal = decision.state == self.policy.config.stop_state
             if res.reached:
-                if decision.state == self.policy.config.stop_state and decision.goal_is_instance:
+                if stop_goal and decision.goal_is_instance:
                     return Action.STOP
                 self.policy.goal_done(decision)  # so that it is not chosen again at once
+                self._decide(step)
+                continue
+            if res.stalled:  # the planner cannot get closer: settle or choose again
+                if stop_goal and self._near_instance(obs.pose, decision.instance):
+                    return Action.STOP
+                self.policy.goal_done(decision)
                 self._decide(step)
                 continue
             if res.unreachable:
@@ -201,6 +212,16 @@ class CogNavAgent:
         self._decision = decision
         self._last_decision_step = step
         self.decisions.append(decision)
+
+    def _near_instance(self, pose: Pose, instance: int | None) -> bool:
+        """Whether ``pose`` is within ``stall_stop_m`` of the instance's mapped cells."""
+        cells = None if instance is None else self.map.instance_footprint(instance)
+        if cells is None or len(cells[0]) == 0:
+            return False
+        mask = np.zeros(self.map.frame.shape, dtype=np.bool_)
+        mask[cells[0], cells[1]] = True
+        near = distance_to_cells(mask, self.map.frame, pose.x, pose.y)
+        return near <= self.config.stall_stop_m
 
     def _goal(self, d: Decision) -> tuple[float, float] | BoolArray | None:
         if d.goal_is_instance and d.instance is not None:

@@ -23,7 +23,7 @@ from cognav.core.types import Action, ByteArray, Detection, EpisodeInfo, Observa
 from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells
 from cognav.mapping.occupancy import OccupancyConfig, OccupancyMap
 from cognav.perception.base import Detector
-from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult
+from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
 
 
 class FBEConfig(Config):
@@ -33,6 +33,9 @@ class FBEConfig(Config):
     ring around a level camera); ``min_frontier_cells``: smaller frontier clusters are
     dropped (>= 1); ``initial_spin``: turn a full circle first to map the surroundings;
     ``max_goal_failures``: unreachable plans before a frontier goal is abandoned (>= 1);
+    ``stall_stop_m``: when the planner stalls (``planner.stall_window``) while approaching
+    the detection, stop if the agent stands within this distance (m) of its cells, else
+    give the detection up; a stalled frontier goal is abandoned;
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields).
 
@@ -47,6 +50,7 @@ class FBEConfig(Config):
     min_frontier_cells: int = Field(default=10, ge=1)
     initial_spin: bool = True
     max_goal_failures: int = Field(default=3, ge=1)
+    stall_stop_m: float = Field(default=0.9, ge=0)
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
 
@@ -117,7 +121,12 @@ class FBEAgent:
             res = self._plan(observation, self._goal_cells)
             if res.reached:
                 return Action.STOP
-            if not res.unreachable:
+            if res.stalled:  # the planner cannot get closer: stop if close enough
+                pose = observation.pose
+                near = distance_to_cells(self._goal_cells, self.map.frame, pose.x, pose.y)
+                if near <= self.config.stall_stop_m:
+                    return Action.STOP
+            elif not res.unreachable:
                 return res.action
             self._goal_cells = None  # cannot get there: forget it and keep exploring
             self.state = "explore"
@@ -169,7 +178,7 @@ class FBEAgent:
             if self._frontier_goal is None:
                 return Action.TURN_LEFT  # nothing left to explore: look around
             res = self._plan(obs, self._frontier_goal)
-            if res.reached:
+            if res.reached or res.stalled:
                 self._banned.append(self._frontier_goal)
                 self._frontier_goal = None
                 continue

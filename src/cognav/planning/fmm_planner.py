@@ -56,7 +56,7 @@ import math
 import sys
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar, TypeVar, cast
 
 import cv2
@@ -490,6 +490,10 @@ class PlannerConfig(Config):
     nearest traversable cells may lie to serve as its stop region; ``safety_margin``: extra
     obstacle growth beyond the agent radius (keeps paths off walls); ``forget_radius``: when
     no path exists, collision marks this close to the agent are dropped and planning retried.
+    ``stall_window`` / ``stall_distance``: when the agent has stayed within
+    ``stall_distance`` of one spot over the last ``stall_window`` calls (recoveries
+    included), the result says ``stalled``: the planner cannot get it any closer, and the
+    agent should settle for where it stands or choose another goal (0 turns it off).
 
     Ranges: ``turn_angle`` in (0, 180); ``forward_step``, ``goal_radius``, ``lookahead``,
     ``stuck_distance``, ``collision_depth``, ``collision_half_width`` and ``max_goal_offset``
@@ -518,6 +522,8 @@ class PlannerConfig(Config):
     max_goal_offset: float = Field(default=1.5, gt=0)
     safety_margin: float = Field(default=0.05, ge=0)
     forget_radius: float = Field(default=1.0, ge=0)
+    stall_window: int = Field(default=30, ge=0)
+    stall_distance: float = Field(default=0.3, gt=0)
 
 
 @dataclass(frozen=True)
@@ -530,7 +536,9 @@ class PlanResult:
     (metres) from the agent to the stop region (0 inside it), ``inf`` when unreachable;
     ``unreachable``: no path exists even when squeezing (``action`` is then ``turn_left``, to
     look around; choose another goal); ``subgoal``: world ``(x, y)`` the agent is steering
-    to, if any; ``recovering``: the action comes from a collision/stuck recovery manoeuvre.
+    to, if any; ``recovering``: the action comes from a collision/stuck recovery manoeuvre;
+    ``stalled``: the agent has not left a ``stall_distance`` disc over the last
+    ``stall_window`` calls (reported once, then the count starts again).
     """
 
     action: Action
@@ -539,6 +547,17 @@ class PlanResult:
     unreachable: bool
     subgoal: tuple[float, float] | None = None
     recovering: bool = False
+    stalled: bool = False
+
+
+def distance_to_cells(mask: BoolArray, frame: GridFrame, x: float, y: float) -> float:
+    """Straight-line distance (m) from world ``(x, y)`` to the nearest cell centre of the
+    (M, M) bool ``mask`` (``inf`` for an empty mask)."""
+    rows, cols = np.nonzero(mask)
+    if rows.size == 0:
+        return math.inf
+    wx, wy = frame.cells_to_world(rows, cols)
+    return float(np.hypot(np.asarray(wx) - x, np.asarray(wy) - y).min())
 
 
 def _disk(radius_cells: float) -> npt.NDArray[np.uint8]:
@@ -617,6 +636,7 @@ class FMMPlanner:
         self._history: deque[tuple[float, float, bool]] = deque()
         self._actions: deque[Action] = deque(maxlen=4)
         self._fields = _FieldCache()
+        self._spots: deque[tuple[float, float]] = deque()
 
     def reset(self) -> None:
         """Forget the collision map and the recovery state (call at each episode start)."""
@@ -629,6 +649,7 @@ class FMMPlanner:
         self._history.clear()
         self._actions.clear()
         self._fields.clear()
+        self._spots.clear()
 
     @property
     def collision_map(self) -> BoolArray | None:
@@ -675,6 +696,9 @@ class FMMPlanner:
             self._frame = frame
         goal_mask, goal_box = self._goal_region(goal, frame)
         self._observe(pose, collided, frame)
+        self._spots.append((pose.x, pose.y))
+        while len(self._spots) > max(self.config.stall_window, 1):
+            self._spots.popleft()
 
         fld = self._field(obstacle, explored, agent, goal_mask, goal_box, frame)
         res = frame.resolution
@@ -747,7 +771,21 @@ class FMMPlanner:
     def _emit(self, result: PlanResult) -> PlanResult:
         self._last_action = result.action
         self._actions.append(result.action)
+        if not result.reached and self._stalled():
+            result = replace(result, stalled=True)
         return result
+
+    def _stalled(self) -> bool:
+        """Whether the last ``stall_window`` calls all stood within ``stall_distance`` of
+        the first of them (then the count starts again)."""
+        n = self.config.stall_window
+        if n <= 0 or len(self._spots) < n:
+            return False
+        x0, y0 = self._spots[0]
+        if all(math.hypot(x - x0, y - y0) <= self.config.stall_distance for x, y in self._spots):
+            self._spots.clear()
+            return True
+        return False
 
     # ------------------------------------------------------------ goal region
     def _goal_region(self, goal: Goal, frame: GridFrame) -> tuple[BoolArray, Window]:
