@@ -22,7 +22,7 @@ from conftest import T_CHAIR as CHAIR
 from conftest import T_DESK as DESK
 from conftest import T_FAR as FAR  # at the west (frontier) end, 4.8 m from the chair
 from conftest import T_FRAME as FRAME
-from conftest import T_FRONTIER, T_TRAVERSABLE
+from conftest import T_FRONTIER, T_TRAVERSABLE, box_points
 from conftest import T_NEAR as NEAR  # 1.3 m from the chair
 
 from cognav.core.errors import CognavError
@@ -223,6 +223,29 @@ def test_a_low_share_instance_is_no_candidate() -> None:
     assert inst.label_share("chair") < PolicyConfig().candidate_share
     d = policy().decide(w.view(FAR), "chair", 0)
     assert d.state == "BS" and d.instance is None
+
+
+def test_a_target_labelled_instance_high_on_a_wall_is_no_candidate() -> None:
+    # The same chair-sized box, but from 1.8 m to 2.6 m above the floor (a hallucination on
+    # an upper wall): never a candidate, never confirmed, however often it is seen.
+    high = box_points((5.6, 3.3, 1.8), (6.0, 3.7, 2.6))
+    w = World()
+    ghost = w.see(high, "chair", FAR, n=3)
+    w.see(high, "chair", NEAR, n=3)
+    engine = EvidenceEngine(PolicyConfig(), PriorScorer())
+    inst = w.store[ghost]
+    assert not engine.plausible(inst, "chair") and not engine.confirmed(inst, "chair")
+    d = policy().decide(w.view(NEAR), "chair", 0)
+    assert d.state in ("BS", "CS") and d.instance is None, d.reason
+    # with the check off it is confirmed like any other
+    d = policy(height_limits={}).decide(w.view(NEAR), "chair", 0)
+    assert d.state == "TC" and d.instance == ghost, d.reason
+    # the instance under verification, once it is seen to reach too high, is refuted
+    p = policy()
+    p.memory.verifying = ghost
+    d = p.decide(w.view(NEAR), "chair", 1)
+    assert d.instance is None and ghost in p.memory.refuted
+    assert "above the floor" in d.reason and d.state in ("BS", "CS")
 
 
 def test_candidate_verification_near_an_unconfirmed_candidate() -> None:

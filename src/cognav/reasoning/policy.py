@@ -118,6 +118,21 @@ class SearchConfig(Config):
         return self.beyond or self.room_order
 
 
+#: Goal category -> (highest plausible bottom, highest plausible top) of its mapped points,
+#: metres above the floor: furniture stands on the floor (its lowest mapped point may be
+#: lifted by what hides its base, hence the margin) and is below head height; a screen or a
+#: plant may stand on furniture or shelves. Typical furniture sizes, not measured on any
+#: agent's results.
+DEFAULT_HEIGHT_LIMITS: Mapping[str, tuple[float, float]] = {
+    "chair": (0.6, 1.6),
+    "sofa": (0.6, 1.6),
+    "bed": (0.7, 1.9),
+    "toilet": (0.6, 1.4),
+    "tv_monitor": (1.9, 2.5),
+    "plant": (1.9, 2.5),
+}
+
+
 class PolicyConfig(Config):
     """Policy settings.
 
@@ -132,6 +147,10 @@ class PolicyConfig(Config):
     ``done_radius``: landmarks within this distance (m) of a goal point the agent reached or
     gave up on (:meth:`CognitivePolicy.goal_done`) are no longer BS, CS, OT or CV candidates.
     ``search``: the search refinements (:class:`SearchConfig`, all off by default).
+    ``height_limits``: category -> (highest bottom, highest top) in metres above the floor
+    of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
+    instance whose mapped points start or end higher is no candidate (a hallucination on an
+    upper wall); categories not listed are not checked, ``{}`` turns the check off.
     """
 
     _section: ClassVar[str] = "policy"
@@ -150,6 +169,9 @@ class PolicyConfig(Config):
     distance_weight: float = 0.15
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
     search: SearchConfig = Field(default_factory=SearchConfig)
+    height_limits: Mapping[str, tuple[float, float]] = Field(
+        default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
+    )
 
     @field_validator("enabled_states", mode="before")
     @classmethod
@@ -387,6 +409,8 @@ class EvidenceEngine:
         for inst in instances:
             if inst.id in memory.refuted or inst.label != target:
                 continue
+            if not self.plausible(inst, target):
+                continue
             share = _share(inst, target)
             if share < self.config.candidate_share:
                 continue
@@ -395,10 +419,20 @@ class EvidenceEngine:
                 best = key
         return None if best is None else best[2]
 
+    def plausible(self, inst: MapInstance, target: str) -> bool:
+        """Whether the instance's mapped points lie at heights a ``target`` can have
+        (``height_limits``; True for an unlisted category)."""
+        limits = self.config.height_limits.get(target)
+        if limits is None:
+            return True
+        bottom, top = float(inst.bbox_min[2]), float(inst.bbox_max[2])
+        return bottom <= limits[0] and top <= limits[1]
+
     def confirmed(self, inst: MapInstance, target: str) -> bool:
         cfg = self.config
         ok = (
-            _share(inst, target) >= cfg.confirm_share
+            self.plausible(inst, target)
+            and _share(inst, target) >= cfg.confirm_share
             and inst.detection_count >= cfg.confirm_detections
         )
         if "CV" in cfg.enabled_states:
@@ -417,6 +451,13 @@ class EvidenceEngine:
         """The next state and a one-line reason."""
         cfg = self.config
         enabled = cfg.enabled_states
+        if candidate is not None and not self.plausible(candidate, target):
+            memory.refuted.add(candidate.id)
+            bottom, top = float(candidate.bbox_min[2]), float(candidate.bbox_max[2])
+            return self._search_state(cands), (
+                f"{target}#{candidate.id} refuted: it spans {bottom:.2f}-{top:.2f} m above "
+                f"the floor, not where a {target.replace('_', ' ')} can be"
+            )
         if candidate is not None:
             share = _share(candidate, target)
             near = self._near(view.agent_pose, candidate)

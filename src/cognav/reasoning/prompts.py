@@ -485,6 +485,8 @@ class _Renderer:
                 f"- {self.name(inst.id)}: votes {vote_text}",
                 f"{_count(inst.detection_count, 'detection')} from "
                 f"{_count(views, 'distinct viewpoint')}",
+                f"spans {_num(float(inst.bbox_min[2]))}-{_num(float(inst.bbox_max[2]))}m "
+                "above the floor",
             ]
             if self.opt.spatial:
                 pose = self.view.agent_pose
