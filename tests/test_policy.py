@@ -488,3 +488,15 @@ def test_reset_forgets_the_episode() -> None:
     assert d.state == "CV" and p.memory.history and p.memory.verifying is not None
     p.reset()
     assert p.state == "BS" and not p.memory.history and p.memory.verifying is None
+
+
+def test_confirm_score_needs_one_detection_that_scored_high_enough() -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)  # every detection of World scores 0.9
+    w.see(CHAIR, "chair", NEAR, n=2)
+    engine = EvidenceEngine(PolicyConfig(confirm_score=0.9), PriorScorer())
+    assert engine.confirmed(w.store[chair], "chair")
+    strict = EvidenceEngine(PolicyConfig(confirm_score=0.95), PriorScorer())
+    assert not strict.confirmed(w.store[chair], "chair")
+    d = policy(confirm_score=0.95).decide(w.view(NEAR), "chair", 0)
+    assert d.state != "TC", d.reason

@@ -299,7 +299,7 @@ def test_state_prompt_lists_enabled_states_with_candidate_counts() -> None:
     assert f"- OT (Observe Target): {STATE_DEFINITIONS['OT']} Candidates: {n_ot} (" in user
     assert f"- CV (Candidate Verification): {STATE_DEFINITIONS['CV']} Candidates: none." in user
     assert "Detected objects that may be the cup:" in user and "cup#2: votes cup 100%" in user
-    assert "m above the floor" in user  # the heights the plausibility check reads
+    assert "height 0." in user and "best score 0." in user  # what the checks read
     # every candidate landmark is described
     described = {int(line.split()[1]) for line in landmark_lines(user)}
     assert {i for ids in cands.values() for i in ids} <= described

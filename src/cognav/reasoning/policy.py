@@ -140,7 +140,8 @@ class PolicyConfig(Config):
     decisions (also on arrival). Evidence thresholds: a target-labelled instance is a
     *candidate* when its vote share for the target is >= ``candidate_share``; it is
     *confirmed* with share >= ``confirm_share``, >= ``confirm_detections`` detections and
-    (when CV is enabled) >= ``confirm_views`` distinct viewpoints; in CV it is *refuted*
+    (when CV is enabled) >= ``confirm_views`` distinct viewpoints, and (``confirm_score`` >
+    0) at least one detection of the target scored >= ``confirm_score``; in CV it is *refuted*
     when its share falls below ``refute_share`` or no unexplored view is left unconfirmed.
     ``relevant_top_k``: how many categories count as related to the target (by the scorer);
     ``room_min_probability``: a room type counts as likely for the target at or above it.
@@ -162,6 +163,7 @@ class PolicyConfig(Config):
     confirm_share: float = Field(default=0.6, ge=0.0, le=1.0)
     confirm_detections: int = 4
     confirm_views: int = 2
+    confirm_score: float = Field(default=0.0, ge=0.0, le=1.0)
     refute_share: float = Field(default=0.4, ge=0.0, le=1.0)
     verify_radius: float = 2.0
     relevant_top_k: int = 6
@@ -252,6 +254,12 @@ class EpisodeMemory:
 
 def _share(inst: MapInstance, target: str) -> float:
     return float(inst.label_share(target))
+
+
+def best_score(inst: MapInstance, label: str) -> float:
+    """The highest detector score among the instance's detections labelled ``label``
+    (0 when there are none)."""
+    return max((s.score for s in inst.sightings if s.label == label), default=0.0)
 
 
 def _views(inst: MapInstance) -> int:
@@ -437,6 +445,8 @@ class EvidenceEngine:
         )
         if "CV" in cfg.enabled_states:
             ok = ok and _views(inst) >= cfg.confirm_views
+        if cfg.confirm_score > 0.0:
+            ok = ok and best_score(inst, target) >= cfg.confirm_score
         return ok
 
     # ----------------------------------------------------------- transition

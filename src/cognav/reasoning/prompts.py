@@ -485,9 +485,11 @@ class _Renderer:
                 f"- {self.name(inst.id)}: votes {vote_text}",
                 f"{_count(inst.detection_count, 'detection')} from "
                 f"{_count(views, 'distinct viewpoint')}",
-                f"spans {_num(float(inst.bbox_min[2]))}-{_num(float(inst.bbox_max[2]))}m "
-                "above the floor",
+                f"height {_num(float(inst.bbox_min[2]))}-{_num(float(inst.bbox_max[2]))}m",
             ]
+            best = max((x.score for x in inst.sightings if x.label == t), default=None)
+            if best is not None:
+                bits.append(f"best score {best:.2f}")
             if self.opt.spatial:
                 pose = self.view.agent_pose
                 c = inst.centroid
