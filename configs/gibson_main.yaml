@@ -4,7 +4,10 @@
 # (detector kind gt) beside it (CogNav's on the first 50 episodes: CPU time), and a random
 # walk on the first 25 episodes as a floor.
 # Every threshold is its default, and the defaults are the winners of the sweeps on the
-# training houses (configs/sweep_fbe.yaml, configs/sweep_cognav.yaml, seed 1).
+# training houses (configs/sweep_noisy2.yaml and configs/ablation_verify.yaml, seed 1, after
+# the detector's calibration step E; configs/sweep_fbe.yaml and configs/sweep_cognav.yaml
+# before it). fbe-0.9 is fbe at SemExp's own threshold (the winner before step E, and of
+# the calibration runs of docs/perception.md): CogNav is compared with the better of the two.
 #
 #   cognav data fetch semexp-gibson --only train        # once (add --from DIR for a copy)
 #   cognav eval --config configs/gibson_main.yaml --workers 2 --out runs/gibson_main
@@ -18,6 +21,7 @@ workers: 2
 variants:
   - {name: random, agent: random, max_episodes: 25}
   - {name: fbe, agent: fbe}
+  - {name: fbe-0.9, agent: fbe, score_threshold: 0.9}
   - {name: fbe-gt, agent: fbe, detector: {kind: gt}}
   - {name: cognav, agent: cognav, engine: evidence}
   - {name: cognav-gt, agent: cognav, engine: evidence, detector: {kind: gt}, max_episodes: 50}

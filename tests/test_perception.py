@@ -281,10 +281,12 @@ def test_surface_false_positive_is_anchored() -> None:
         anchored_seeds += 1
         first = frames[0][0]
         labels_seen.add(first.label)
-        for dets in frames:  # persistent while in view: same label, same pixels
-            assert [d.label for d in dets] == [d.label for d in frames[0]]
-            assert np.array_equal(dets[0].mask, first.mask)
-            assert not (ids[dets[0].mask] > 0).any()
+        for dets in frames:  # persistent while in view: same labels, same pixels
+            # (in any order: the frame noise can swap two hallucinations' scores)
+            assert sorted(d.label for d in dets) == sorted(d.label for d in frames[0])
+            same = [d for d in dets if d.label == first.label]
+            assert same and np.array_equal(same[0].mask, first.mask)
+            assert not (ids[same[0].mask] > 0).any()
         after = [
             d for d in det.detect(make_obs(ids, depth, 10, pose=moved)) if d.label == first.label
         ]

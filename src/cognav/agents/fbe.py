@@ -28,7 +28,8 @@ from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, d
 
 class FBEConfig(Config):
     """``score_threshold``: detections of the target below it are ignored (in [0, 1]; the
-    default 0.9 — SemExp's own — won the sweep on the training houses, configs/sweep_fbe.yaml);
+    default 0.8 won the sweep on the training houses after the detector's calibration step E,
+    configs/sweep_noisy2.yaml: SR 64 % against 60 % at SemExp's own 0.9 and at 0.95);
     ``min_frontier_distance``: frontiers nearer than this (m, >= 0) are skipped (the unseen
     ring around a level camera); ``min_frontier_cells``: smaller frontier clusters are
     dropped (>= 1); ``initial_spin``: turn a full circle first to map the surroundings;
@@ -45,7 +46,7 @@ class FBEConfig(Config):
 
     _section: ClassVar[str] = "fbe"
 
-    score_threshold: float = Field(default=0.9, ge=0, le=1)
+    score_threshold: float = Field(default=0.8, ge=0, le=1)
     min_frontier_distance: float = Field(default=1.0, ge=0)
     min_frontier_cells: int = Field(default=10, ge=1)
     initial_spin: bool = True

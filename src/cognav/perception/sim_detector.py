@@ -209,8 +209,8 @@ class SimDetectorConfig(Config):
     #: Share of the score noise's variance that is fixed per anchor and view bin.
     score_view_share: float = Field(default=0.6, ge=0, le=1)
     #: Score level of a hallucination anchor: ``N(mean, sd)``, plus the frame noise.
-    score_false_positive_mean: float = 0.68
-    score_false_positive_sd: float = Field(default=0.12, ge=0)
+    score_false_positive_mean: float = 0.78
+    score_false_positive_sd: float = Field(default=0.10, ge=0)
 
     @field_validator("confusions")
     @classmethod

@@ -62,7 +62,7 @@ class Relatedness(Protocol):
 
 class SearchConfig(Config):
     """The paper's search refinements of the evidence engine, each behind its own switch
-    (all off by default: the engine then decides exactly as before).
+    (all off by default but ``close_look``, on since the sweep of configs/sweep_noisy2.yaml).
 
     * ``beyond`` — Broad Search ranks its frontier landmarks by what lies beyond them
       (:func:`beyond_scores`): the target's commonsense likelihood of the room type γ of the
@@ -103,7 +103,7 @@ class SearchConfig(Config):
     room_order: bool = False
     look_tilt: bool = False
     cheap_views: bool = False
-    close_look: bool = False
+    close_look: bool = True
     look_down_when_lost: bool = False
     close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
     room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
@@ -141,7 +141,9 @@ class PolicyConfig(Config):
     *candidate* when its vote share for the target is >= ``candidate_share``; it is
     *confirmed* with share >= ``confirm_share``, >= ``confirm_detections`` detections and
     (when CV is enabled) >= ``confirm_views`` distinct viewpoints, and (``confirm_score`` >
-    0) at least one detection of the target scored >= ``confirm_score``; in CV it is *refuted*
+    0; 0.9 with ``map.instances.min_score`` 0.8 and ``search.close_look`` won the sweep of
+    configs/sweep_noisy2.yaml) at least one detection of the target scored >=
+    ``confirm_score``; in CV it is *refuted*
     when its share falls below ``refute_share`` or no unexplored view is left unconfirmed.
     ``relevant_top_k``: how many categories count as related to the target (by the scorer);
     ``room_min_probability``: a room type counts as likely for the target at or above it.
@@ -163,7 +165,7 @@ class PolicyConfig(Config):
     confirm_share: float = Field(default=0.6, ge=0.0, le=1.0)
     confirm_detections: int = 4
     confirm_views: int = 2
-    confirm_score: float = Field(default=0.0, ge=0.0, le=1.0)
+    confirm_score: float = Field(default=0.9, ge=0.0, le=1.0)
     refute_share: float = Field(default=0.4, ge=0.0, le=1.0)
     verify_radius: float = 2.0
     relevant_top_k: int = 6

@@ -1,0 +1,34 @@
+# Issue 11's verification and navigation changes, each switched off alone, on the same
+# episodes: the 25 Gibson training houses, one episode each, seed 1 (the sweeps' episodes,
+# not the comparison's). fbe gets the planner change too (same planner), so it has a row
+# without it.
+#
+#   cognav data fetch semexp-gibson --only train        # once (add --from DIR for a copy)
+#   cognav eval --config configs/ablation_verify.yaml --workers 2 --out runs/ablation_verify
+#   cognav report runs/ablation_verify
+#
+# stall: the planner reports that it cannot bring the agent closer (planner.stall_window
+#   calls within planner.stall_distance); the agent then stops if it stands within
+#   stall_stop_m of the object it approaches, else gives the goal up;
+# height: a target-labelled instance whose mapped points start or end higher than its
+#   category can (policy.height_limits) is no candidate.
+# The last two CogNav rows sweep the confirmation thresholds not swept before (a winner
+# becomes the default): confirm_score (one target detection scored at least this, with
+# close_look so that an unconfirmed candidate is seen up close before it is refuted) and a
+# stricter confirm_share.
+name: ablation_verify
+scenes: semexp:data:semexp-gibson/train/train_info.pbz2
+episodes: sample:1
+seed: 1
+workers: 2
+variants:
+  - {name: cognav, agent: cognav, engine: evidence}
+  - {name: cognav-no-height, agent: cognav, engine: evidence, policy: {height_limits: {}}}
+  - {name: cognav-no-stall, agent: cognav, engine: evidence, planner: {stall_window: 0}}
+  - name: cognav-confirm-score-0.9
+    agent: cognav
+    engine: evidence
+    policy: {confirm_score: 0.9, search: {close_look: true}}
+  - {name: cognav-confirm-share-0.75, agent: cognav, engine: evidence, policy: {confirm_share: 0.75}}
+  - {name: fbe, agent: fbe}
+  - {name: fbe-no-stall, agent: fbe, planner: {stall_window: 0}}
