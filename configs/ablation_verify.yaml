@@ -21,14 +21,35 @@ scenes: semexp:data:semexp-gibson/train/train_info.pbz2
 episodes: sample:1
 seed: 1
 workers: 2
+# It ran before the sweep of configs/sweep_noisy2.yaml changed the defaults (commit
+# c7b90f1): the rows below pin the settings of then (CogNav min_score 0.7, confirm_score
+# 0, close_look off; fbe at 0.9), so that the file still measures what the README reports.
 variants:
-  - {name: cognav, agent: cognav, engine: evidence}
-  - {name: cognav-no-height, agent: cognav, engine: evidence, policy: {height_limits: {}}}
-  - {name: cognav-no-stall, agent: cognav, engine: evidence, planner: {stall_window: 0}}
+  - name: cognav
+    agent: cognav
+    engine: evidence
+    map: {instances: {min_score: 0.7}}
+    policy: {confirm_score: 0.0, search: {close_look: false}}
+  - name: cognav-no-height
+    agent: cognav
+    engine: evidence
+    map: {instances: {min_score: 0.7}}
+    policy: {height_limits: {}, confirm_score: 0.0, search: {close_look: false}}
+  - name: cognav-no-stall
+    agent: cognav
+    engine: evidence
+    planner: {stall_window: 0}
+    map: {instances: {min_score: 0.7}}
+    policy: {confirm_score: 0.0, search: {close_look: false}}
   - name: cognav-confirm-score-0.9
     agent: cognav
     engine: evidence
+    map: {instances: {min_score: 0.7}}
     policy: {confirm_score: 0.9, search: {close_look: true}}
-  - {name: cognav-confirm-share-0.75, agent: cognav, engine: evidence, policy: {confirm_share: 0.75}}
-  - {name: fbe, agent: fbe}
-  - {name: fbe-no-stall, agent: fbe, planner: {stall_window: 0}}
+  - name: cognav-confirm-share-0.75
+    agent: cognav
+    engine: evidence
+    map: {instances: {min_score: 0.7}}
+    policy: {confirm_share: 0.75, confirm_score: 0.0, search: {close_look: false}}
+  - {name: fbe, agent: fbe, score_threshold: 0.9}
+  - {name: fbe-no-stall, agent: fbe, score_threshold: 0.9, planner: {stall_window: 0}}
