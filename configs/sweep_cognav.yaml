@@ -8,6 +8,10 @@
 # the next to add.
 #
 #   cognav eval --config configs/sweep_cognav.yaml --workers 2 --out runs/sweep_cognav
+#
+# Measured with the detector's calibration step C (before commit c7b90f1, README
+# *Tuning on the training houses*); today's defaults (step E) give other figures: the
+# re-sweep after step E is configs/sweep_noisy2.yaml.
 name: sweep_cognav
 scenes: semexp:data:semexp-gibson/train/train_info.pbz2
 episodes: sample:1

@@ -4,6 +4,10 @@
 #
 #   cognav data fetch semexp-gibson --only train        # once (add --from DIR for a copy)
 #   cognav eval --config configs/sweep_fbe.yaml --workers 2 --out runs/sweep_fbe
+#
+# Measured with the detector's calibration step C (before commit c7b90f1, README
+# *Tuning on the training houses*); today's defaults (step E) give other figures: the
+# re-sweep after step E is configs/sweep_noisy2.yaml.
 name: sweep_fbe
 scenes: semexp:data:semexp-gibson/train/train_info.pbz2
 episodes: sample:1
