@@ -309,9 +309,9 @@ def test_defaults_are_the_old_defaults() -> None:
     assert cmap.landmarks == LandmarkConfig() and cmap.landmark_period == 10
     assert cmap.occupancy == occ and cmap.relations == rel
     fbe = FBEConfig()
-    # score_threshold: the winner of configs/sweep_fbe.yaml (issue 10)
+    # score_threshold: the winner of configs/sweep_noisy2.yaml (issue 11, detector step E)
     assert (fbe.score_threshold, fbe.min_frontier_distance, fbe.min_frontier_cells) == (
-        0.9,
+        0.8,
         1.0,
         10,
     )

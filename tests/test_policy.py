@@ -270,7 +270,7 @@ def test_a_near_candidate_without_unexplored_views_is_refuted() -> None:
     # every view of the chair explored already
     v = w.view(NEAR, visited=[(4.3, 3.5), (5.0, 3.5)])
     assert all(graph(v).node(i).explored for i in facing(v, chair))
-    p = policy()
+    p = policy(search={"close_look": False})  # (with close_look, the default, it goes up close)
     d = p.decide(v, "chair", 0)
     assert d.state in ("BS", "CS")
     assert chair in p.memory.refuted

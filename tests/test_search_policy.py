@@ -179,7 +179,7 @@ def test_a_candidate_without_unexplored_views_is_looked_at_up_close_before_refut
     walked = np.array([[x, 3.5] for x in np.arange(0.5, 9.51, 0.25)], dtype=np.float64)
     far = view(store, agent=Pose(4.0, 3.5, 0.0), visited=walked)
     assert all(lm.explored for lm in graph(far).landmarks())
-    plain = policy().decide(far, "chair", 10)
+    plain = policy(close_look=False).decide(far, "chair", 10)
     assert plain.state != "CV" and plain.instance is None  # refuted
     pol = policy(close_look=True)
     d = pol.decide(far, "chair", 10)

@@ -56,9 +56,9 @@ class CogNavConfig(Config):
     initial_spin: bool = True
     max_unreachable: int = Field(default=2, ge=1)
     min_frontier_distance: float = Field(default=1.0, ge=0)
-    stall_stop_m: float = Field(default=0.9, ge=0)
     map: CognitiveMapConfig = Field(default_factory=CognitiveMapConfig)
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
+    stall_stop_m: float = Field(default=0.9, ge=0)
 
 
 class CogNavAgent:
