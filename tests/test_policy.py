@@ -173,6 +173,17 @@ def test_contextual_search_when_a_related_object_is_mapped() -> None:
     assert d.instance is None
 
 
+def test_a_related_object_seen_too_rarely_does_not_lead_contextual_search() -> None:
+    w = World()
+    desk = w.see(DESK, "desk", FAR, n=2)
+    d = policy(relevant_min_detections=3).decide(w.view(FAR), "chair", 0)
+    assert d.state == "BS" and not d.candidates["CS"], d.reason
+    w.see(DESK, "desk", FAR, n=1)  # the third detection
+    v = w.view(FAR)
+    d = policy(relevant_min_detections=3).decide(v, "chair", 1)
+    assert d.state == "CS" and set(d.candidates["CS"]) == facing(v, desk), d.reason
+
+
 def test_without_a_scorer_a_related_object_means_nothing() -> None:
     w = World()
     w.see(DESK, "desk", FAR, n=2)

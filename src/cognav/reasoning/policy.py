@@ -146,6 +146,9 @@ class PolicyConfig(Config):
     ``confirm_score``; in CV it is *refuted*
     when its share falls below ``refute_share`` or no unexplored view is left unconfirmed.
     ``relevant_top_k``: how many categories count as related to the target (by the scorer);
+    ``relevant_min_detections``: a related object leads Contextual Search only once it has
+    been detected that often (1: at once; more ignores objects seen in one frame, the
+    detector's clutter);
     ``room_min_probability``: a room type counts as likely for the target at or above it.
     ``done_radius``: landmarks within this distance (m) of a goal point the agent reached or
     gave up on (:meth:`CognitivePolicy.goal_done`) are no longer BS, CS, OT or CV candidates.
@@ -169,6 +172,7 @@ class PolicyConfig(Config):
     refute_share: float = Field(default=0.4, ge=0.0, le=1.0)
     verify_radius: float = 2.0
     relevant_top_k: int = 6
+    relevant_min_detections: int = Field(default=1, ge=1)
     room_min_probability: float = 0.25
     distance_weight: float = 0.15
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
@@ -281,6 +285,7 @@ class Candidates:
         memory: EpisodeMemory,
         candidate: MapInstance | None,
         done_radius: float = 0.0,
+        min_detections: int = 1,
     ) -> None:
         self.graph = graph
         self.by_state: dict[str, list[Landmark]] = {s: [] for s in STATES}
@@ -303,7 +308,11 @@ class Candidates:
             lm
             for lm in lms
             if (
-                (lm.target in by_id and by_id[lm.target].label in relevant)
+                (
+                    lm.target in by_id
+                    and by_id[lm.target].label in relevant
+                    and by_id[lm.target].detection_count >= min_detections
+                )
                 or (lm.room_type in rooms and (lm.is_frontier or not lm.explored))
             )
             and fresh(lm)
@@ -664,13 +673,14 @@ class CognitivePolicy:
         instances = view.instances()
         radius = self.config.done_radius
         candidate = self.evidence.candidate(instances, target, mem)
-        cands = Candidates(view.landmarks, target, instances, mem, candidate, radius)
+        k = self.config.relevant_min_detections
+        cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k)
         state, reason = self.evidence.next_state(view, target, mem, candidate, cands)
         # a refutation inside next_state may change the candidate
         if candidate is not None and candidate.id in mem.refuted:
             mem.verifying = None
             candidate = self.evidence.candidate(instances, target, mem)
-            cands = Candidates(view.landmarks, target, instances, mem, candidate, radius)
+            cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k)
         ranked = self.evidence.rank(state, cands, view, target, candidate, mem)
         decision = self._evidence_decision(step, state, ranked, candidate, cands, reason, view)
         if self.config.engine == "llm":
