@@ -106,13 +106,14 @@ def test_collision_changes_the_action() -> None:
     assert cmap is not None and cmap[FRAME.to_cell(0.22, 0.0)]
 
 
-def test_repeated_collisions_trigger_recovery() -> None:
-    planner = FMMPlanner()
+def blocked_walk(planner: FMMPlanner, calls: int) -> list[PlanResult]:
+    """``calls`` plans towards (3, 0) from START where turns work and every forward step
+    collides without moving; the results after the first plan."""
     goal = (3.0, 0.0)
     pose = START
     res = planner.plan(empty(), empty(), pose, goal, FRAME)
-    recovered = False
-    for _ in range(60):  # turns work, every forward step collides without moving
+    out = []
+    for _ in range(calls):
         if res.action is Action.TURN_LEFT:
             pose = pose.rotated(math.radians(30.0))
         elif res.action is Action.TURN_RIGHT:
@@ -120,8 +121,12 @@ def test_repeated_collisions_trigger_recovery() -> None:
         res = planner.plan(
             empty(), empty(), pose, goal, FRAME, collided=res.action is Action.MOVE_FORWARD
         )
-        recovered |= res.recovering
-    assert recovered
+        out.append(res)
+    return out
+
+
+def test_repeated_collisions_trigger_recovery() -> None:
+    assert any(r.recovering for r in blocked_walk(FMMPlanner(), 60))
 
 
 def test_no_progress_triggers_recovery() -> None:
@@ -203,21 +208,8 @@ def test_bad_inputs() -> None:
 def test_a_blocked_agent_is_reported_stalled_once_per_window() -> None:
     # Every forward step collides (an unmapped wall): the recoveries cannot get the agent
     # out of its spot, so after stall_window calls the result says so, then counts again.
-    planner = FMMPlanner(PlannerConfig(stall_window=20))
-    goal = (3.0, 0.0)
-    pose = START
-    res = planner.plan(empty(), empty(), pose, goal, FRAME)
-    stalled_at = []
-    for k in range(1, 60):
-        if res.action is Action.TURN_LEFT:
-            pose = pose.rotated(math.radians(30.0))
-        elif res.action is Action.TURN_RIGHT:
-            pose = pose.rotated(-math.radians(30.0))
-        res = planner.plan(
-            empty(), empty(), pose, goal, FRAME, collided=res.action is Action.MOVE_FORWARD
-        )
-        if res.stalled:
-            stalled_at.append(k)
+    results = blocked_walk(FMMPlanner(PlannerConfig(stall_window=20)), 59)
+    stalled_at = [k for k, r in enumerate(results, start=1) if r.stalled]
     assert stalled_at == [19, 39, 59]
 
 

@@ -216,11 +216,9 @@ class CogNavAgent:
     def _near_instance(self, pose: Pose, instance: int | None) -> bool:
         """Whether ``pose`` is within ``stall_stop_m`` of the instance's mapped cells."""
         cells = None if instance is None else self.map.instance_footprint(instance)
-        if cells is None or len(cells[0]) == 0:
+        if cells is None:
             return False
-        mask = np.zeros(self.map.frame.shape, dtype=np.bool_)
-        mask[cells[0], cells[1]] = True
-        near = distance_to_cells(mask, self.map.frame, pose.x, pose.y)
+        near = distance_to_cells(cells[0], cells[1], self.map.frame, pose.x, pose.y)
         return near <= self.config.stall_stop_m
 
     def _goal(self, d: Decision) -> tuple[float, float] | BoolArray | None:

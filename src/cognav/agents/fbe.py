@@ -124,7 +124,8 @@ class FBEAgent:
                 return Action.STOP
             if res.stalled:  # the planner cannot get closer: stop if close enough
                 pose = observation.pose
-                near = distance_to_cells(self._goal_cells, self.map.frame, pose.x, pose.y)
+                rows, cols = np.nonzero(self._goal_cells)
+                near = distance_to_cells(rows, cols, self.map.frame, pose.x, pose.y)
                 if near <= self.config.stall_stop_m:
                     return Action.STOP
             elif not res.unreachable:

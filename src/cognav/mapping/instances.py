@@ -550,6 +550,11 @@ class MapInstance:
         n = self.label_counts.get(lab, 0)
         return self.label_votes.get(lab, 0.0) / n if n else 0.0
 
+    def best_score(self, label: str) -> float:
+        """The highest detector score among the detections labelled ``label`` (0 when
+        there are none)."""
+        return max((s.score for s in self.sightings if s.label == label), default=0.0)
+
     @property
     def detection_count(self) -> int:
         """Number of detections fused into this instance."""

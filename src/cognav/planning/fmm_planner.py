@@ -550,14 +550,15 @@ class PlanResult:
     stalled: bool = False
 
 
-def distance_to_cells(mask: BoolArray, frame: GridFrame, x: float, y: float) -> float:
-    """Straight-line distance (m) from world ``(x, y)`` to the nearest cell centre of the
-    (M, M) bool ``mask`` (``inf`` for an empty mask)."""
-    rows, cols = np.nonzero(mask)
-    if rows.size == 0:
-        return math.inf
+def distance_to_cells(
+    rows: npt.ArrayLike, cols: npt.ArrayLike, frame: GridFrame, x: float, y: float
+) -> float:
+    """Straight-line distance (m) from world ``(x, y)`` to the nearest of the cells
+    ``(rows, cols)`` of ``frame`` (their centres; ``inf`` for no cell)."""
     wx, wy = frame.cells_to_world(rows, cols)
-    return float(np.hypot(np.asarray(wx) - x, np.asarray(wy) - y).min())
+    if wx.size == 0:
+        return math.inf
+    return float(np.hypot(wx - x, wy - y).min())
 
 
 def _disk(radius_cells: float) -> npt.NDArray[np.uint8]:

@@ -262,12 +262,6 @@ def _share(inst: MapInstance, target: str) -> float:
     return float(inst.label_share(target))
 
 
-def best_score(inst: MapInstance, label: str) -> float:
-    """The highest detector score among the instance's detections labelled ``label``
-    (0 when there are none)."""
-    return max((s.score for s in inst.sightings if s.label == label), default=0.0)
-
-
 def _views(inst: MapInstance) -> int:
     return len(inst.distinct_viewpoints())
 
@@ -457,7 +451,7 @@ class EvidenceEngine:
         if "CV" in cfg.enabled_states:
             ok = ok and _views(inst) >= cfg.confirm_views
         if cfg.confirm_score > 0.0:
-            ok = ok and best_score(inst, target) >= cfg.confirm_score
+            ok = ok and inst.best_score(target) >= cfg.confirm_score
         return ok
 
     # ----------------------------------------------------------- transition

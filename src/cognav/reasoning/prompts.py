@@ -487,9 +487,8 @@ class _Renderer:
                 f"{_count(views, 'distinct viewpoint')}",
                 f"height {_num(float(inst.bbox_min[2]))}-{_num(float(inst.bbox_max[2]))}m",
             ]
-            best = max((x.score for x in inst.sightings if x.label == t), default=None)
-            if best is not None:
-                bits.append(f"best score {best:.2f}")
+            if inst.label_counts.get(t, 0):
+                bits.append(f"best score {inst.best_score(t):.2f}")
             if self.opt.spatial:
                 pose = self.view.agent_pose
                 c = inst.centroid
