@@ -511,3 +511,47 @@ def test_confirm_score_needs_one_detection_that_scored_high_enough() -> None:
     assert not strict.confirmed(w.store[chair], "chair")
     d = policy(confirm_score=0.95).decide(w.view(NEAR), "chair", 0)
     assert d.state != "TC", d.reason
+
+
+# --------------------------------------------------------------------------- giving up
+
+
+@pytest.mark.parametrize("after", [0, 2])
+def test_an_instance_given_up_often_enough_is_dropped(after: int) -> None:
+    """A confirmed chair the agent cannot reach (the planner stalls short of it): with
+    ``give_up_after`` 2 the second give-up drops it; with 0 it is approached forever. A goal
+    reached, not given up, does not count."""
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    w.see(CHAIR, "chair", NEAR, n=2)
+    p = policy(give_up_after=after)
+    d = p.decide(w.view(NEAR), "chair", 0)
+    assert d.state == "TC" and d.instance == chair
+    p.goal_done(d)  # reached: no count
+    p.goal_done(d, reached=False)
+    assert chair not in p.memory.refuted
+    d = p.decide(w.view(NEAR), "chair", 10)
+    assert d.state == "TC" and d.instance == chair
+    p.goal_done(d, reached=False)
+    d = p.decide(w.view(NEAR), "chair", 20)
+    if after:
+        assert chair in p.memory.refuted and d.instance is None and d.state in ("BS", "CS")
+    else:
+        assert d.state == "TC" and d.instance == chair
+
+
+@pytest.mark.parametrize("keep", [False, True])
+def test_target_confirmation_keeps_its_instance_with_keep_confirmed(keep: bool) -> None:
+    """The agent approaches a confirmed chair; then a second chair with more evidence is
+    confirmed. Plain TC switches to the better-supported one; ``keep_confirmed`` stays with
+    the first while it stays confirmed."""
+    w = World()
+    first = w.see(CHAIR, "chair", FAR, n=2)
+    w.see(CHAIR, "chair", NEAR, n=2)
+    p = policy(keep_confirmed=keep)
+    assert p.decide(w.view(NEAR), "chair", 0).instance == first
+    second = w.see(DESK, "chair", FAR, n=6)
+    w.see(DESK, "chair", NEAR, n=6)
+    assert second != first
+    d = p.decide(w.view(NEAR), "chair", 10)
+    assert d.state == "TC" and d.instance == (first if keep else second)

@@ -11,7 +11,7 @@ import pytest
 
 from cognav.agents.cognav_agent import CogNavAgent
 from cognav.agents.specs import BuildContext, spec_from_mapping
-from cognav.core.types import Action, Camera, EpisodeInfo
+from cognav.core.types import Action, Camera, EpisodeInfo, Pose
 from cognav.scenes.procedural import generate_house
 from cognav.sim.env import SimConfig, Simulator
 from cognav.sim.episodes import Episode, sample_episodes
@@ -20,14 +20,14 @@ CAMERA = Camera(width=96, height=72)
 
 
 def _setup(
-    search: dict[str, Any], target: str | None = None
+    search: dict[str, Any], target: str | None = None, **agent_fields: Any
 ) -> tuple[CogNavAgent, Simulator, Episode]:
     scene = generate_house(seed=0, n_rooms=4)
     sim = Simulator(scene, SimConfig(camera=CAMERA, max_steps=40))
     episode = sample_episodes(scene, 1, seed=0)[0]
     if target is not None:
         episode = replace(episode, object_category=target, goal_ids=(), geodesic_distance=None)
-    spec = spec_from_mapping({"agent": "cognav", "policy": {"search": search}})
+    spec = spec_from_mapping({"agent": "cognav", "policy": {"search": search}, **agent_fields})
     agent = spec.build(BuildContext(seed=0, truth=sim))
     assert isinstance(agent, CogNavAgent)
     return agent, sim, episode
@@ -98,7 +98,45 @@ def test_an_agent_with_nowhere_to_go_looks_down_then_up_when_a_goal_appears(
         assert set(after) == {Action.TURN_LEFT}
     lost["now"] = False
     obs = sim.step(Action.TURN_LEFT)
-    if real(obs) is None:
+    if real(obs.pose) is None:
         pytest.fail("the house has no frontier left to test with")
     nxt = agent.act(obs)
     assert (nxt == Action.LOOK_UP) == on
+
+
+class _Frontier:
+    def __init__(self, x: float, y: float) -> None:
+        self.anchor = (x, y)
+
+
+@pytest.mark.parametrize("hold", [False, True])
+def test_the_fallback_frontier_is_held_until_reached_then_banned(
+    hold: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Frontier A is 1.2 m east of the agent, B 1.5 m north. After 0.5 m north B is nearer:
+    the plain fallback flips to it, ``hold_fallback`` keeps A until A is dropped (reached or
+    given up), then A is banned and B is next."""
+    agent, _, _ = _setup({}, hold_fallback=hold)
+    monkeypatch.setattr(agent.map, "frontiers", lambda: [_Frontier(1.2, 0.0), _Frontier(0.0, 1.5)])
+
+    def at(x: float, y: float) -> Any:
+        return type("Obs", (), {"pose": Pose(x, y, 0.0)})()
+
+    assert agent._fallback_goal(at(0.0, 0.0)) == (1.2, 0.0)
+    assert agent._fallback_goal(at(0.0, 0.5)) == ((1.2, 0.0) if hold else (0.0, 1.5))
+    agent._drop_fallback(True)
+    assert agent._fallback_goal(at(0.0, 0.0)) == ((0.0, 1.5) if hold else (1.2, 0.0))
+    assert agent._banned == ([(1.2, 0.0)] if hold else [])
+
+
+@pytest.mark.parametrize("hold", [False, True])
+def test_a_frontier_nearer_than_the_minimum_is_a_fallback_only_when_nothing_else_is(
+    hold: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """In a small room whose only frontier is 0.5 m away the plain fallback has no goal (the
+    agent turns in place); ``hold_fallback`` goes there."""
+    agent, _, _ = _setup({}, hold_fallback=hold)
+    monkeypatch.setattr(agent.map, "frontiers", lambda: [_Frontier(0.5, 0.0)])
+    assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == ((0.5, 0.0) if hold else None)
+    monkeypatch.setattr(agent.map, "frontiers", lambda: [_Frontier(0.5, 0.0), _Frontier(3, 0)])
+    assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == (3, 0)

@@ -205,3 +205,60 @@ def test_the_landmark_prompt_shows_the_search_scores_only_when_given() -> None:
     user = msgs[1]["content"]
     assert "Target score: 0.50" in user and "Target score: -0.40" in user
     assert "Target score" in msgs[0]["content"]  # the legend explains it
+
+
+def test_a_related_object_leads_contextual_search_once_with_context_once() -> None:
+    """A sink (related to a toilet) stands mid-corridor: Contextual Search goes to a landmark
+    facing it. Once that goal is reached, plain CS picks another landmark facing the same
+    sink; with ``context_once`` the sink no longer leads CS and the agent searches broadly."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    sink = sees(store, box_points((4.3, 4.15, 0.0), (4.9, 4.6, 0.9)), "sink")
+    v = view(store)
+    for once, then in ((False, "CS"), (True, "BS")):
+        pol = policy(context_once=once)
+        d = pol.decide(v, "toilet", 10)
+        assert d.state == "CS" and graph(v).node(d.landmark or 0).target == sink
+        pol.goal_done(d)
+        d2 = pol.decide(v, "toilet", 11)
+        assert d2.state == then
+        if then == "CS":
+            assert graph(v).node(d2.landmark or 0).target == sink
+        assert (sink in pol.memory.context_done) is once
+
+
+def test_context_fresh_drops_explored_landmarks_facing_related_objects() -> None:
+    """The whole corridor has been walked: every landmark facing the sink is explored. Plain
+    CS still goes to one of them; with ``context_fresh`` none is a CS candidate."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    sees(store, box_points((4.3, 4.15, 0.0), (4.9, 4.6, 0.9)), "sink")
+    walked = np.array([[x, 3.5] for x in np.arange(0.5, 9.51, 0.25)], dtype=np.float64)
+    v = view(store, visited=walked)
+    assert policy().decide(v, "toilet", 10).state == "CS"
+    d = policy(context_fresh=True).decide(v, "toilet", 10)
+    assert d.state == "BS"
+
+
+@pytest.mark.parametrize("label, vs_state", [("mirror", "BS"), ("sink", "CS")])
+def test_context_vs_frontier_weighs_relatedness_against_the_detour(
+    label: str, vs_state: str
+) -> None:
+    """The agent stands 1 m from the west end's frontier landmark; an object related to a
+    toilet stands at the east end, its landmark 5.5 m away. Plain CS goes east for any
+    related object; with ``context_vs_frontier`` (0.3 per metre) a weakly related mirror
+    (relatedness 0.70) is not worth the detour and the west frontier is, a sink (1.49) is."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    sees(store, box_points((9.0, 4.15, 0.0), (9.4, 4.6, 0.9)), label)
+    agent = Pose(2.0, 3.5, 0.0)
+    v = view(store, agent=agent)
+
+    def pol(on: bool) -> CognitivePolicy:
+        cfg = PolicyConfig(search=SearchConfig(context_vs_frontier=on), distance_weight=0.3)
+        return CognitivePolicy(cfg, scorer=PriorScorer())
+
+    plain = pol(False).decide(v, "toilet", 10)
+    assert plain.state == "CS" and side(v, plain.landmark) == "east"
+    d = pol(True).decide(v, "toilet", 10)
+    assert d.state == vs_state
+    assert side(v, d.landmark) == ("west" if vs_state == "BS" else "east")
+    if vs_state == "BS":
+        assert "a frontier is worth more" in d.reason

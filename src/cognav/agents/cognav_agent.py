@@ -43,6 +43,12 @@ class CogNavConfig(Config):
     goal) is at least this far (m, >= 0); ``stall_stop_m``: when the planner stalls
     (``planner.stall_window``) on the way to a confirmed target, stop if the agent stands
     within this distance (m) of its mapped cells, else give the goal up and decide again;
+    ``hold_fallback``: the fallback frontier goal is chosen the way ``fbe`` chooses its
+    goals: held until it is reached, stalls or stays unreachable, then banned (frontiers
+    within 0.5 m of a banned goal are skipped), and the nearest frontier at any distance
+    when none is ``min_frontier_distance`` away. Without it the fallback is re-chosen every
+    step, and the failure analysis found agents in small rooms flipping between two
+    frontiers, or turning in place beside frontiers nearer than 1 m, for hundreds of steps;
     ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
@@ -59,6 +65,7 @@ class CogNavConfig(Config):
     map: CognitiveMapConfig = Field(default_factory=CognitiveMapConfig)
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
     stall_stop_m: float = Field(default=0.9, ge=0)
+    hold_fallback: bool = False
 
 
 class CogNavAgent:
@@ -89,6 +96,8 @@ class CogNavAgent:
         self._spin_left = 0
         self._tilt_left = 0
         self._lost_tilt = 0
+        self._fallback: tuple[float, float] | None = None
+        self._banned: list[tuple[float, float]] = []
         self._started = False
         self.decisions: list[Decision] = []
         self.states: list[str] = []
@@ -124,6 +133,8 @@ class CogNavAgent:
         search = self.policy.config.search
         self._tilt_left = search.tilt_targets.get(self._target, 0) if search.look_tilt else 0
         self._lost_tilt = 0
+        self._fallback = None
+        self._banned = []
         self._started = False
         self.decisions = []
         self.states = []
@@ -164,8 +175,9 @@ class CogNavAgent:
             decision = self._decision
             assert decision is not None
             goal = self._goal(decision)
+            fallback = goal is None
             if goal is None:
-                goal = self._nearest_frontier(obs)
+                goal = self._fallback_goal(obs)
             if goal is None:
                 if self.policy.config.search.look_down_when_lost and self._lost_tilt == 0:
                     # a level camera never sees the floor within ~1.4 m: look down so that
@@ -181,26 +193,43 @@ class CogNavAgent:
             if res.reached:
                 if stop_goal and decision.goal_is_instance:
                     return Action.STOP
+                self._drop_fallback(fallback)
                 self.policy.goal_done(decision)  # so that it is not chosen again at once
                 self._decide(step)
                 continue
             if res.stalled:  # the planner cannot get closer: settle or choose again
                 if stop_goal and self._near_instance(obs.pose, decision.instance):
                     return Action.STOP
-                self.policy.goal_done(decision)
+                self._drop_fallback(fallback)
+                self.policy.goal_done(decision, reached=False)
                 self._decide(step)
                 continue
             if res.unreachable:
                 self._unreachable += 1
                 if self._unreachable >= self.config.max_unreachable:
                     self._unreachable = 0
-                    self.policy.goal_done(decision)
+                    self._drop_fallback(fallback)
+                    self.policy.goal_done(decision, reached=False)
                     self._decide(step)
                     continue
             else:
                 self._unreachable = 0
             return res.action
         return Action.TURN_LEFT
+
+    def _fallback_goal(self, obs: Observation) -> tuple[float, float] | None:
+        """The frontier goal of a decision without one (``hold_fallback``: the held one)."""
+        if not self.config.hold_fallback:
+            return self._nearest_frontier(obs.pose)
+        if self._fallback is None:
+            self._fallback = self._nearest_frontier(obs.pose)
+        return self._fallback
+
+    def _drop_fallback(self, used: bool) -> None:
+        """Ban the held fallback goal after it was reached or given up (``hold_fallback``)."""
+        if used and self._fallback is not None:
+            self._banned.append(self._fallback)
+            self._fallback = None
 
     def _decide(self, step: int) -> None:
         graph = self.map.landmarks
@@ -254,14 +283,25 @@ class CogNavAgent:
                 out[iid] = out[iid] | det.mask if iid in out else det.mask
         return out
 
-    def _nearest_frontier(self, obs: Observation) -> tuple[float, float] | None:
+    def _nearest_frontier(self, pose: Pose) -> tuple[float, float] | None:
         """Fallback goal when the decision has none: the nearest frontier at least
-        ``min_frontier_distance`` away (the unseen ring around a level camera is skipped)."""
+        ``min_frontier_distance`` away (the unseen ring around a level camera is skipped);
+        with ``hold_fallback`` none near a banned goal, and the nearest one at any distance
+        when none is that far."""
+        hold = self.config.hold_fallback
         best: tuple[float, tuple[float, float]] | None = None
+        near: tuple[float, tuple[float, float]] | None = None
         for fr in self.map.frontiers():
-            d = math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y)
+            ax, ay = fr.anchor
+            if hold and any(math.hypot(ax - bx, ay - by) < 0.5 for bx, by in self._banned):
+                continue
+            d = math.hypot(ax - pose.x, ay - pose.y)
             if d >= self.config.min_frontier_distance and (best is None or d < best[0]):
                 best = (d, fr.anchor)
+            if near is None or d < near[0]:
+                near = (d, fr.anchor)
+        if best is None and hold:
+            best = near
         return None if best is None else best[1]
 
     def _plan(self, obs: Observation, goal: tuple[float, float] | BoolArray) -> PlanResult:
@@ -288,13 +328,10 @@ class CogNavAgent:
                 return (float(x), float(y))
         if d.goal_xy is not None:
             return (float(d.goal_xy[0]), float(d.goal_xy[1]))
-        pose = self.map.agent_pose
-        best: tuple[float, tuple[float, float]] | None = None
-        for fr in self.map.frontiers():
-            dist = math.hypot(fr.anchor[0] - pose.x, fr.anchor[1] - pose.y)
-            if dist >= self.config.min_frontier_distance and (best is None or dist < best[0]):
-                best = (dist, fr.anchor)
-        return None if best is None else (float(best[1][0]), float(best[1][1]))
+        if self.config.hold_fallback and self._fallback is not None:
+            return self._fallback
+        best = self._nearest_frontier(self.map.agent_pose)
+        return None if best is None else (float(best[0]), float(best[1]))
 
     # ----------------------------------------------------------------- usage
     def llm_usage(self) -> dict[str, int]:

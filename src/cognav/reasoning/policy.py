@@ -84,6 +84,19 @@ class SearchConfig(Config):
       approached up close (until within ``close_look_m`` of its footprint) before it is
       refuted, rather than refuted at once: the failure analysis found true targets (share
       1.00) refuted for want of a second landmark facing them;
+    * ``context_once`` — a related object leads Contextual Search until the agent reaches
+      (or gives up on) a CS goal at a landmark facing it; then none of its landmarks is a CS
+      candidate any more. The failure analysis found agents circling one related object
+      from landmark to landmark for hundreds of steps (every landmark that faces it is a
+      CS candidate, explored or not);
+    * ``context_fresh`` — a landmark facing a related object is a CS candidate only while it
+      is a frontier or unexplored (ε false), as room-type landmarks already are;
+    * ``context_vs_frontier`` — Contextual Search is chosen only when its best landmark is
+      worth more than Broad Search's best (each: its score minus ``distance_weight`` per
+      metre of path, minus 2 when explored; CS's score is the relatedness of the object a
+      landmark faces plus the room bonus, BS's its ``beyond`` score when that is on), rather
+      than whenever a CS landmark exists. Without it a detector's clutter of related objects
+      keeps the agent in CS, away from nearer frontiers;
     * ``look_down_when_lost`` — when the agent has nowhere to go (no candidate landmark and
       no frontier at least ``cognav.min_frontier_distance`` away) it tilts the camera down
       one notch while it turns, so that the floor a level camera never sees (within about
@@ -105,6 +118,9 @@ class SearchConfig(Config):
     cheap_views: bool = False
     close_look: bool = True
     look_down_when_lost: bool = False
+    context_once: bool = False
+    context_fresh: bool = False
+    context_vs_frontier: bool = False
     close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
     room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
     object_weight: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
@@ -153,6 +169,12 @@ class PolicyConfig(Config):
     ``done_radius``: landmarks within this distance (m) of a goal point the agent reached or
     gave up on (:meth:`CognitivePolicy.goal_done`) are no longer BS, CS, OT or CV candidates.
     ``search``: the search refinements (:class:`SearchConfig`, all off by default).
+    ``give_up_after``: an instance the agent approached (OT, CV, TC) and gave up on that
+    many times (the planner stalled short of it or could not reach it) is dropped as if
+    refuted (0: never; the failure analysis found agents re-approaching an instance they
+    could not reach for hundreds of steps). ``keep_confirmed``: Target Confirmation keeps
+    the instance it is approaching while it stays confirmed, rather than switching to
+    another confirmed instance with a higher score.
     ``height_limits``: category -> (highest bottom, highest top) in metres above the floor
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
     instance whose mapped points start or end higher is no candidate (a hallucination on an
@@ -176,6 +198,8 @@ class PolicyConfig(Config):
     room_min_probability: float = 0.25
     distance_weight: float = 0.15
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
+    give_up_after: int = Field(default=0, ge=0)
+    keep_confirmed: bool = False
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
@@ -256,6 +280,14 @@ class EpisodeMemory:
     done: list[tuple[float, float]] = field(default_factory=list)
     #: The instance under Candidate Verification (kept until confirmed or refuted).
     verifying: int | None = None
+    #: The related instance the current CS goal's landmark faces (``context_once``).
+    context_goal: int | None = None
+    #: Related instances that no longer lead Contextual Search (``context_once``).
+    context_done: set[int] = field(default_factory=set)
+    #: Instance id -> how often the agent gave up approaching it (``give_up_after``).
+    given_up: dict[int, int] = field(default_factory=dict)
+    #: The instance Target Confirmation approaches (``keep_confirmed``).
+    confirming: int | None = None
 
 
 def _share(inst: MapInstance, target: str) -> float:
@@ -269,7 +301,9 @@ def _views(inst: MapInstance) -> int:
 class Candidates:
     """The candidate landmark sets of one decision (ids in ``graph``). BS, CS, OT and CV
     leave out landmarks within ``done_radius`` m of the goals in ``memory.done``; TC keeps
-    every landmark facing the candidate."""
+    every landmark facing the candidate. A landmark facing a related object is a CS
+    candidate unless the object is in ``memory.context_done`` and (``fresh_context``) unless
+    it is explored and no frontier."""
 
     def __init__(
         self,
@@ -280,6 +314,7 @@ class Candidates:
         candidate: MapInstance | None,
         done_radius: float = 0.0,
         min_detections: int = 1,
+        fresh_context: bool = False,
     ) -> None:
         self.graph = graph
         self.by_state: dict[str, list[Landmark]] = {s: [] for s in STATES}
@@ -306,6 +341,8 @@ class Candidates:
                     lm.target in by_id
                     and by_id[lm.target].label in relevant
                     and by_id[lm.target].detection_count >= min_detections
+                    and lm.target not in memory.context_done
+                    and (not fresh_context or lm.is_frontier or not lm.explored)
                 )
                 or (lm.room_type in rooms and (lm.is_frontier or not lm.explored))
             )
@@ -414,9 +451,12 @@ class EvidenceEngine:
         """The instance under verification while it is neither refuted nor merged away
         (whatever its share now: :meth:`next_state` refutes it), else the best unrefuted
         target-labelled instance (share x log(1 + detections))."""
-        if memory.verifying is not None and memory.verifying not in memory.refuted:
+        keep = memory.verifying
+        if keep is None and self.config.keep_confirmed:
+            keep = memory.confirming
+        if keep is not None and keep not in memory.refuted:
             for inst in instances:
-                if inst.id == memory.verifying:
+                if inst.id == keep and (keep == memory.verifying or self.confirmed(inst, target)):
                     return inst
         best: tuple[float, int, MapInstance] | None = None
         for inst in instances:
@@ -531,6 +571,58 @@ class EvidenceEngine:
         return math.hypot(cx - pose.x, cy - pose.y) <= self.config.verify_radius
 
     # ------------------------------------------------------------ landmarks
+    def context_score(
+        self,
+        lm: Landmark,
+        by_id: Mapping[int, MapInstance],
+        target: str,
+        memory: EpisodeMemory,
+    ) -> float:
+        """A CS landmark's context score: the relatedness of the object it faces, plus the
+        room-type bonus (``room_order``: the likelihood ratio; else 1 in a likely room),
+        minus 2 when it is explored."""
+        search = self.config.search
+        s = 0.0
+        if lm.target is not None and lm.target in by_id and self.scorer is not None:
+            s += self.scorer.relatedness(by_id[lm.target].label, target)
+        if search.room_order:
+            s += room_score(lm.room_type, memory.room_probs, search.room_weight)
+        elif lm.room_type in set(memory.likely_rooms or ()):
+            s += 1.0
+        if lm.explored:
+            s -= 2.0
+        return s
+
+    def context_beats_frontier(
+        self, cands: Candidates, view: MapView, target: str, memory: EpisodeMemory
+    ) -> tuple[bool, str]:
+        """``search.context_vs_frontier``: whether the best CS landmark's value (context
+        score minus ``distance_weight`` per metre) beats the best BS landmark's (minus the
+        same distance cost, minus 2 when explored; plus its ``beyond`` score when that is
+        on), and a one-line reason."""
+        graph = cands.graph
+        cs, bs = cands.by_state["CS"], cands.by_state["BS"]
+        if graph is None or not cs or not bs:
+            return bool(cs), "related objects or rooms in view"
+        dist = _distances(graph, view.agent_pose)
+        w = self.config.distance_weight
+        by_id = {i.id: i for i in view.instances()}
+        cs_best = max(self.context_score(lm, by_id, target, memory) - w * dist[lm.id] for lm in cs)
+        extra: dict[int, float] = {}
+        if self.config.search.beyond:
+            extra = beyond_scores(
+                bs, view.instances(), target, memory.room_probs, self.scorer, self.config.search
+            )
+        bs_best = max(
+            extra.get(lm.id, 0.0) - w * dist[lm.id] - (2.0 if lm.explored else 0.0) for lm in bs
+        )
+        if cs_best > bs_best:
+            return True, f"related objects or rooms in view (value {cs_best:.2f} > {bs_best:.2f})"
+        return False, (
+            f"related objects or rooms in view, but a frontier is worth more "
+            f"({bs_best:.2f} >= {cs_best:.2f})"
+        )
+
     def rank(
         self,
         state: State,
@@ -563,19 +655,9 @@ class EvidenceEngine:
             return sorted(pool, key=lambda lm: (lm.explored, dist.get(lm.id, math.inf), lm.id))
         if state == "CS":
             by_id = {i.id: i for i in view.instances()}
-            rooms = set(memory.likely_rooms or ())
 
             def score(lm: Landmark) -> float:
-                s = 0.0
-                if lm.target in by_id and self.scorer is not None:
-                    s += self.scorer.relatedness(by_id[lm.target].label, target)
-                if search.room_order:
-                    s += room_score(lm.room_type, memory.room_probs, search.room_weight)
-                elif lm.room_type in rooms:
-                    s += 1.0
-                if lm.explored:
-                    s -= 2.0
-                return s
+                return self.context_score(lm, by_id, target, memory)
 
             if search.room_order:
                 memory.scores = {lm.id: score(lm) for lm in pool}
@@ -650,11 +732,22 @@ class CognitivePolicy:
     def reset(self) -> None:
         self.memory = EpisodeMemory()
 
-    def goal_done(self, decision: Decision) -> None:
-        """Note that the agent reached ``decision``'s goal point or gave up on it: landmarks
-        near it are no longer BS, CS, OT or CV candidates (instance goals are not noted)."""
+    def goal_done(self, decision: Decision, reached: bool = True) -> None:
+        """Note that the agent reached ``decision``'s goal point or (``reached`` False) gave
+        up on it: landmarks near it are no longer BS, CS, OT or CV candidates (instance goals
+        are not noted); an instance given up ``give_up_after`` times is dropped."""
+        inst = decision.instance
+        if not reached and inst is not None and self.config.give_up_after > 0:
+            n = self.memory.given_up.get(inst, 0) + 1
+            self.memory.given_up[inst] = n
+            if n >= self.config.give_up_after:
+                log.info("policy: gave up on instance %d %d times: dropped", inst, n)
+                self.memory.refuted.add(inst)
         if decision.goal_xy is not None and not decision.goal_is_instance:
             self.memory.done.append((float(decision.goal_xy[0]), float(decision.goal_xy[1])))
+        if decision.state == "CS" and self.memory.context_goal is not None:
+            self.memory.context_done.add(self.memory.context_goal)
+            self.memory.context_goal = None
 
     @property
     def state(self) -> State:
@@ -668,19 +761,29 @@ class CognitivePolicy:
         radius = self.config.done_radius
         candidate = self.evidence.candidate(instances, target, mem)
         k = self.config.relevant_min_detections
-        cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k)
+        fresh = self.config.search.context_fresh
+        cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k, fresh)
         state, reason = self.evidence.next_state(view, target, mem, candidate, cands)
+        if state == "CS" and self.config.search.context_vs_frontier:
+            ok, why = self.evidence.context_beats_frontier(cands, view, target, mem)
+            if not ok:
+                state, reason = "BS", why
         # a refutation inside next_state may change the candidate
         if candidate is not None and candidate.id in mem.refuted:
             mem.verifying = None
             candidate = self.evidence.candidate(instances, target, mem)
-            cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k)
+            cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k, fresh)
         ranked = self.evidence.rank(state, cands, view, target, candidate, mem)
         decision = self._evidence_decision(step, state, ranked, candidate, cands, reason, view)
         if self.config.engine == "llm":
             decision = self._llm_decision(step, view, target, candidate, cands, decision)
         mem.state = decision.state
         mem.verifying = decision.instance if decision.state == "CV" else None
+        stop = self.config.stop_state
+        mem.confirming = decision.instance if decision.state == stop else None
+        mem.context_goal = None
+        if self.config.search.context_once and decision.state == "CS":
+            mem.context_goal = self._related_target(view, decision, instances)
         if decision.instance is not None:
             mem.approached.add(decision.instance)
         where = (
@@ -746,6 +849,20 @@ class CognitivePolicy:
             engine,
             candidates=cands.ids(),
         )
+
+    def _related_target(
+        self, view: MapView, decision: Decision, instances: Sequence[MapInstance]
+    ) -> int | None:
+        """The related instance that the landmark of a CS ``decision`` faces, if any."""
+        graph = view.landmarks
+        if graph is None or decision.landmark is None:
+            return None
+        target = graph.node(decision.landmark).target
+        relevant = set(self.memory.relevant or ())
+        for inst in instances:
+            if inst.id == target and inst.label in relevant:
+                return inst.id
+        return None
 
     # ------------------------------------------------------------------ llm
     def _llm_decision(
