@@ -215,7 +215,7 @@ def test_a_related_object_leads_contextual_search_once_with_context_once() -> No
     sink = sees(store, box_points((4.3, 4.15, 0.0), (4.9, 4.6, 0.9)), "sink")
     v = view(store)
     for once, then in ((False, "CS"), (True, "BS")):
-        pol = policy(context_once=once)
+        pol = policy(context_once=once, context_vs_frontier=False)
         d = pol.decide(v, "toilet", 10)
         assert d.state == "CS" and graph(v).node(d.landmark or 0).target == sink
         pol.goal_done(d)

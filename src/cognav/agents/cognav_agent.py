@@ -65,7 +65,7 @@ class CogNavConfig(Config):
     map: CognitiveMapConfig = Field(default_factory=CognitiveMapConfig)
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
     stall_stop_m: float = Field(default=0.9, ge=0)
-    hold_fallback: bool = False
+    hold_fallback: bool = True
 
 
 class CogNavAgent:

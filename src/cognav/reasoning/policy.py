@@ -62,7 +62,8 @@ class Relatedness(Protocol):
 
 class SearchConfig(Config):
     """The paper's search refinements of the evidence engine, each behind its own switch
-    (all off by default but ``close_look``, on since the sweep of configs/sweep_noisy2.yaml).
+    (all off by default but ``close_look``, on since the sweep of configs/sweep_noisy2.yaml,
+    and ``context_vs_frontier``, on since configs/ablation_robust.yaml).
 
     * ``beyond`` — Broad Search ranks its frontier landmarks by what lies beyond them
       (:func:`beyond_scores`): the target's commonsense likelihood of the room type γ of the
@@ -120,7 +121,7 @@ class SearchConfig(Config):
     look_down_when_lost: bool = False
     context_once: bool = False
     context_fresh: bool = False
-    context_vs_frontier: bool = False
+    context_vs_frontier: bool = True
     close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
     room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
     object_weight: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
@@ -168,7 +169,7 @@ class PolicyConfig(Config):
     ``room_min_probability``: a room type counts as likely for the target at or above it.
     ``done_radius``: landmarks within this distance (m) of a goal point the agent reached or
     gave up on (:meth:`CognitivePolicy.goal_done`) are no longer BS, CS, OT or CV candidates.
-    ``search``: the search refinements (:class:`SearchConfig`, all off by default).
+    ``search``: the search refinements (:class:`SearchConfig`).
     ``give_up_after``: an instance the agent approached (OT, CV, TC) and gave up on that
     many times (the planner stalled short of it or could not reach it) is dropped as if
     refuted (0: never; the failure analysis found agents re-approaching an instance they
@@ -198,8 +199,8 @@ class PolicyConfig(Config):
     room_min_probability: float = 0.25
     distance_weight: float = 0.15
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
-    give_up_after: int = Field(default=0, ge=0)
-    keep_confirmed: bool = False
+    give_up_after: int = Field(default=2, ge=0)
+    keep_confirmed: bool = True
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
