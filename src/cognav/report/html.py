@@ -133,8 +133,9 @@ def _path_xyyaw(raw: Any) -> list[list[float]]:
             vals = [p[0], p[1], p[2] if len(p) > 2 else 0.0]
         else:
             continue
-        if all(isinstance(v, int | float) for v in vals):
-            out.append([round(float(v), 4) for v in vals])
+        nums = [v for v in vals if isinstance(v, int | float)]
+        if len(nums) == len(vals):
+            out.append([round(float(v), 4) for v in nums])
     return out
 
 
