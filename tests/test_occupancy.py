@@ -257,3 +257,57 @@ def test_bounds_cover_every_written_cell_over_many_updates() -> None:
     om.update(observe(scene, poses[-1], step=len(poses)))
     assert np.array_equal(before[0], om.explored) and np.array_equal(before[1], om.obstacle)
     assert before[2] == om.bounds
+
+
+def test_cell_index_is_the_floor_of_the_quotient() -> None:
+    """The kernels' ``_cell`` (a product with 1 / res, checked near integers) gives
+    ``floor(v / res)`` exactly, also for values on and next to cell edges."""
+    from cognav.mapping.occupancy import _cell
+
+    rng = np.random.default_rng(0)
+    for res in (0.05, 0.1, 0.025, 0.07):
+        edges = np.arange(-50, 1000) * res
+        values = np.concatenate(
+            [
+                rng.uniform(-5.0, 50.0, 2000),
+                edges,
+                np.nextafter(edges, -np.inf),
+                np.nextafter(edges, np.inf),
+            ]
+        )
+        for v in values:
+            assert _cell(float(v), res, 1.0 / res) == math.floor(float(v) / res)
+
+
+def test_pixel_table_matches_the_per_pixel_formulas() -> None:
+    """The table's per-pixel free-ray start and missing-depth codes are what the per-frame
+    formulas give (the same float operations), for level, tilted and high cameras."""
+    from cognav.mapping.occupancy import _pixel_table
+
+    for cam, tilt, free_h in (
+        (CAM, 0.0, 0.5),
+        (CAM, -0.5, 0.5),
+        (Camera(width=64, height=48, height_m=0.3), -0.2, 0.5),
+    ):
+        t = _pixel_table(cam, tilt, 1, free_h)
+        n_cols = len(t.cols)
+        for j in range(len(t.rows)):
+            for i in range(n_cols):
+                k = j * n_cols + i
+                hl = float(np.hypot(t.fwd[j], t.right[i]))
+                assert t.horiz[k] == hl
+                g = t.up[j] / hl
+                oz = cam.height_m
+                if g < 0.0:
+                    rho_a = (free_h - oz) / g if oz > free_h else 0.0
+                else:
+                    rho_a = 1.0e30 if oz > free_h else 0.0
+                assert t.rho_a[k] == rho_a
+                code = 0
+                if g < 0.0:
+                    t_floor = (-oz / g) / hl
+                    if cam.min_depth <= t_floor <= cam.max_depth:
+                        code = 1
+                    elif t_floor > cam.max_depth and rho_a < cam.max_depth * hl:
+                        code = 2
+                assert t.miss[k] == code

@@ -136,62 +136,119 @@ def dilate_cells(mask: BoolArray, radius_cells: float) -> BoolArray:
 
 @dataclass(frozen=True, eq=False)
 class _PixelTable:
-    """Sampled pixels of one camera, tilt and stride, with their ray geometry.
+    """Sampled pixels of one camera, tilt, stride and free-ray height, with their ray
+    geometry.
 
-    Per sampled pixel: ``index`` flat index ``v * W + u`` into the depth image; per unit of
-    z-depth, ``fwd`` / ``right`` the horizontal components along the heading and its right,
-    ``up`` the vertical component, ``horiz`` the horizontal length; ``bin`` its azimuth bin.
-    Per bin: ``bin_phi`` the azimuth relative to the heading (radians, CCW).
+    The sampled pixels form a grid: image rows ``rows`` (only those whose rays point
+    forward of the vertical) by image columns ``cols``; a ray's components per unit of
+    z-depth are separable: ``fwd`` (along the heading) and ``up`` (vertical) depend on the
+    row only, ``right`` on the column only. Per pixel of the grid (row-major, ``len(rows) *
+    len(cols)``): ``horiz`` the horizontal length per unit of z-depth, ``rho_a`` the
+    horizontal distance (m) from which the ray is at most the free-ray height above the floor
+    (``1e30``: never), ``miss`` what a missing reading (0.0) of the pixel says (0: nothing,
+    1: something nearer than ``min_depth`` hides the floor, 2: free out to its
+    ``max_depth`` point) and ``bin`` its azimuth bin. Per bin: ``bin_phi`` the azimuth
+    relative to the heading (radians, CCW).
     """
 
-    index: npt.NDArray[np.int64]
+    rows: npt.NDArray[np.int64]
+    cols: npt.NDArray[np.int64]
     fwd: npt.NDArray[np.float64]
-    right: npt.NDArray[np.float64]
     up: npt.NDArray[np.float64]
+    right: npt.NDArray[np.float64]
     horiz: npt.NDArray[np.float64]
-    bin: npt.NDArray[np.int64]
+    rho_a: npt.NDArray[np.float64]
+    miss: npt.NDArray[np.int8]
+    bin: npt.NDArray[np.int32]
     bin_phi: npt.NDArray[np.float64]
 
 
+#: "Never" for the free-ray start of a ray that stays above the free-ray height.
+_BIG = 1.0e30
+
+
 @functools.lru_cache(maxsize=32)
-def _pixel_table(camera: Camera, tilt: float, stride: int) -> _PixelTable:
+def _pixel_table(camera: Camera, tilt: float, stride: int, free_h: float) -> _PixelTable:
     us = np.arange(0, camera.width, stride, dtype=np.int64)
     vs = np.arange(0, camera.height, stride, dtype=np.int64)
-    uu, vv = np.meshgrid(us, vs)
-    r = (uu.ravel() - camera.cx) / camera.fx
-    d = (vv.ravel() - camera.cy) / camera.fy
+    r_col = (us - camera.cx) / camera.fx
+    d_row = (vs - camera.cy) / camera.fy
     ct, st = math.cos(tilt), math.sin(tilt)
-    w = ct + d * st
-    up = st - d * ct
-    keep = w > 1e-6  # rays that point at or behind the vertical have no azimuth
-    index = (vv.ravel() * camera.width + uu.ravel())[keep]
-    r, w, up = r[keep], w[keep], up[keep]
+    w_row = ct + d_row * st
+    up_row = st - d_row * ct
+    keep = w_row > 1e-6  # rays that point at or behind the vertical have no azimuth
+    vs, w_row, up_row = vs[keep], w_row[keep], up_row[keep]
+    w = np.repeat(w_row, len(us))
+    up = np.repeat(up_row, len(us))
+    r = np.tile(r_col, len(vs))
     alpha = r / w
     n_bins = max(1, len(us))
-    if index.size:
+    if alpha.size:
         amin, amax = float(alpha.min()), float(alpha.max())
     else:
         amin = amax = 0.0
     span = amax - amin
     if n_bins == 1 or span <= 1e-12:
-        bins = np.zeros(index.shape[0], dtype=np.int64)
+        bins = np.zeros(alpha.shape[0], dtype=np.int32)
         bin_alpha = np.full(n_bins, amin)
     else:
-        bins = np.rint((alpha - amin) / span * (n_bins - 1)).astype(np.int64)
+        bins = np.rint((alpha - amin) / span * (n_bins - 1)).astype(np.int32)
         bin_alpha = amin + np.arange(n_bins) * (span / (n_bins - 1))
+    horiz = np.hypot(w, r)
+    # What _integrate computed per pixel and frame before: where the ray comes down to the
+    # free-ray height, and what a missing reading means (the same float operations).
+    oz = float(camera.height_m)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = up / horiz  # height change per metre of horizontal travel
+        descending = g < 0.0
+        high = oz > free_h
+        rho_a = np.where(descending, (free_h - oz) / g, _BIG) if high else np.zeros_like(g)
+        t_floor = (-oz / g) / horiz
+    miss = np.zeros(g.shape[0], dtype=np.int8)
+    lo, hi = float(camera.min_depth), float(camera.max_depth)
+    hidden = descending & (lo <= t_floor) & (t_floor <= hi)
+    beyond = descending & ~hidden & (t_floor > hi) & (rho_a < hi * horiz)
+    miss[hidden] = 1
+    miss[beyond] = 2
     table = _PixelTable(
-        index=np.ascontiguousarray(index),
-        fwd=np.ascontiguousarray(w),
-        right=np.ascontiguousarray(r),
-        up=np.ascontiguousarray(up),
-        horiz=np.ascontiguousarray(np.hypot(w, r)),
+        rows=np.ascontiguousarray(vs),
+        cols=np.ascontiguousarray(us),
+        fwd=np.ascontiguousarray(w_row),
+        up=np.ascontiguousarray(up_row),
+        right=np.ascontiguousarray(r_col),
+        horiz=np.ascontiguousarray(horiz),
+        rho_a=np.ascontiguousarray(rho_a, dtype=np.float64),
+        miss=miss,
         bin=np.ascontiguousarray(bins),
         bin_phi=np.ascontiguousarray(-np.arctan(bin_alpha)),
     )
-    for arr in (table.index, table.fwd, table.right, table.up, table.horiz, table.bin):
+    for arr in (
+        table.rows,
+        table.cols,
+        table.fwd,
+        table.up,
+        table.right,
+        table.horiz,
+        table.rho_a,
+        table.miss,
+        table.bin,
+        table.bin_phi,
+    ):
         arr.flags.writeable = False
-    table.bin_phi.flags.writeable = False
     return table
+
+
+@_jit
+def _cell(v: float, res: float, inv: float) -> int:
+    """``floor(v / res)`` as an int, from a product with ``inv = 1 / res``: the product is
+    within a few ulps of the quotient, so the two floors can only differ when it lies that
+    close to an integer, and there the quotient itself decides."""
+    q = v * inv
+    f = math.floor(q)
+    tol = 1e-9 * (abs(q) + 1.0)
+    if q - f < tol or f + 1.0 - q < tol:
+        f = math.floor(v / res)
+    return int(f)
 
 
 @_jit
@@ -227,24 +284,33 @@ def _march(
     dx = math.cos(ang)
     dy = math.sin(ang)
     step = 0.5 * res
+    inv = 1.0 / res
     rho = near
+    last_r = -1
+    last_c = -1
     while rho < far:
-        c = int(math.floor((ox + rho * dx - x0) / res))
-        r = int(math.floor((oy + rho * dy - y0) / res))
-        if 0 <= r < m_rows and 0 <= c < m_cols:
+        c = _cell(ox + rho * dx - x0, res, inv)
+        r = _cell(oy + rho * dy - y0, res, inv)
+        if (r != last_r or c != last_c) and 0 <= r < m_rows and 0 <= c < m_cols:
             _mark(explored, r, c, bounds)
+        last_r = r
+        last_c = c
         rho += step
 
 
 @_jit
 def _integrate(
     depth: npt.NDArray[np.float32],
-    index: npt.NDArray[np.int64],
+    width: int,
+    rows: npt.NDArray[np.int64],
+    cols: npt.NDArray[np.int64],
     fwd: npt.NDArray[np.float64],
-    right: npt.NDArray[np.float64],
     up: npt.NDArray[np.float64],
+    right: npt.NDArray[np.float64],
     horiz: npt.NDArray[np.float64],
-    pix_bin: npt.NDArray[np.int64],
+    rho_a: npt.NDArray[np.float64],
+    miss: npt.NDArray[np.int8],
+    pix_bin: npt.NDArray[np.int32],
     bin_phi: npt.NDArray[np.float64],
     ox: float,
     oy: float,
@@ -255,18 +321,17 @@ def _integrate(
     res: float,
     obs_lo: float,
     obs_hi: float,
-    free_h: float,
-    min_depth: float,
     max_depth: float,
     max_free: float,
     obstacle: npt.NDArray[np.bool_],
     explored: npt.NDArray[np.bool_],
     bounds: npt.NDArray[np.int64],
 ) -> int:
-    """Integrate one depth frame; returns the number of new obstacle points in the map."""
+    """Integrate one depth frame (flat, ``width`` pixels per image row); returns the number
+    of new obstacle points in the map."""
     m_rows, m_cols = obstacle.shape
     n_bins = bin_phi.shape[0]
-    big = 1.0e30
+    big = _BIG
     near = np.full(n_bins, big)
     far = np.zeros(n_bins)
     obst = np.full(n_bins, big)
@@ -275,52 +340,53 @@ def _integrate(
     blocked = np.zeros(n_bins, dtype=np.bool_)
     cy = math.cos(yaw)
     sy = math.sin(yaw)
+    inv = 1.0 / res
     n_obstacle = 0
-    for k in range(index.shape[0]):
-        t = depth[index[k]]
-        b = pix_bin[k]
-        hl = horiz[k]
-        g = up[k] / hl  # height change per metre of horizontal travel
-        # Where (horizontal metres) the ray first is at most free_h above the floor.
-        if g < 0.0:
-            rho_a = (free_h - oz) / g if oz > free_h else 0.0
-        else:
-            rho_a = big if oz > free_h else 0.0
-        if t > 0.0 and t == t:
-            w = fwd[k]
-            rr = right[k]
-            px = ox + t * (w * cy + rr * sy)
-            py = oy + t * (w * sy - rr * cy)
-            pz = oz + t * up[k]
-            rho = t * hl
-            c = int(math.floor((px - x0) / res))
-            r = int(math.floor((py - y0) / res))
-            inside = 0 <= r < m_rows and 0 <= c < m_cols
-            if pz < obs_lo:
-                if inside:
-                    _mark(explored, r, c, bounds)
-            elif pz <= obs_hi:
-                if inside:
-                    _mark(explored, r, c, bounds)
-                    if not obstacle[r, c]:
-                        obstacle[r, c] = True
-                        n_obstacle += 1
-                if rho < obst[b]:
-                    obst[b] = rho
-            if rho_a < rho:
-                if rho_a < near[b]:
-                    near[b] = rho_a
-                if rho > far[b]:
-                    far[b] = rho
-        elif g < 0.0:
-            t_floor = (-oz / g) / hl
-            if min_depth <= t_floor <= max_depth:
-                blocked[b] = True  # something nearer than min_depth hides the floor
-            elif t_floor > max_depth:
-                rho_max = max_depth * hl
-                if rho_a < rho_max:
-                    if rho_a < mr_near[b]:
-                        mr_near[b] = rho_a
+    n_cols = cols.shape[0]
+    for j in range(rows.shape[0]):
+        base = rows[j] * width
+        w = fwd[j]
+        upj = up[j]
+        for i in range(n_cols):
+            k = j * n_cols + i
+            t = depth[base + cols[i]]
+            b = pix_bin[k]
+            if t > 0.0 and t == t:
+                rr = right[i]
+                px = ox + t * (w * cy + rr * sy)
+                py = oy + t * (w * sy - rr * cy)
+                pz = oz + t * upj
+                rho = t * horiz[k]
+                if pz < obs_lo:
+                    c = _cell(px - x0, res, inv)
+                    r = _cell(py - y0, res, inv)
+                    if 0 <= r < m_rows and 0 <= c < m_cols:
+                        _mark(explored, r, c, bounds)
+                elif pz <= obs_hi:
+                    c = _cell(px - x0, res, inv)
+                    r = _cell(py - y0, res, inv)
+                    if 0 <= r < m_rows and 0 <= c < m_cols:
+                        _mark(explored, r, c, bounds)
+                        if not obstacle[r, c]:
+                            obstacle[r, c] = True
+                            n_obstacle += 1
+                    if rho < obst[b]:
+                        obst[b] = rho
+                ra = rho_a[k]
+                if ra < rho:
+                    if ra < near[b]:
+                        near[b] = ra
+                    if rho > far[b]:
+                        far[b] = rho
+            else:
+                code = miss[k]
+                if code == 1:
+                    blocked[b] = True  # something nearer than min_depth hides the floor
+                elif code == 2:
+                    rho_max = max_depth * horiz[k]
+                    ra = rho_a[k]
+                    if ra < mr_near[b]:
+                        mr_near[b] = ra
                     if rho_max > mr_far[b]:
                         mr_far[b] = rho_max
     valid = np.zeros(n_bins, dtype=np.bool_)
@@ -475,15 +541,19 @@ class OccupancyMap:
                 f"depth shape {depth.shape} does not match the camera ({cam.height}, {cam.width})"
             )
         pose = observation.pose
-        table = _pixel_table(cam, float(observation.tilt), cfg.stride)
+        table = _pixel_table(cam, float(observation.tilt), cfg.stride, float(cfg.free_ray_height))
         flat = np.ascontiguousarray(depth, dtype=np.float32).ravel()
         _integrate(
             flat,
-            table.index,
+            int(cam.width),
+            table.rows,
+            table.cols,
             table.fwd,
-            table.right,
             table.up,
+            table.right,
             table.horiz,
+            table.rho_a,
+            table.miss,
             table.bin,
             table.bin_phi,
             float(pose.x),
@@ -495,8 +565,6 @@ class OccupancyMap:
             float(frame.resolution),
             float(cfg.obstacle_min_height),
             float(cfg.obstacle_max_height),
-            float(cfg.free_ray_height),
-            float(cam.min_depth),
             float(cam.max_depth),
             float(cfg.max_free_range),
             self.obstacle,
