@@ -12,7 +12,7 @@ import skfmm
 
 from cognav.core.frames import GridFrame
 from cognav.core.types import Action, BoolArray, Pose
-from cognav.planning.fmm_planner import FMMPlanner, _march_kernel
+from cognav.planning.fmm_planner import FMMPlanner, _march_kernel, _MarchWork
 
 M = 160
 FRAME = GridFrame(x0=-M * 0.05 / 2, y0=-M * 0.05 / 2, resolution=0.05, shape=(M, M))
@@ -57,6 +57,19 @@ def test_kernel_is_bit_identical_to_scikit_fmm(seed: int) -> None:
         ref = skfmm_field(blocked, stop, band)
         got = _march_kernel(blocked, stop, band, -1, -1, -1)
         assert np.array_equal(ref, got)
+
+
+def test_reused_scratch_space_gives_the_same_fields() -> None:
+    """One scratch space shared by marches on windows of changing size (as the planner's
+    field cache does) gives what a fresh one gives, with and without agent and radius."""
+    rng = np.random.default_rng(7)
+    work = _MarchWork()
+    for _ in range(40):
+        blocked, stop, (ar, ac), band = random_case(rng)
+        for args in ((band, -1, -1, -1), (band, ar, ac, -1), (band, ar, ac, 13)):
+            fresh = _march_kernel(blocked, stop, *args)
+            shared = _march_kernel(blocked, stop, *args, work)
+            assert np.array_equal(fresh, shared)
 
 
 @pytest.mark.parametrize("seed", range(6))

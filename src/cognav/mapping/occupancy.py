@@ -85,6 +85,14 @@ def _jit(fn: _F) -> _F:
     return cast(_F, numba.njit(cache=True)(fn))
 
 
+def _jit_helper(fn: _F) -> _F:
+    """:func:`_jit` without numba's reference counting, for helpers that the kernels call
+    per cell or per pixel and that allocate nothing: with it, every call of a function
+    taking arrays costs an atomic increment and decrement per array."""
+    njit: Any = numba.njit  # the stubs do not know the flag
+    return cast(_F, njit(cache=True, _nrt=False)(fn))
+
+
 class OccupancyConfig(Config):
     """Occupancy map settings; lengths in metres.
 
@@ -238,7 +246,7 @@ def _pixel_table(camera: Camera, tilt: float, stride: int, free_h: float) -> _Pi
     return table
 
 
-@_jit
+@_jit_helper
 def _cell(v: float, res: float, inv: float) -> int:
     """``floor(v / res)`` as an int, from a product with ``inv = 1 / res``: the product is
     within a few ulps of the quotient, so the two floors can only differ when it lies that
@@ -251,7 +259,7 @@ def _cell(v: float, res: float, inv: float) -> int:
     return int(f)
 
 
-@_jit
+@_jit_helper
 def _mark(explored: npt.NDArray[np.bool_], r: int, c: int, bounds: npt.NDArray[np.int64]) -> None:
     if explored[r, c]:
         return  # written before, so already inside the bounds
@@ -266,7 +274,7 @@ def _mark(explored: npt.NDArray[np.bool_], r: int, c: int, bounds: npt.NDArray[n
         bounds[3] = c
 
 
-@_jit
+@_jit_helper
 def _march(
     explored: npt.NDArray[np.bool_],
     bounds: npt.NDArray[np.int64],

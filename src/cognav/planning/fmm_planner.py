@@ -52,6 +52,7 @@ start of each episode.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from collections import deque
@@ -73,6 +74,8 @@ from cognav.core.types import Action, BoolArray, Pose, wrap_angle
 __all__ = ["FMMPlanner", "PlanResult", "PlannerConfig"]
 
 Goal = tuple[float, float] | BoolArray
+#: A goal in map cells: an (M, M) bool mask, or one ``(row, col)`` cell (a point goal).
+_GoalCells = BoolArray | tuple[int, int]
 Window = tuple[int, int, int, int]
 _F = TypeVar("_F", bound=Callable[..., Any])
 
@@ -80,6 +83,14 @@ _F = TypeVar("_F", bound=Callable[..., Any])
 def _jit(fn: _F) -> _F:
     """``numba.njit(cache=True)`` keeping the function's type for mypy."""
     return cast(_F, numba.njit(cache=True)(fn))
+
+
+def _jit_helper(fn: _F) -> _F:
+    """:func:`_jit` without numba's reference counting, for the march's helpers, which it
+    calls per cell and which allocate nothing: with it, every call of a function taking
+    arrays costs an atomic increment and decrement per array (a fifth of the march)."""
+    njit: Any = numba.njit  # the stubs do not know the flag
+    return cast(_F, njit(cache=True, _nrt=False)(fn))
 
 
 # ------------------------------------------------------------------ fast marching
@@ -105,25 +116,26 @@ _AA = 9.0 / 4.0
 _ONE_THIRD = 1.0 / 3.0
 
 
-@_jit
+@_jit_helper
 def _update_point(
     i: int,
+    row: int,
+    col: int,
     h: int,
     w: int,
     flag: npt.NDArray[np.int8],
     dist: npt.NDArray[np.float64],
 ) -> float:
     """scikit-fmm's ``distanceMarcher::updatePointOrderTwo`` (dx = 1, phi > 0): the value
-    of point ``i`` from its frozen neighbours; where its quadratic has no root, the
-    first-order update (and where that has none, the position of its minimum)."""
+    of point ``i`` (at ``row``, ``col``) from its frozen neighbours; where its quadratic
+    has no root, the first-order update (and where that has none, the position of its
+    minimum)."""
     a = 0.0
     b = 0.0
     c = 0.0
     a1 = 0.0
     b1 = 0.0
     c1 = 0.0
-    row = i // w
-    col = i - row * w
     for dim in range(2):
         if dim == 0:
             pos = row
@@ -172,7 +184,7 @@ def _update_point(
     return -b1 / (2.0 * a1)
 
 
-@_jit
+@_jit_helper
 def _sift_down(
     heap: npt.NDArray[np.int64],
     back: npt.NDArray[np.int64],
@@ -194,7 +206,7 @@ def _sift_down(
     back[item] = pos
 
 
-@_jit
+@_jit_helper
 def _sift_up(
     heap: npt.NDArray[np.int64],
     back: npt.NDArray[np.int64],
@@ -217,16 +229,24 @@ def _sift_up(
     _sift_down(heap, back, hdist, start, pos)
 
 
-@_jit
-def _connected(flag: npt.NDArray[np.int8], h: int, w: int, agent: int) -> bool:
+@_jit_helper
+def _connected(
+    flag: npt.NDArray[np.int8],
+    h: int,
+    w: int,
+    agent: int,
+    seen: npt.NDArray[np.int8],
+    qa: npt.NDArray[np.int64],
+    qb: npt.NDArray[np.int64],
+) -> bool:
     """Whether the agent's cell is 4-connected to a frozen (stop) cell through unmasked
     cells: a breadth-first search from both ends, one cell at a time from each, which ends
     when they meet or when either side runs out (so it costs about the smaller of the two
-    components). The march reaches no cell outside the stop cells' component."""
+    components). The march reaches no cell outside the stop cells' component. ``seen``,
+    ``qa`` and ``qb``: scratch space of at least ``h * w`` cells (``seen`` is cleared
+    here)."""
     n = h * w
-    seen = np.zeros(n, dtype=np.int8)  # 1: from the stop cells, 2: from the agent
-    qa = np.empty(n, dtype=np.int64)
-    qb = np.empty(n, dtype=np.int64)
+    seen[:n] = 0  # 1: from the stop cells, 2: from the agent
     na = 0
     for i in range(n):
         if flag[i] == _FROZEN:
@@ -284,7 +304,24 @@ def _connected(flag: npt.NDArray[np.int8], h: int, w: int, agent: int) -> bool:
     return False
 
 
-@_jit
+class _MarchWork:
+    """Scratch arrays of the march, kept between calls and grown as windows need: fresh
+    arrays of a window's size cost more in page faults than the march itself."""
+
+    def __init__(self) -> None:
+        self.i8: npt.NDArray[np.int8] = np.zeros((2, 0), dtype=np.int8)
+        self.i64: npt.NDArray[np.int64] = np.zeros((9, 0), dtype=np.int64)
+        self.f64: npt.NDArray[np.float64] = np.zeros((2, 0), dtype=np.float64)
+
+    def reserve(self, n: int) -> None:
+        """Room for ``n`` cells (the arrays grow by at least a half when they grow)."""
+        if self.i8.shape[1] < n:
+            cap = max(n, self.i8.shape[1] * 3 // 2)
+            self.i8 = np.zeros((2, cap), dtype=np.int8)
+            self.i64 = np.zeros((9, cap), dtype=np.int64)
+            self.f64 = np.zeros((2, cap), dtype=np.float64)
+
+
 def _march_kernel(
     blocked: npt.NDArray[np.bool_],
     stop: npt.NDArray[np.bool_],
@@ -292,6 +329,7 @@ def _march_kernel(
     agent_r: int,
     agent_c: int,
     radius: int,
+    work: _MarchWork | None = None,
 ) -> npt.NDArray[np.float64]:
     """Distance (cells) from the ``stop`` cells over the cells not ``blocked``; ``inf``
     where not frozen.
@@ -300,12 +338,44 @@ def _march_kernel(
     the agent's cell ``(agent_r, agent_c)`` is not frozen (``agent_r < 0``: no agent, stop
     at the band). ``radius`` >= 0: stop once every unmasked cell within that many cells
     (chessboard) of the agent is frozen. With an agent that the march cannot reach (not
-    4-connected to a stop cell), only the stop cells are set: the caller needs no more."""
+    4-connected to a stop cell), only the stop cells are set: the caller needs no more.
+    ``work``: scratch space to use (and grow); a fresh one when None."""
+    if work is None:
+        work = _MarchWork()
+    work.reserve(blocked.size)
+    out: npt.NDArray[np.float64] = _march_core(
+        np.ascontiguousarray(blocked, dtype=np.bool_),
+        np.ascontiguousarray(stop, dtype=np.bool_),
+        float(band),
+        int(agent_r),
+        int(agent_c),
+        int(radius),
+        work.i8,
+        work.i64,
+        work.f64,
+    )
+    return out
+
+
+@_jit
+def _march_core(
+    blocked: npt.NDArray[np.bool_],
+    stop: npt.NDArray[np.bool_],
+    band: float,
+    agent_r: int,
+    agent_c: int,
+    radius: int,
+    wi8: npt.NDArray[np.int8],
+    wi64: npt.NDArray[np.int64],
+    wf64: npt.NDArray[np.float64],
+) -> npt.NDArray[np.float64]:
+    """:func:`_march_kernel` on the scratch rows ``wi8`` (2, >= n), ``wi64`` (9, >= n) and
+    ``wf64`` (2, >= n) for the n cells of the window."""
     h, w = blocked.shape
     n = h * w
-    flag = np.empty(n, dtype=np.int8)
+    flag = wi8[0]
     dist = np.full(n, np.inf)
-    tent = np.empty(n, dtype=np.float64)
+    tent = wf64[0]
     bl = blocked.ravel()
     st = stop.ravel()
     n_stop = 0
@@ -332,7 +402,7 @@ def _march_kernel(
                     left += 1
         if left == 0:
             return dist.reshape(h, w)
-    if n_stop == 0 or (agent >= 0 and not _connected(flag, h, w, agent)):
+    if n_stop == 0 or (agent >= 0 and not _connected(flag, h, w, agent, wi8[1], wi64[0], wi64[1])):
         return dist.reshape(h, w)  # the march would not reach the agent
     # initalizeNarrow: far points next to a frozen one, in flat order
     cand = np.empty(4 * n_stop, dtype=np.int64)
@@ -354,11 +424,11 @@ def _march_kernel(
                 cand[k] = i + 1
                 k += 1
     cand = np.sort(cand[:k])
-    heap = np.empty(n, dtype=np.int64)  # heap position -> list index
-    back = np.empty(n, dtype=np.int64)  # list index -> heap position
-    hdist = np.empty(n, dtype=np.float64)  # list index -> value
-    haddr = np.empty(n, dtype=np.int64)  # list index -> grid address
-    ptr = np.empty(n, dtype=np.int64)  # grid address -> list index
+    heap = wi64[0]  # heap position -> list index
+    back = wi64[1]  # list index -> heap position
+    hdist = wf64[1]  # list index -> value
+    haddr = wi64[2]  # list index -> grid address
+    ptr = wi64[3]  # grid address -> list index
     length = 0
     listed = 0
     last = -1
@@ -368,7 +438,8 @@ def _march_kernel(
             continue
         last = i
         flag[i] = _NARROW
-        d = _update_point(i, h, w, flag, dist)
+        row = i // w
+        d = _update_point(i, row, i - row * w, h, w, flag, dist)
         tent[i] = d
         heap[length] = listed
         haddr[listed] = i
@@ -378,7 +449,9 @@ def _march_kernel(
         listed += 1
         length += 1
         _sift_down(heap, back, hdist, 0, length - 1)
-    frozen = np.empty(n, dtype=np.int64)
+    frozen = wi64[4]
+    frozen_r = wi64[5]
+    frozen_c = wi64[6]
     while length > 0:
         loc = heap[0]
         value = hdist[loc]
@@ -395,13 +468,14 @@ def _march_kernel(
         while True:
             flag[addr] = _FROZEN
             dist[addr] = tent[addr]
+            row = addr // w
+            col = addr - row * w
             frozen[n_frozen] = addr
+            frozen_r[n_frozen] = row
+            frozen_c[n_frozen] = col
             n_frozen += 1
-            if left > 0:
-                row = addr // w
-                col = addr - row * w
-                if r0 <= row < r1 and c0 <= col < c1:
-                    left -= 1
+            if left > 0 and r0 <= row < r1 and c0 <= col < c1:
+                left -= 1
             if length > 0 and value == hdist[heap[0]]:
                 loc = heap[0]
                 addr = haddr[loc]
@@ -415,8 +489,8 @@ def _march_kernel(
             break
         for q in range(n_frozen):
             addr = frozen[q]
-            row = addr // w
-            col = addr - row * w
+            row = frozen_r[q]
+            col = frozen_c[q]
             for dim in range(2):
                 if dim == 0:
                     pos = row
@@ -429,9 +503,15 @@ def _march_kernel(
                 for j in (-1, 1):
                     if 0 <= pos + j < size:
                         naddr = addr + j * shift
+                        if dim == 0:
+                            nrow = row + j
+                            ncol = col
+                        else:
+                            nrow = row
+                            ncol = col + j
                         f = flag[naddr]
                         if f == _NARROW:
-                            d = _update_point(naddr, h, w, flag, dist)
+                            d = _update_point(naddr, nrow, ncol, h, w, flag, dist)
                             if d != 0:
                                 # heap::set
                                 li = ptr[naddr]
@@ -444,7 +524,7 @@ def _march_kernel(
                                     _sift_down(heap, back, hdist, 0, hp)
                                 tent[naddr] = d
                         elif f == _FAR:
-                            d = _update_point(naddr, h, w, flag, dist)
+                            d = _update_point(naddr, nrow, ncol, h, w, flag, dist)
                             if d != 0:
                                 tent[naddr] = d
                                 flag[naddr] = _NARROW
@@ -460,7 +540,10 @@ def _march_kernel(
                         if f == _FROZEN and 0 <= pos + 2 * j < size:
                             naddr2 = addr + 2 * j * shift
                             if flag[naddr2] == _NARROW:
-                                d = _update_point(naddr2, h, w, flag, dist)
+                                if dim == 0:
+                                    d = _update_point(naddr2, row + 2 * j, col, h, w, flag, dist)
+                                else:
+                                    d = _update_point(naddr2, row, col + 2 * j, h, w, flag, dist)
                                 if d != 0:
                                     li = ptr[naddr2]
                                     old = hdist[li]
@@ -561,11 +644,15 @@ def distance_to_cells(
     return float(np.hypot(wx - x, wy - y).min())
 
 
+@functools.lru_cache(maxsize=16)
 def _disk(radius_cells: float) -> npt.NDArray[np.uint8]:
+    """The (2r + 1, 2r + 1) uint8 disk of ``radius_cells`` (cached, read-only)."""
     r = int(math.floor(radius_cells))
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
     disk = (yy * yy + xx * xx) <= radius_cells * radius_cells + 1e-9
-    return np.asarray(disk, dtype=np.uint8)
+    out = np.asarray(disk, dtype=np.uint8)
+    out.flags.writeable = False
+    return out
 
 
 def _dilate(mask: BoolArray, radius_cells: float) -> BoolArray:
@@ -573,6 +660,18 @@ def _dilate(mask: BoolArray, radius_cells: float) -> BoolArray:
         return mask.copy()
     out = cv2.dilate(mask.astype(np.uint8), _disk(radius_cells))
     return np.asarray(out > 0, dtype=np.bool_)
+
+
+def _goal_window(goal: _GoalCells, window: Window) -> BoolArray:
+    """The goal's cells in ``window`` as an (h, w) bool mask (a view of a mask goal)."""
+    r0, r1, c0, c1 = window
+    if isinstance(goal, np.ndarray):
+        return goal[r0:r1, c0:c1]
+    out = np.zeros((r1 - r0, c1 - c0), dtype=np.bool_)
+    r, c = goal
+    if r0 <= r < r1 and c0 <= c < c1:
+        out[r - r0, c - c0] = True
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -601,6 +700,7 @@ class _FieldCache:
         #: Calls answered from the cache, and all calls (since construction).
         self.hits = 0
         self.calls = 0
+        self._work = _MarchWork()
 
     def clear(self) -> None:
         self._entries.clear()
@@ -614,7 +714,7 @@ class _FieldCache:
             if k == key and np.array_equal(b, blocked) and np.array_equal(s, stop):
                 self.hits += 1
                 return dist
-        dist = _march_kernel(blocked, stop, band, ar, ac, radius)
+        dist = _march_kernel(blocked, stop, band, ar, ac, radius, self._work)
         dist.flags.writeable = False
         self._entries.append((key, blocked.copy(), stop.copy(), dist))
         return dist
@@ -789,8 +889,9 @@ class FMMPlanner:
         return False
 
     # ------------------------------------------------------------ goal region
-    def _goal_region(self, goal: Goal, frame: GridFrame) -> tuple[BoolArray, Window]:
-        """The goal as an (M, M) mask and its bounding window (row/col slice bounds)."""
+    def _goal_region(self, goal: Goal, frame: GridFrame) -> tuple[_GoalCells, Window]:
+        """The goal as an (M, M) mask or, for a point, its cell, and its bounding window
+        (row/col slice bounds)."""
         if isinstance(goal, np.ndarray):
             if goal.shape != frame.shape:
                 raise ValueError(f"goal mask {goal.shape} does not match the frame {frame.shape}")
@@ -804,9 +905,7 @@ class FMMPlanner:
         r, c = frame.to_cell(gx, gy)
         if not frame.inside(r, c):
             raise ValueError(f"goal ({gx:.2f}, {gy:.2f}) is outside the map")
-        mask = np.zeros(frame.shape, dtype=np.bool_)
-        mask[r, c] = True
-        return mask, (r, r + 1, c, c + 1)
+        return (r, c), (r, r + 1, c, c + 1)
 
     # ------------------------------------------------------------------ field
     def _field(
@@ -814,7 +913,7 @@ class FMMPlanner:
         obstacle: BoolArray,
         explored: BoolArray,
         agent: tuple[int, int],
-        goal: BoolArray,
+        goal: _GoalCells,
         goal_box: Window,
         frame: GridFrame,
     ) -> _Field | None:
@@ -878,7 +977,7 @@ class FMMPlanner:
         obstacle: BoolArray,
         explored: BoolArray,
         agent: tuple[int, int],
-        goal: BoolArray,
+        goal: _GoalCells,
         window: Window,
         radius_cells: float,
         frame: GridFrame,
@@ -892,7 +991,7 @@ class FMMPlanner:
             blocked |= ~explored[r0:r1, c0:c1]
         ar, ac = agent[0] - r0, agent[1] - c0
         blocked[max(ar - 1, 0) : ar + 2, max(ac - 1, 0) : ac + 2] = False
-        g = goal[r0:r1, c0:c1]
+        g = _goal_window(goal, window)
         grown = _dilate(g, cfg.goal_radius / frame.resolution)
         stop = grown & ~blocked
         if not stop.any():
