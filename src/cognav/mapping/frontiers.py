@@ -8,8 +8,11 @@ small ones and optionally splits long ones into pieces of bounded size.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, TypeVar, cast
 
+import numba
 import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
@@ -20,6 +23,13 @@ from cognav.core.types import BoolArray
 __all__ = ["Frontier", "cluster_frontiers", "find_frontiers", "frontier_cells"]
 
 Bounds = tuple[int, int, int, int]
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _jit(fn: _F) -> _F:
+    """``numba.njit(cache=True)`` keeping the function's type for mypy."""
+    return cast(_F, numba.njit(cache=True)(fn))
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,8 +153,99 @@ def find_frontiers(
         raise ValueError(f"frontier mask {explored.shape} does not match the frame {frame.shape}")
     if max_size_cells is not None and max_size_cells < 1:
         raise ValueError(f"max_size_cells must be >= 1, got {max_size_cells}")
-    sub, r0, c0 = _window_mask(explored, obstacle, bounds)
-    return _cluster_window(sub, r0, c0, frame, min_size_cells, max_size_cells)
+    if explored.shape != obstacle.shape or explored.ndim != 2:
+        raise ValueError(
+            f"explored {explored.shape} and obstacle {obstacle.shape} must be the same (H, W)"
+        )
+    h, w = explored.shape
+    r0, r1, c0, c1 = bounds if bounds is not None else (0, h, 0, w)
+    r0, r1, c0, c1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
+    if r0 >= r1 or c0 >= c1:
+        return []
+    rows, cols, start = _frontier_groups(
+        np.ascontiguousarray(explored, dtype=np.bool_),
+        np.ascontiguousarray(obstacle, dtype=np.bool_),
+        r0,
+        r1,
+        c0,
+        c1,
+    )
+    segments = [(rows[a:b], cols[a:b]) for a, b in zip(start[:-1], start[1:], strict=True)]
+    return _clusters(segments, frame, min_size_cells, max_size_cells)
+
+
+@_jit
+def _frontier_groups(
+    explored: BoolArray, obstacle: BoolArray, r0: int, r1: int, c0: int, c1: int
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """The frontier cells of the window ``[r0, r1) x [c0, c1)`` (as :func:`frontier_cells`)
+    in 8-connected clusters within the window: ``(rows, cols, start)``, cluster ``k`` being
+    ``rows[start[k]:start[k + 1]]`` (map cells, in row-major order); clusters numbered by
+    their first cell in row-major order, as ``ndimage.label`` numbers them."""
+    m_rows, m_cols = explored.shape
+    h = r1 - r0
+    w = c1 - c0
+    lab = np.zeros(h * w, dtype=np.int64)  # -1: frontier, k > 0: its cluster
+    n = 0
+    for r in range(r0, r1):
+        for c in range(c0, c1):
+            if not explored[r, c] or obstacle[r, c]:
+                continue
+            if (
+                (r > 0 and not explored[r - 1, c])
+                or (r + 1 < m_rows and not explored[r + 1, c])
+                or (c > 0 and not explored[r, c - 1])
+                or (c + 1 < m_cols and not explored[r, c + 1])
+            ):
+                lab[(r - r0) * w + (c - c0)] = -1
+                n += 1
+    stack = np.empty(max(n, 1), dtype=np.int64)
+    k = 0
+    for i in range(h * w):
+        if lab[i] != -1:
+            continue
+        k += 1
+        lab[i] = k
+        stack[0] = i
+        top = 1
+        while top > 0:
+            top -= 1
+            j = stack[top]
+            jr = j // w
+            jc = j - jr * w
+            for dr in range(-1, 2):
+                rr = jr + dr
+                if rr < 0 or rr >= h:
+                    continue
+                for dc in range(-1, 2):
+                    cc = jc + dc
+                    if cc < 0 or cc >= w:
+                        continue
+                    q = rr * w + cc
+                    if lab[q] == -1:
+                        lab[q] = k
+                        stack[top] = q
+                        top += 1
+    start = np.zeros(k + 1, dtype=np.int64)
+    for i in range(h * w):
+        if lab[i] > 0:
+            start[lab[i]] += 1
+    for g in range(1, k + 1):
+        start[g] += start[g - 1]
+    fill = np.empty(k + 1, dtype=np.int64)
+    fill[0] = 0
+    fill[1:] = start[:-1]
+    rows = np.empty(n, dtype=np.int64)
+    cols = np.empty(n, dtype=np.int64)
+    for i in range(h * w):
+        g = lab[i]
+        if g > 0:
+            pos = fill[g]
+            fill[g] += 1
+            ir = i // w
+            rows[pos] = ir + r0
+            cols[pos] = i - ir * w + c0
+    return rows, cols, start
 
 
 def _cluster_window(
@@ -171,8 +272,20 @@ def _cluster_window(
     order = np.argsort(lab, kind="stable")
     rr, cc, lab = rr[order], cc[order], lab[order]
     splits = np.flatnonzero(np.diff(lab)) + 1
+    segments = list(zip(np.split(rr, splits), np.split(cc, splits), strict=True))
+    return _clusters(segments, frame, min_size_cells, max_size_cells)
+
+
+def _clusters(
+    segments: list[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]],
+    frame: GridFrame,
+    min_size_cells: int,
+    max_size_cells: int | None,
+) -> list[Frontier]:
+    """The :class:`Frontier` list of the clusters' ``(rows, cols)`` map cells (in label
+    order, each in row-major order): small ones dropped, long ones split, largest first."""
     groups: list[npt.NDArray[np.int64]] = []
-    for r_seg, c_seg in zip(np.split(rr, splits), np.split(cc, splits), strict=True):
+    for r_seg, c_seg in segments:
         if r_seg.shape[0] < min_size_cells:
             continue
         cells = np.stack([r_seg, c_seg], axis=1).astype(np.int64)
