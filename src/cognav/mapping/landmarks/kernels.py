@@ -30,6 +30,14 @@ def jit(fn: _F) -> _F:
     return cast(_F, numba.njit(cache=True)(fn))
 
 
+def _jit_helper(fn: _F) -> _F:
+    """:func:`jit` without numba's reference counting, for helpers that the kernels call per
+    ray or per heap operation and that allocate nothing (with it, each call costs an atomic
+    increment and decrement per array argument)."""
+    njit: Any = numba.njit  # the stubs do not know the flag
+    return cast(_F, njit(cache=True, _nrt=False)(fn))
+
+
 @jit
 def _walk_branch(
     skel: npt.NDArray[np.uint8],
@@ -194,7 +202,7 @@ def trace_edges(
     )
 
 
-@jit
+@_jit_helper
 def march(
     lab: npt.NDArray[np.int32],
     trav: npt.NDArray[np.uint8],
@@ -336,7 +344,7 @@ def first_free_line(
 _INF = np.inf
 
 
-@jit
+@_jit_helper
 def _heap_update_one(values: npt.NDArray[np.float64], levels: int, i: int) -> None:
     if i % 2 == 0:
         i -= 1
