@@ -436,6 +436,36 @@ def _integrate(
     return n_obstacle
 
 
+@_jit_helper
+def _stand(
+    explored: npt.NDArray[np.bool_],
+    obstacle: npt.NDArray[np.bool_],
+    r0: int,
+    r1: int,
+    c0: int,
+    c1: int,
+    row: int,
+    col: int,
+    x0: float,
+    y0: float,
+    res: float,
+    x: float,
+    y: float,
+    r2: float,
+) -> None:
+    """The agent's footprint in the cells ``[r0, r1) x [c0, c1)``: those whose centre lies
+    within ``sqrt(r2)`` of world ``(x, y)``, and its own cell ``(row, col)``, become explored
+    and obstacle-free."""
+    m_rows, m_cols = explored.shape
+    for r in range(r0, r1):
+        dy = y0 + (r + 0.5) * res - y
+        for c in range(c0, c1):
+            dx = x0 + (c + 0.5) * res - x
+            if dx * dx + dy * dy <= r2 or (r == row and c == col):
+                explored[r, c] = True
+                obstacle[r, c] = False
+
+
 def _instance_palette(max_id: int) -> ByteArray:
     """(max_id + 1, 3) uint8 colours, one per instance id (id 0 unused)."""
     pal = np.zeros((max_id + 1, 3), dtype=np.uint8)
@@ -593,13 +623,22 @@ class OccupancyMap:
         r0, r1 = max(row - ri, 0), min(row + ri + 1, m)
         c0, c1 = max(col - ri, 0), min(col + ri + 1, m)
         if r0 < r1 and c0 < c1:
-            rr, cc = np.mgrid[r0:r1, c0:c1]
-            xs, ys = frame.cells_to_world(rr, cc)
-            disk = (xs - pose.x) ** 2 + (ys - pose.y) ** 2 <= self.config.footprint_radius**2
-            if frame.inside(row, col):
-                disk[row - r0, col - c0] = True
-            self.explored[r0:r1, c0:c1] |= disk
-            self.obstacle[r0:r1, c0:c1] &= ~disk
+            _stand(
+                self.explored,
+                self.obstacle,
+                r0,
+                r1,
+                c0,
+                c1,
+                row,
+                col,
+                float(frame.x0),
+                float(frame.y0),
+                float(res),
+                float(pose.x),
+                float(pose.y),
+                float(self.config.footprint_radius**2),
+            )
             self._touch(r0, r1 - 1, c0, c1 - 1)
         prev = self._pose if self._pose is not None else pose
         pr, pc = frame.to_cell(prev.x, prev.y)

@@ -491,7 +491,8 @@ class SceneGraph:
         """
         store = self.store
         alive = set(store.ids)
-        for key in [k for k in self._edges if not k <= (alive | {WALL_ID})]:
+        nodes = alive | {WALL_ID}
+        for key in [k for k in self._edges if not k <= nodes]:
             del self._edges[key]
         ids = sorted({store.resolve(i) for i in changed} & alive)
         geo: dict[int, _Geo] = {}
@@ -570,7 +571,8 @@ class SceneGraph:
     def edges_of(self, instance_id: int) -> list[Edge]:
         """Edges with ``instance_id`` as subject or object, sorted by (subject, object)."""
         iid = self.store.resolve(instance_id)
-        return [e for e in self.edges() if iid in (e.subject, e.object)]
+        mine = [e for e in self._edges.values() if iid in (e.subject, e.object)]
+        return sorted(mine, key=lambda e: (e.subject, e.object))
 
     def edge(self, a: int, b: int) -> Edge | None:
         """The edge between two nodes, in whichever direction it is stored."""
@@ -590,14 +592,20 @@ class SceneGraph:
         """Ids of the instances whose box lies within ``radius`` metres (horizontal gap
         between the boxes) of this one's, nearest first."""
         me = self.store[instance_id]
-        lo, hi = me.bbox_min, me.bbox_max
+        # The boxes' corners as bbox_min / bbox_max compute them (the same float64
+        # products), from the cached integer bounds without building arrays.
+        vs = me.voxel_size
+        i0, j0, _k0, i1, j1, _k1 = me.bounds
+        lo0, lo1 = i0 * vs, j0 * vs
+        hi0, hi1 = (i1 + 1.0) * vs, (j1 + 1.0) * vs
         found: list[tuple[float, int]] = []
         for other in self.store:
             if other.id == me.id:
                 continue
-            olo, ohi = other.bbox_min, other.bbox_max
-            dx = max(0.0, float(lo[0] - ohi[0]), float(olo[0] - hi[0]))
-            dy = max(0.0, float(lo[1] - ohi[1]), float(olo[1] - hi[1]))
+            ovs = other.voxel_size
+            oi0, oj0, _ok0, oi1, oj1, _ok1 = other.bounds
+            dx = max(0.0, lo0 - (oi1 + 1.0) * ovs, oi0 * ovs - hi0)
+            dy = max(0.0, lo1 - (oj1 + 1.0) * ovs, oj0 * ovs - hi1)
             gap = math.hypot(dx, dy)
             if gap <= radius:
                 found.append((gap, other.id))
