@@ -193,6 +193,12 @@ def test_instance_layer_and_layers_stack() -> None:
     assert om.bounds == (10, 20, 11, 20)
     om.clear_instance(4)
     assert not (om.instance_ids == 4).any() and om.instance_ids[20, 20] == 7
+    om.mark_instance(np.array([[12, 14], [13, 14], [30, 9]]), 5)
+    om.clear_instance(5, within=(12, 14, 14, 15))  # searched only there
+    assert om.instance_ids[30, 9] == 5 and not (om.instance_ids[12:14, 14] == 5).any()
+    om.clear_instance(5, within=(30, 31, 9, 10))
+    om.clear_instance(7, within=(100, 110, 100, 110))  # nothing there
+    assert not (om.instance_ids == 5).any() and om.instance_ids[20, 20] == 7
     layer = np.zeros((M, M), dtype=np.int32)
     layer[5:8, 5:8] = 3
     om.set_instance_layer(layer)

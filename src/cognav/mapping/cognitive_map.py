@@ -163,6 +163,13 @@ class _Footprint:
     def size(self) -> int:
         return int(self.rows.size)
 
+    @property
+    def slices(self) -> tuple[int, int, int, int]:
+        """The box as slice bounds ``(row_start, row_stop, col_start, col_stop)``: every
+        cell of the instance layer painted with this footprint's id lies in it."""
+        r0, r1, c0, c1 = self.box
+        return r0, r1 + 1, c0, c1 + 1
+
 
 def _boxes_meet(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> bool:
     return a[0] <= b[1] and b[0] <= a[1] and a[2] <= b[3] and b[2] <= a[3]
@@ -300,19 +307,19 @@ class CognitiveMap:
         todo = set(changed)
         for keep, drop in new_merges:
             old = self._footprints.pop(drop, None)
-            occ.clear_instance(drop)
+            occ.clear_instance(drop, None if old is None else old.slices)
             if old is not None:
                 dirty.append(old.box)
             todo.add(store.resolve(keep))
         todo = {i for i in todo if i in store}
         for gone in [i for i in self._footprints if i not in store]:
             old = self._footprints.pop(gone)
-            occ.clear_instance(gone)
+            occ.clear_instance(gone, old.slices)
             dirty.append(old.box)
         for iid in sorted(todo):
             old = self._footprints.pop(iid, None)
             if old is not None:
-                occ.clear_instance(iid)
+                occ.clear_instance(iid, old.slices)
                 dirty.append(old.box)
             rows, cols = store[iid].footprint_cells(frame)
             if rows.size == 0:

@@ -677,9 +677,21 @@ class OccupancyMap:
             int(rc[:, 0].min()), int(rc[:, 0].max()), int(rc[:, 1].min()), int(rc[:, 1].max())
         )
 
-    def clear_instance(self, instance_id: int) -> None:
-        """Remove ``instance_id`` from the instance layer (e.g. after a merge)."""
+    def clear_instance(
+        self, instance_id: int, within: tuple[int, int, int, int] | None = None
+    ) -> None:
+        """Remove ``instance_id`` from the instance layer (e.g. after a merge).
+
+        ``within``: ``(row_start, row_stop, col_start, col_stop)`` slice bounds that hold
+        every cell the id was written to (e.g. the box of the cells given to
+        :meth:`mark_instance`), so that only they are searched; default: the written box.
+        """
         r0, r1, c0, c1 = self.crop_box()
+        if within is not None:
+            r0, r1 = max(r0, within[0]), min(r1, within[1])
+            c0, c1 = max(c0, within[2]), min(c1, within[3])
+            if r0 >= r1 or c0 >= c1:
+                return
         sub = self.instance_ids[r0:r1, c0:c1]
         sub[sub == instance_id] = 0
 
