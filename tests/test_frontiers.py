@@ -136,3 +136,20 @@ def test_find_frontiers_equals_mask_then_clusters() -> None:
     empty = np.zeros(frame.shape, dtype=bool)
     assert find_frontiers(empty, empty, frame, (5, 5, 0, 10)) == []
     assert find_frontiers(empty, empty, frame) == []
+
+
+def test_find_frontiers_orders_ties_as_the_labelled_mask() -> None:
+    """Many small clusters of equal size (ties in the size order) on sparse random maps: the
+    windowed kernel's clusters and their order are those of ndimage.label on the mask."""
+    from cognav.mapping.frontiers import find_frontiers
+
+    rng = np.random.default_rng(11)
+    frame = GridFrame(x0=0.0, y0=0.0, resolution=0.05, shape=(60, 70))
+    for p in (0.3, 0.5, 0.7):
+        explored = rng.random(frame.shape) < p
+        obstacle = explored & (rng.random(frame.shape) < 0.2)
+        for box in (None, (3, 50, 0, 70), (0, 60, 10, 41)):
+            want = cluster_frontiers(frontier_cells(explored, obstacle, box), frame, 1)
+            got = find_frontiers(explored, obstacle, frame, box, 1)
+            assert [g.cells.tolist() for g in got] == [w.cells.tolist() for w in want]
+            assert [(g.centroid, g.anchor) for g in got] == [(w.centroid, w.anchor) for w in want]
