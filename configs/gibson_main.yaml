@@ -4,10 +4,12 @@
 # (detector kind gt) beside it (CogNav's on the first 50 episodes: CPU time), and a random
 # walk on the first 25 episodes as a floor.
 # Every threshold is its default, and the defaults are the winners of the sweeps on the
-# training houses (configs/sweep_noisy2.yaml and configs/ablation_verify.yaml, seed 1, after
-# the detector's calibration step E; configs/sweep_fbe.yaml and configs/sweep_cognav.yaml
-# before it). fbe-0.9 is fbe at SemExp's own threshold (the winner before step E, and of
-# the calibration runs of docs/perception.md): CogNav is compared with the better of the two.
+# training houses (configs/sweep_fbe2.yaml, configs/ablation_robust.yaml,
+# configs/sweep_noisy2.yaml and configs/ablation_verify.yaml, seed 1, after the detector's
+# calibration step E; configs/sweep_fbe.yaml and configs/sweep_cognav.yaml before it).
+# fbe runs at the three best thresholds of its sweep (configs/sweep_fbe2.yaml; 0.9 is
+# SemExp's own), each spelled out so that the rows do not move with the default: CogNav is
+# compared with the best of the three.
 #
 #   cognav data fetch semexp-gibson --only train        # once (add --from DIR for a copy)
 #   cognav eval --config configs/gibson_main.yaml --workers 2 --out runs/gibson_main
@@ -20,7 +22,8 @@ seed: 0
 workers: 2
 variants:
   - {name: random, agent: random, max_episodes: 25}
-  - {name: fbe, agent: fbe}
+  - {name: fbe-0.8, agent: fbe, score_threshold: 0.8}
+  - {name: fbe-0.85, agent: fbe, score_threshold: 0.85}
   - {name: fbe-0.9, agent: fbe, score_threshold: 0.9}
   - {name: fbe-gt, agent: fbe, detector: {kind: gt}}
   - {name: cognav, agent: cognav, engine: evidence}
