@@ -551,3 +551,83 @@ def test_mcp_first_end_matches_skimage() -> None:
         assert flat == end[0] * w + end[1]
         assert cost == vals.min()
         assert np.array_equal(path, np.array(mcp.traceback(end), np.int64).reshape(-1, 2))
+
+
+def test_split_lengths_match_step_lengths() -> None:
+    """``split_lengths`` gives ``step_lengths``' cum[k + 1] and cum[-1] bit for bit, for
+    paths in either direction (reversed views too) with far-off ends."""
+    from cognav.mapping.landmarks.kernels import split_lengths
+    from cognav.mapping.landmarks.workgraph import step_lengths
+
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        n = int(rng.integers(1, 40))
+        steps = rng.integers(-1, 2, (n + 1, 2))
+        cells = np.cumsum(steps, axis=0) + rng.integers(0, 200, 2)
+        cells[0] += rng.integers(-5, 6, 2)  # an end snapped off the path
+        a, path, b = cells[0], cells[1:-1], cells[-1]
+        if rng.random() < 0.5:
+            path = path[::-1]
+        seq = np.concatenate([[a], path, [b]], axis=0).astype(np.int64)
+        cum = step_lengths(seq)
+        for k in range(len(path)):
+            at, total = split_lengths(path, int(a[0]), int(a[1]), int(b[0]), int(b[1]), k)
+            assert at == cum[k + 1]
+            assert total == cum[-1]
+
+
+def test_edge_index_matches_a_rescan() -> None:
+    """The edge-cell index kept through random splits (per-edge positions, box and cell
+    searches) agrees with scanning the flat arrays as the index did before."""
+    from cognav.mapping.landmarks.workgraph import EdgeIndex
+
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        g = nx.Graph()
+        next_node = 100
+        for e in range(int(rng.integers(1, 6))):
+            u, v = 2 * e, 2 * e + 1
+            n = int(rng.integers(0, 30))
+            path = rng.integers(0, 12, (n, 2)).astype(np.int64)
+            g.add_edge(u, v, path=path, u0=u if rng.random() < 0.5 else v)
+        ix = EdgeIndex.from_graph(g)
+        trav = (rng.random((12, 12)) < 0.7).astype(np.uint8)
+        for _ in range(15):
+            cells, elist, own = ix.points()
+            if len(cells) == 0:
+                break
+            e, k = (int(x) for x in own[int(rng.integers(0, len(cells)))])
+            u, v = elist[e]
+            if rng.random() < 0.5:
+                n_path = int(np.count_nonzero(own[:, 0] == e))
+                u, v, k = v, u, n_path - 1 - k
+            else:
+                n_path = int(np.count_nonzero(own[:, 0] == e))
+            # the previous split, on copies of the flat arrays
+            flat_cells, eid, kid = (a.copy() for a in ix._flat)  # type: ignore[union-attr]
+            valid = ix.valid.copy()
+            e0 = ix.key[frozenset((u, v))]
+            e1, e2 = len(ix.elist), len(ix.elist) + 1
+            sel = np.flatnonzero(eid == e0)
+            ku = kid[sel] if ix.elist[e0][0] == u else n_path - 1 - kid[sel]
+            eid[sel] = np.where(ku < k, e1, e2)
+            kid[sel] = np.where(ku < k, ku, ku - k - 1)
+            valid[sel[ku == k]] = False
+            ix.split(u, v, k, next_node, n_path)
+            next_node += 1
+            assert np.array_equal(valid, ix.valid)
+            new_cells, _, new_own = ix.points()
+            assert np.array_equal(new_cells, flat_cells[valid])
+            assert np.array_equal(new_own, np.stack([eid[valid], kid[valid]], axis=1))
+            r0, c0 = (int(x) for x in rng.integers(0, 12, 2))
+            r1, c1 = r0 + int(rng.integers(0, 8)), c0 + int(rng.integers(0, 8))
+            pr, pc = new_cells[:, 0], new_cells[:, 1]
+            keep = trav[pr, pc].astype(bool) & (pr >= r0) & (pr < r1) & (pc >= c0) & (pc < c1)
+            assert np.array_equal(ix.cells_in_box(trav, (r0, r1, c0, c1)), new_cells[keep])
+            r, c = (int(x) for x in rng.integers(0, 12, 2))
+            hit = np.flatnonzero((pr == r) & (pc == c))
+            found = ix.find(r, c)
+            if len(hit) == 0:
+                assert found is None
+            else:
+                assert found == tuple(int(x) for x in new_own[hit[0]])

@@ -1,7 +1,8 @@
 """The landmark build's numba kernels, all ``numba.njit(cache=True)``, on (h, w) crop rasters
 in cells: skeleton branch tracing (:func:`trace_edges`), ray marching for targets and line of
-sight (:func:`march`, :func:`cast_fan`, :func:`sees_many`) and straight traversable segments
-(:func:`first_free_line`)."""
+sight (:func:`march`, :func:`cast_fan`, :func:`sees_many`), straight traversable segments
+(:func:`first_free_line`), lengths along a split path (:func:`split_lengths`) and searches
+over the edge-cell index (:func:`cells_in_box`, :func:`find_cell`)."""
 
 from __future__ import annotations
 
@@ -15,10 +16,13 @@ import numpy.typing as npt
 
 __all__ = [
     "cast_fan",
+    "cells_in_box",
+    "find_cell",
     "first_free_line",
     "jit",
     "march",
     "sees_many",
+    "split_lengths",
     "trace_edges",
 ]
 
@@ -330,6 +334,70 @@ def first_free_line(
                 break
         if ok:
             return i
+    return -1
+
+
+@jit
+def split_lengths(
+    path: npt.NDArray[np.int64], ra: int, ca: int, rb: int, cb: int, k: int
+) -> tuple[float, float]:
+    """``(cum[k + 1], cum[-1])`` of ``step_lengths`` of the cells ``(ra, ca)``, the (K, 2)
+    ``path`` and ``(rb, cb)``: the Euclidean length (cells) from the first cell to path cell
+    ``k`` and to the last cell, summed step by step in order as ``np.cumsum`` does (the same
+    float64 differences and ``hypot``)."""
+    n = path.shape[0]
+    pr = float(ra)
+    pc = float(ca)
+    s = 0.0
+    at = 0.0
+    for i in range(n + 1):
+        if i < n:
+            r = float(path[i, 0])
+            c = float(path[i, 1])
+        else:
+            r = float(rb)
+            c = float(cb)
+        s += math.hypot(r - pr, c - pc)
+        if i == k:
+            at = s
+        pr = r
+        pc = c
+    return at, s
+
+
+@jit
+def cells_in_box(
+    cells: npt.NDArray[np.int64],
+    valid: npt.NDArray[np.bool_],
+    trav: npt.NDArray[np.uint8],
+    r0: int,
+    r1: int,
+    c0: int,
+    c1: int,
+) -> npt.NDArray[np.int64]:
+    """The (N, 2) ``cells`` with ``valid`` set that are traversable (``trav`` (h, w)) and lie
+    in rows ``r0:r1``, columns ``c0:c1``, in their order; (M, 2) int64."""
+    n = cells.shape[0]
+    out = np.empty((n, 2), np.int64)
+    m = 0
+    for j in range(n):
+        if valid[j]:
+            r = cells[j, 0]
+            c = cells[j, 1]
+            if r0 <= r < r1 and c0 <= c < c1 and trav[r, c]:
+                out[m, 0] = r
+                out[m, 1] = c
+                m += 1
+    return out[:m].copy()
+
+
+@jit
+def find_cell(cells: npt.NDArray[np.int64], valid: npt.NDArray[np.bool_], r: int, c: int) -> int:
+    """Index of the first of the (N, 2) ``cells`` with ``valid`` set that equals ``(r, c)``,
+    or -1."""
+    for j in range(cells.shape[0]):
+        if valid[j] and cells[j, 0] == r and cells[j, 1] == c:
+            return j
     return -1
 
 

@@ -41,23 +41,43 @@ def ensure_views(wg: WorkGraph, instance_cells: Mapping[int, IntPairs]) -> None:
         views = by_target.get(iid, [])
         if len(fp) == 0 or len(views) >= cfg.min_views:
             continue
+        near = _Nearest(fp)
+        centre = fp.mean(axis=0)
         for on_skeleton in (True, False):
-            cells, dist = _view_candidates(wg, iid, fp, on_skeleton)
-            alive = np.ones(len(cells), np.bool_)
-            while len(views) < cfg.min_views and alive.any():
-                j = _pick_view(wg, cells, dist, alive, fp.mean(axis=0), views)
+            cells, dist = _view_candidates(wg, iid, fp, on_skeleton, near)
+            cands = _Candidates(wg, cells, dist, centre, views)
+            while len(views) < cfg.min_views and cands.alive.any():
+                j = cands.pick()
                 if j is None:
                     break
-                alive[j] = False
+                cands.alive[j] = False
                 node = _place_view(wg, iid, cells[j], float(dist[j]), on_skeleton)
                 if node is not None:
                     views.append(node)
+                    cands.seen_from(node)
             if len(views) >= cfg.min_views:
                 break
 
 
+class _Nearest:
+    """The nearest footprint cell of query points, through one KD-tree per footprint
+    (built on first use)."""
+
+    def __init__(self, fp: IntPairs) -> None:
+        self.fp = fp
+        self._tree: cKDTree | None = None
+
+    def query(
+        self, pts: IntPairs, upper: float
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp]]:
+        if self._tree is None:
+            self._tree = cKDTree(self.fp)
+        dist, near = self._tree.query(pts, distance_upper_bound=upper)
+        return dist, near
+
+
 def _view_candidates(
-    wg: WorkGraph, iid: int, fp: IntPairs, on_skeleton: bool
+    wg: WorkGraph, iid: int, fp: IntPairs, on_skeleton: bool, near_fp: _Nearest
 ) -> tuple[IntPairs, npt.NDArray[np.float64]]:
     """Traversable skeleton points (or traversable cells) from ``view_min_m`` to
     ``view_max_m`` of the footprint that see it; their distances in cells."""
@@ -69,12 +89,7 @@ def _view_candidates(
     hi = np.minimum(fp.max(axis=0) + int(vmax) + 2, (h, w))
     empty = (EMPTY_PATH, np.zeros(0, np.float64))
     if on_skeleton:
-        pts = wg.edge_points()[0]
-        if wg.view_pool is None or wg.view_pool[0] is not pts:
-            wg.view_pool = (pts, wg.trav[pts[:, 0], pts[:, 1]])
-        pr, pc = pts[:, 0], pts[:, 1]
-        keep = wg.view_pool[1] & (pr >= lo[0]) & (pr < hi[0]) & (pc >= lo[1]) & (pc < hi[1])
-        pts = pts[keep]
+        pts = wg.traversable_edge_cells((int(lo[0]), int(hi[0]), int(lo[1]), int(hi[1])))
     else:
         # Every third cell (15 cm at 5 cm cells) is plenty for a viewpoint.
         k = FREE_VIEW_STRIDE
@@ -82,7 +97,7 @@ def _view_candidates(
         pts = np.stack([rr * k + lo[0], cc * k + lo[1]], axis=1).astype(np.int64)
     if len(pts) == 0:
         return empty
-    dist, near = cKDTree(fp).query(pts, distance_upper_bound=vmax)
+    dist, near = near_fp.query(pts, vmax)
     ok = np.isfinite(dist) & (dist >= vmin)
     pts, dist, near = pts[ok], dist[ok], near[ok]
     if len(pts) == 0:
@@ -102,36 +117,56 @@ def _view_candidates(
     return pts[sees], dist[sees].astype(np.float64)
 
 
-def _pick_view(
-    wg: WorkGraph,
-    cells: IntPairs,
-    dist: npt.NDArray[np.float64],
-    alive: npt.NDArray[np.bool_],
-    centre: npt.NDArray[np.float64],
-    views: list[int],
-) -> int | None:
-    """The nearest candidate at least ``view_sep_deg`` (around the footprint centroid)
-    from every existing view; else the one of most different angle that is at least
-    ``view_min_sep_m`` from them; None if there is none."""
-    cfg = wg.cfg
-    idx = np.flatnonzero(alive)
-    pts = cells[idx].astype(np.float64)
-    ang = np.arctan2(pts[:, 0] - centre[0], pts[:, 1] - centre[1])
-    sep = np.full(len(idx), math.pi)
-    far = np.full(len(idx), np.inf)
-    for v in views:
-        rv, cv = wg.cell(v)
-        av = math.atan2(rv - centre[0], cv - centre[1])
-        sep = np.minimum(sep, np.abs((ang - av + math.pi) % (2.0 * math.pi) - math.pi))
-        far = np.minimum(far, np.hypot(pts[:, 0] - rv, pts[:, 1] - cv))
-    d = dist[idx]
-    good = np.flatnonzero(sep >= math.radians(cfg.view_sep_deg) - 1e-9)
-    if len(good):
-        return int(idx[good[np.argmin(d[good])]])
-    spaced = np.flatnonzero(far * wg.res >= cfg.view_min_sep_m)
-    if len(spaced) == 0:
-        return None
-    return int(idx[spaced[np.lexsort((d[spaced], -sep[spaced]))[0]]])
+class _Candidates:
+    """View candidates of one instance (``cells`` (N, 2), footprint distances ``dist`` in
+    cells) around its footprint's ``centre``: which are still ``alive``, and per candidate
+    the smallest angle (around the centre) and distance (cells) to the instance's views so
+    far, kept up to date as views are added (:meth:`seen_from`)."""
+
+    def __init__(
+        self,
+        wg: WorkGraph,
+        cells: IntPairs,
+        dist: npt.NDArray[np.float64],
+        centre: npt.NDArray[np.float64],
+        views: list[int],
+    ) -> None:
+        self.wg = wg
+        self.dist = dist
+        self.centre = centre
+        self.alive = np.ones(len(cells), np.bool_)
+        pts = cells.astype(np.float64)
+        self._r = np.ascontiguousarray(pts[:, 0])
+        self._c = np.ascontiguousarray(pts[:, 1])
+        self._ang = np.arctan2(self._r - centre[0], self._c - centre[1])
+        self.sep = np.full(len(cells), math.pi)
+        self.far = np.full(len(cells), np.inf)
+        for v in views:
+            self.seen_from(v)
+
+    def seen_from(self, v: int) -> None:
+        """Account for a view at node ``v``."""
+        rv, cv = self.wg.cell(v)
+        av = math.atan2(rv - self.centre[0], cv - self.centre[1])
+        gap = np.abs((self._ang - av + math.pi) % (2.0 * math.pi) - math.pi)
+        self.sep = np.minimum(self.sep, gap)
+        self.far = np.minimum(self.far, np.hypot(self._r - rv, self._c - cv))
+
+    def pick(self) -> int | None:
+        """The nearest live candidate at least ``view_sep_deg`` (around the footprint
+        centroid) from every view; else the one of most different angle that is at least
+        ``view_min_sep_m`` from them; None if there is none."""
+        cfg = self.wg.cfg
+        idx = np.flatnonzero(self.alive)
+        sep = self.sep[idx]
+        d = self.dist[idx]
+        good = np.flatnonzero(sep >= math.radians(cfg.view_sep_deg) - 1e-9)
+        if len(good):
+            return int(idx[good[np.argmin(d[good])]])
+        spaced = np.flatnonzero(self.far[idx] * self.wg.res >= cfg.view_min_sep_m)
+        if len(spaced) == 0:
+            return None
+        return int(idx[spaced[np.lexsort((d[spaced], -sep[spaced]))[0]]])
 
 
 def _place_view(
@@ -142,13 +177,11 @@ def _place_view(
     attrs = {"target": iid, "target_dist": dist * wg.res, "cast": True}
     r, c = int(cell[0]), int(cell[1])
     if on_skeleton:
-        pts, elist, own = wg.edge_points()
-        hit = np.flatnonzero((pts[:, 0] == r) & (pts[:, 1] == c))
-        if len(hit) == 0:
+        found = wg.edge_cell(r, c)
+        if found is None:
             return None  # the point became a node for another instance
-        e, i = own[hit[0]]
-        u, v = elist[int(e)]
-        return wg.split_edge(u, v, int(i), "instance_view", **attrs)
+        (u, v), i = found
+        return wg.split_edge(u, v, i, "instance_view", **attrs)
     n, ok = wg.attach((r, c), "instance_view", **attrs)
     if not ok:
         wg.g.remove_node(n)

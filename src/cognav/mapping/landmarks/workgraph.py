@@ -22,7 +22,13 @@ from cognav.core.frames import GridFrame
 from cognav.core.types import BoolArray
 from cognav.mapping.landmarks.config import LandmarkConfig
 from cognav.mapping.landmarks.graph import IntPairs, LandmarkKind
-from cognav.mapping.landmarks.kernels import first_free_line, mcp_first_end
+from cognav.mapping.landmarks.kernels import (
+    cells_in_box,
+    find_cell,
+    first_free_line,
+    mcp_first_end,
+    split_lengths,
+)
 
 __all__ = ["EMPTY_PATH", "EdgeIndex", "WorkGraph", "step_lengths"]
 
@@ -37,10 +43,15 @@ def step_lengths(seq: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
 
 #: An empty (0, 2) int64 cell path.
 EMPTY_PATH = np.zeros((0, 2), np.int64)
+_NO_CELLS = np.zeros(0, np.int64)
 
 
 class EdgeIndex:
-    """Interior path cells of the graph's edges, kept in step with edge splits."""
+    """Interior path cells of the graph's edges, kept in step with edge splits.
+
+    The cells of all edges lie in flat arrays (cell, edge index, index along the edge's path
+    from its first end) with a ``valid`` flag (a cell where an edge was split is a node now);
+    ``_pos`` lists per edge index the flat positions of its valid cells, ascending."""
 
     def __init__(self) -> None:
         self.elist: list[tuple[int, int]] = []
@@ -48,18 +59,22 @@ class EdgeIndex:
         self._flat: tuple[IntPairs, npt.NDArray[np.int64], npt.NDArray[np.int64]] | None = None
         self.valid: npt.NDArray[np.bool_] = np.zeros(0, np.bool_)
         self._points: tuple[IntPairs, npt.NDArray[np.int64]] | None = None
+        self._pos: dict[int, npt.NDArray[np.int64]] = {}
 
     @classmethod
     def from_graph(cls, g: Any) -> EdgeIndex:
         """The index of all edges of a builder graph (edge attributes ``path``, ``u0``)."""
         ix = cls()
         cells, eids, kids = [], [], []
+        at = 0
         for u, v, d in g.edges(data=True):
             u0 = d["u0"]
             e = len(ix.elist)
             ix.elist.append((u0, v if u0 == u else u))
             ix.key[frozenset((u, v))] = e
             p = d["path"]
+            ix._pos[e] = np.arange(at, at + len(p), dtype=np.int64)
+            at += len(p)
             cells.append(p)
             eids.append(np.full(len(p), e, np.int64))
             kids.append(np.arange(len(p), dtype=np.int64))
@@ -79,6 +94,7 @@ class EdgeIndex:
             return
         assert self._flat is not None
         cells, eid, kid = self._flat
+        self._pos[e] = np.arange(len(eid), len(eid) + len(path), dtype=np.int64)
         self._flat = (
             np.concatenate([cells, path]),
             np.concatenate([eid, np.full(len(path), e, np.int64)]),
@@ -97,11 +113,31 @@ class EdgeIndex:
         self.key[frozenset((u, n))] = e1
         self.key[frozenset((n, v))] = e2
         _, eid, kid = self._flat
-        sel = np.flatnonzero(eid == e)
+        sel = self._pos.pop(e, _NO_CELLS)
         ku = kid[sel] if self.elist[e][0] == u else n_path - 1 - kid[sel]
-        eid[sel] = np.where(ku < k, e1, e2)
-        kid[sel] = np.where(ku < k, ku, ku - k - 1)
+        first = ku < k
+        eid[sel] = np.where(first, e1, e2)
+        kid[sel] = np.where(first, ku, ku - k - 1)
         self.valid[sel[ku == k]] = False
+        self._pos[e1] = sel[first]
+        self._pos[e2] = sel[ku > k]
+
+    def cells_in_box(self, trav: npt.NDArray[np.uint8], box: tuple[int, int, int, int]) -> IntPairs:
+        """The valid cells that are traversable (``trav`` (h, w)) and lie in the box
+        ``(row_start, row_stop, col_start, col_stop)``, in the order of :meth:`points`."""
+        self._flatten()
+        assert self._flat is not None
+        out: IntPairs = cells_in_box(self._flat[0], self.valid, trav, *box)
+        return out
+
+    def find(self, r: int, c: int) -> tuple[int, int] | None:
+        """``(edge index, index along the path from its first end)`` of the first valid
+        cell at ``(r, c)`` in the order of :meth:`points`, or None."""
+        self._flatten()
+        assert self._flat is not None
+        cells, eid, kid = self._flat
+        j = find_cell(cells, self.valid, r, c)
+        return None if j < 0 else (int(eid[j]), int(kid[j]))
 
     def _flatten(self) -> None:
         if self._flat is None:
@@ -127,8 +163,7 @@ class WorkGraph:
     ``trav`` (h, w) bool traversable crop; ``frame`` the map's frame (its resolution, m per
     cell, converts cells to metres); ``lab`` (h, w) int32 target labels (instance id > 0,
     frontier ``-(index + 1)``, 0 none); ``obst`` (h, w) uint8 cells that block target rays;
-    ``cfg`` the build parameters. ``g`` is the networkx graph under construction;
-    ``view_pool`` caches which skeleton points are traversable for the view search.
+    ``cfg`` the build parameters. ``g`` is the networkx graph under construction.
     """
 
     def __init__(
@@ -149,7 +184,6 @@ class WorkGraph:
         self.g: Any = nx.Graph()
         self._next = 1
         self._index: EdgeIndex | None = None
-        self.view_pool: tuple[IntPairs, BoolArray] | None = None
 
     # ---- graph primitives
 
@@ -196,10 +230,11 @@ class WorkGraph:
         """Insert a node at interior path cell ``k`` (from u) of edge (u, v)."""
         length = float(self.g.edges[u, v]["length"])
         path = self.path_from(u, v)
-        seq = self.seq(u, v)
-        cum = step_lengths(seq)
-        scale = length / cum[-1] if cum[-1] > 0 else 0.0
-        l1 = cum[k + 1] * scale
+        (ru, cu), (rv, cv) = self.cell(u), self.cell(v)
+        # cum[k + 1] and cum[-1] of step_lengths(self.seq(u, v)), without the arrays
+        at, total = split_lengths(path, ru, cu, rv, cv, k)
+        scale = length / total if total > 0 else 0.0
+        l1 = at * scale
         n = self.new_node((int(path[k, 0]), int(path[k, 1])), kind, **attrs)
         self.g.remove_edge(u, v)
         self.set_edge(u, n, l1, path[:k])
@@ -250,9 +285,26 @@ class WorkGraph:
         ``(edge index, index along the path from u)`` as an (N, 2) array. The index is built
         once and then kept up to date by :meth:`split_edge` and :meth:`attach`; the stages
         that change the graph otherwise reset it."""
+        return self._edge_index().points()
+
+    def _edge_index(self) -> EdgeIndex:
         if self._index is None:
             self._index = EdgeIndex.from_graph(self.g)
-        return self._index.points()
+        return self._index
+
+    def traversable_edge_cells(self, box: tuple[int, int, int, int]) -> IntPairs:
+        """The traversable interior path cells of :meth:`edge_points` inside the box
+        ``(row_start, row_stop, col_start, col_stop)``, in their order; (K, 2) int64."""
+        return self._edge_index().cells_in_box(self.trav_u8, box)
+
+    def edge_cell(self, r: int, c: int) -> tuple[tuple[int, int], int] | None:
+        """The first interior path cell of :meth:`edge_points` at ``(r, c)``: its edge
+        ``(u, v)`` and index along the path from u; None when no edge runs through it."""
+        ix = self._edge_index()
+        found = ix.find(r, c)
+        if found is None:
+            return None
+        return ix.elist[found[0]], found[1]
 
     def attach(self, cell: tuple[int, int], kind: LandmarkKind, **attrs: Any) -> tuple[int, bool]:
         """Add a node at ``cell`` joined to the nearest skeleton point or node it sees along a
