@@ -182,32 +182,51 @@ class PairGuess:
 
 
 class _Geo:
-    """Per-instance geometry used by the relation tests (metres)."""
+    """Per-instance geometry used by the relation tests (metres): the box corners as
+    Python floats (``lo0..lo2``, ``hi0..hi2``: the values of ``bbox_min`` / ``bbox_max``),
+    its height and volume, the voxel columns' centres and, on first use, the voxels' column
+    centres."""
 
-    __slots__ = ("cols_xy", "hi", "ijk", "lo", "vs")
+    __slots__ = (
+        "_cx",
+        "_cy",
+        "cols_xy",
+        "height",
+        "hi0",
+        "hi1",
+        "hi2",
+        "ijk",
+        "lo0",
+        "lo1",
+        "lo2",
+        "volume",
+        "vs",
+    )
 
     def __init__(self, inst: MapInstance) -> None:
         self.vs = inst.voxel_size
-        self.lo: Float64Array = inst.bbox_min
-        self.hi: Float64Array = inst.bbox_max
+        lo: Float64Array = inst.bbox_min
+        hi: Float64Array = inst.bbox_max
+        self.lo0, self.lo1, self.lo2 = (float(v) for v in lo)
+        self.hi0, self.hi1, self.hi2 = (float(v) for v in hi)
+        self.height = float(hi[2] - lo[2])
+        self.volume = float(np.prod(hi - lo, dtype=np.float64).item())
         self.ijk = inst.ijk
         cols = inst.columns()
         self.cols_xy: Float64Array = (cols.astype(np.float64) + 0.5) * self.vs
+        self._cx: Float64Array | None = None
+        self._cy: Float64Array | None = None
 
-    @property
-    def height(self) -> float:
-        return float(self.hi[2] - self.lo[2])
-
-    @property
-    def volume(self) -> float:
-        return float(np.prod(self.hi - self.lo, dtype=np.float64).item())
-
-    def local(self, lo_xy: Float64Array, hi_xy: Float64Array) -> tuple[Float64Array, Float64Array]:
+    def local(
+        self, x0: float, y0: float, x1: float, y1: float
+    ) -> tuple[Float64Array, Float64Array]:
         """Bottoms and tops (metres) of this instance's voxels whose column centre lies in
-        the horizontal box ``[lo_xy, hi_xy]``."""
-        cx = (self.ijk[:, 0] + 0.5) * self.vs
-        cy = (self.ijk[:, 1] + 0.5) * self.vs
-        m = (cx >= lo_xy[0]) & (cx <= hi_xy[0]) & (cy >= lo_xy[1]) & (cy <= hi_xy[1])
+        the horizontal box ``[x0, x1] x [y0, y1]``."""
+        if self._cx is None or self._cy is None:
+            self._cx = (self.ijk[:, 0] + 0.5) * self.vs
+            self._cy = (self.ijk[:, 1] + 0.5) * self.vs
+        cx, cy = self._cx, self._cy
+        m = (cx >= x0) & (cx <= x1) & (cy >= y0) & (cy <= y1)
         bottoms: Float64Array = self.ijk[m, 2].astype(np.float64) * self.vs
         return bottoms, bottoms + self.vs
 
@@ -217,18 +236,18 @@ def _footprint_over(s: _Geo, o: _Geo, grow: float) -> float:
     ``grow`` metres horizontally."""
     c = s.cols_xy
     inside = (
-        (c[:, 0] >= o.lo[0] - grow)
-        & (c[:, 0] <= o.hi[0] + grow)
-        & (c[:, 1] >= o.lo[1] - grow)
-        & (c[:, 1] <= o.hi[1] + grow)
+        (c[:, 0] >= o.lo0 - grow)
+        & (c[:, 0] <= o.hi0 + grow)
+        & (c[:, 1] >= o.lo1 - grow)
+        & (c[:, 1] <= o.hi1 + grow)
     )
     return float(np.count_nonzero(inside)) / max(1, int(c.shape[0]))
 
 
 def _horizontal_gap(a: _Geo, b: _Geo) -> float:
     """Euclidean gap (metres) between the horizontal extents of two boxes (0 if they meet)."""
-    dx = max(0.0, float(a.lo[0] - b.hi[0]), float(b.lo[0] - a.hi[0]))
-    dy = max(0.0, float(a.lo[1] - b.hi[1]), float(b.lo[1] - a.hi[1]))
+    dx = max(0.0, a.lo0 - b.hi0, b.lo0 - a.hi0)
+    dy = max(0.0, a.lo1 - b.hi1, b.lo1 - a.hi1)
     return math.hypot(dx, dy)
 
 
@@ -245,15 +264,18 @@ class _Tests:
 
     def inside(self, s: _Geo, o: _Geo) -> tuple[bool, bool]:
         cfg = self.cfg
-        inter = np.clip(np.minimum(s.hi, o.hi) - np.maximum(s.lo, o.lo), 0.0, None)
-        frac = float(np.prod(inter)) / max(s.volume, 1e-12)
+        # the clipped intersection's volume, multiplied in axis order as np.prod does
+        ix = max(min(s.hi0, o.hi0) - max(s.lo0, o.lo0), 0.0)
+        iy = max(min(s.hi1, o.hi1) - max(s.lo1, o.lo1), 0.0)
+        iz = max(min(s.hi2, o.hi2) - max(s.lo2, o.lo2), 0.0)
+        frac = ix * iy * iz / max(s.volume, 1e-12)
         if frac < cfg.inside_fraction * (1 - cfg.ambiguity_band):
             return False, False
         container = s.volume <= cfg.inside_volume_ratio * o.volume
         # o reaches above s, and s is off o's base (a stool on the floor under a table is
         # inside the table's box but not inside the table)
-        above = float(o.hi[2]) >= float(s.hi[2]) + cfg.touch_m
-        above = above and float(s.lo[2]) >= float(o.lo[2]) + s.vs
+        above = o.hi2 >= s.hi2 + cfg.touch_m
+        above = above and s.lo2 >= o.lo2 + s.vs
         holds = frac >= cfg.inside_fraction and container and above
         ambiguous = container and above and _near(frac, cfg.inside_fraction, cfg.ambiguity_band)
         return holds, ambiguous
@@ -261,14 +283,14 @@ class _Tests:
     def on_top(self, s: _Geo, o: _Geo) -> tuple[bool, bool]:
         cfg = self.cfg
         band = cfg.ambiguity_band
-        bottom = float(s.lo[2])
+        bottom = s.lo2
         if bottom < cfg.min_support_height:
             return False, False
         frac = _footprint_over(s, o, s.vs)
         if frac < cfg.support_fraction * (1 - band):
             return self.on_top_loose(s, o)
         grow = cfg.support_margin_m
-        bottoms, tops = o.local(s.lo[:2] - grow, s.hi[:2] + grow)
+        bottoms, tops = o.local(s.lo0 - grow, s.lo1 - grow, s.hi0 + grow, s.hi1 + grow)
         if tops.size == 0:
             return self.on_top_loose(s, o)
         # a support is a surface under s, not a face rising beside it (a mirror on a
@@ -298,11 +320,11 @@ class _Tests:
         cfg = self.cfg
         if cfg.loose_support_gap_m <= 0:
             return False, False
-        bottom, top_o = float(s.lo[2]), float(o.hi[2])
+        bottom, top_o = s.lo2, o.hi2
         possible = (
             bottom >= cfg.min_support_height
             and abs(bottom - top_o) <= cfg.touch_m
-            and float(s.hi[2]) >= top_o + cfg.touch_m
+            and s.hi2 >= top_o + cfg.touch_m
             and _horizontal_gap(s, o) <= cfg.loose_support_gap_m
         )
         return False, possible
@@ -310,13 +332,13 @@ class _Tests:
     def under(self, s: _Geo, o: _Geo) -> tuple[bool, bool]:
         cfg = self.cfg
         band = cfg.ambiguity_band
-        if float(o.hi[2]) <= float(s.hi[2]):
+        if o.hi2 <= s.hi2:
             return False, False
         frac = _footprint_over(s, o, s.vs)
         if frac < cfg.support_fraction * (1 - band):
             return False, False
-        bottoms, _tops = o.local(s.lo[:2], s.hi[:2])
-        top = float(s.hi[2])
+        bottoms, _tops = o.local(s.lo0, s.lo1, s.hi0, s.hi1)
+        top = s.hi2
         bottoms = bottoms[bottoms >= top - cfg.touch_m]
         if bottoms.size == 0:
             return False, False
@@ -329,8 +351,8 @@ class _Tests:
         """Whether ``s`` is high off the floor and thin (a picture, a clock, a mirror)."""
         cfg = self.cfg
         band = cfg.ambiguity_band
-        thickness = float(min(s.hi[0] - s.lo[0], s.hi[1] - s.lo[1]))
-        bottom = float(s.lo[2])
+        thickness = min(s.hi0 - s.lo0, s.hi1 - s.lo1)
+        bottom = s.lo2
         high = bottom > cfg.hang_min_bottom
         thin = thickness <= cfg.hang_max_thickness
         near_high = _near(bottom, cfg.hang_min_bottom, band)
@@ -344,7 +366,7 @@ class _Tests:
         if not (shape or shape_amb):
             return False, False
         gap = _horizontal_gap(s, o)
-        spans = float(o.lo[2]) < float(s.lo[2]) and float(o.hi[2]) >= float(s.hi[2]) - cfg.touch_m
+        spans = o.lo2 < s.lo2 and o.hi2 >= s.hi2 - cfg.touch_m
         if not spans:
             return False, False
         holds = shape and gap <= cfg.hang_contact_m
@@ -356,7 +378,7 @@ class _Tests:
     def next_to(self, s: _Geo, o: _Geo) -> tuple[bool, bool]:
         cfg = self.cfg
         gap = _horizontal_gap(s, o)
-        overlap = min(float(s.hi[2]), float(o.hi[2])) - max(float(s.lo[2]), float(o.lo[2]))
+        overlap = min(s.hi2, o.hi2) - max(s.lo2, o.lo2)
         shorter = max(min(s.height, o.height), 1e-9)
         similar = overlap / shorter >= cfg.next_to_vertical_overlap
         holds = similar and gap < cfg.next_to_m
