@@ -22,6 +22,7 @@ from cognav.mapping.instances import (
     MapInstance,
     box_overlap,
     pack_voxels,
+    union_keys,
     unpack_voxels,
     voxel_keys,
     voxel_overlap,
@@ -478,3 +479,22 @@ def test_near_mask_matches_the_offset_scan() -> None:
                 want |= _contains(b, a + d)
             assert np.array_equal(_near_mask(a, b, dilation), want)
         assert not _near_mask(a, np.zeros(0, np.int64), 1).any()
+
+
+def test_union_keys_matches_union1d() -> None:
+    """The merge of two sorted key sets is np.union1d's answer, as are the fallbacks for
+    empty, unsorted or repeating inputs."""
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        a = rng.integers(-(2**40), 2**40, int(rng.integers(0, 60)))
+        b = rng.integers(-(2**40), 2**40, int(rng.integers(0, 60)))
+        if rng.random() < 0.5:
+            b = np.concatenate([b, a[: int(rng.integers(0, len(a) + 1))]])
+        if rng.random() < 0.7:
+            a, b = np.unique(a), np.unique(b)
+        elif rng.random() < 0.5:
+            a, b = np.sort(a), np.sort(b)  # sorted with repeats
+        got = union_keys(a.astype(np.int64), b.astype(np.int64))
+        want = np.union1d(a, b)
+        assert got.dtype == want.dtype
+        assert np.array_equal(got, want)

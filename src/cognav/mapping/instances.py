@@ -77,6 +77,7 @@ __all__ = [
     "Sighting",
     "pack_voxels",
     "unpack_voxels",
+    "union_keys",
     "box_overlap",
     "voxel_keys",
     "voxel_overlap",
@@ -388,6 +389,48 @@ def _dbscan_labels(x: Float64Array, eps: float, min_samples: int) -> npt.NDArray
     return out
 
 
+@_jit
+def _merge_unique(a: Int64Array, b: Int64Array) -> Int64Array:  # pragma: no cover - numba
+    """The sorted unique union of two ascending int64 arrays (a merge); an empty array when
+    either input is not ascending (the caller then falls back to ``np.union1d``)."""
+    na = a.shape[0]
+    nb = b.shape[0]
+    for i in range(1, na):
+        if a[i] < a[i - 1]:
+            return np.empty(0, dtype=np.int64)
+    for i in range(1, nb):
+        if b[i] < b[i - 1]:
+            return np.empty(0, dtype=np.int64)
+    out = np.empty(na + nb, dtype=np.int64)
+    i = 0
+    j = 0
+    m = 0
+    while i < na or j < nb:
+        if j >= nb or (i < na and a[i] <= b[j]):
+            v = a[i]
+            i += 1
+        else:
+            v = b[j]
+            j += 1
+        if m == 0 or out[m - 1] != v:
+            out[m] = v
+            m += 1
+    return out[:m].copy()
+
+
+def union_keys(a: Int64Array, b: Int64Array) -> Int64Array:
+    """``np.union1d(a, b)`` of two int64 key arrays: a merge when both are sorted (as voxel
+    sets are), else ``np.union1d``."""
+    if a.size == 0 or b.size == 0:
+        return np.union1d(a, b)
+    out: Int64Array = _merge_unique(
+        np.ascontiguousarray(a, dtype=np.int64), np.ascontiguousarray(b, dtype=np.int64)
+    )
+    if out.size == 0:
+        return np.union1d(a, b)
+    return out
+
+
 def _cap_keys(keys: Int64Array, max_voxels: int) -> Int64Array:
     """At most ``max_voxels`` keys: the ones with the smallest fixed hash (a bottom-k sketch,
     so capping is independent of the order in which sets were merged). Sorted."""
@@ -597,7 +640,7 @@ class MapInstance:
 
     def absorb(self, other: MapInstance, max_voxels: int) -> None:
         """Merge ``other``'s voxels (capped at ``max_voxels``), votes, counts and sightings."""
-        self.set_voxels(_cap_keys(np.union1d(self.voxels, other.voxels), max_voxels))
+        self.set_voxels(_cap_keys(union_keys(self.voxels, other.voxels), max_voxels))
         for lab, v in other.label_votes.items():
             self.label_votes[lab] = self.label_votes.get(lab, 0.0) + v
         for lab, n in other.label_counts.items():
@@ -1005,7 +1048,7 @@ class InstanceStore:
         )
 
     def _add_to(self, inst: MapInstance, cand: _Candidate) -> None:
-        inst.set_voxels(_cap_keys(np.union1d(inst.voxels, cand.keys), self.config.max_voxels))
+        inst.set_voxels(_cap_keys(union_keys(inst.voxels, cand.keys), self.config.max_voxels))
         inst.label_votes[cand.label] = inst.label_votes.get(cand.label, 0.0) + cand.score
         inst.label_counts[cand.label] = inst.label_counts.get(cand.label, 0) + 1
         inst.sightings.append(cand.sighting)
