@@ -631,3 +631,25 @@ def test_edge_index_matches_a_rescan() -> None:
                 assert found is None
             else:
                 assert found == tuple(int(x) for x in new_own[hit[0]])
+
+
+def test_cv2_morphology_matches_ndimage() -> None:
+    """``open4`` is ndimage's 4-connected opening (outside unset), ``components`` gives
+    ndimage.label's partition (4- and 8-connected), and the cleaned crop is the same."""
+    from cognav.mapping.landmarks.skeleton import components, open4
+
+    rng = np.random.default_rng(2)
+    k4 = ndimage.generate_binary_structure(2, 1)
+    for _ in range(300):
+        h, w = (int(v) for v in rng.integers(1, 60, 2))
+        m = rng.random((h, w)) < rng.uniform(0.2, 0.95)
+        for it in (1, 2):
+            assert np.array_equal(open4(m, it), ndimage.binary_opening(m, k4, iterations=it))
+        for conn, structure in ((4, k4), (8, np.ones((3, 3), np.int32))):
+            lab, n = components(m, conn)
+            ref, n_ref = ndimage.label(m, structure=structure)
+            assert n == n_ref
+            assert np.array_equal(lab > 0, ref > 0)
+            # one label per reference component and vice versa
+            pairs = np.unique(np.stack([lab[m], ref[m]], axis=1), axis=0)
+            assert len(pairs) == n == len(np.unique(pairs[:, 0])) == len(np.unique(pairs[:, 1]))

@@ -7,9 +7,9 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import numpy.typing as npt
-from scipy import ndimage
 
 from cognav.core.frames import GridFrame
 from cognav.core.types import BoolArray
@@ -17,6 +17,9 @@ from cognav.mapping.landmarks.config import LandmarkConfig
 from cognav.mapping.landmarks.graph import IntPairs
 
 __all__ = ["Box", "TargetLabels", "crop_box", "label_targets", "obstacle_raster", "visited_cells"]
+
+#: The 4-connected cross (``ndimage.binary_dilation``'s default structure) as a cv2 kernel.
+_CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8)
 
 #: A crop box ``(r0, r1, c0, c1)`` in map cells: rows ``r0:r1``, columns ``c0:c1``.
 Box = tuple[int, int, int, int]
@@ -117,7 +120,11 @@ def obstacle_raster(
         grace = int(round(cfg.obstacle_grace_m / res))
         near_inst = lab > 0
         if grace > 0 and near_inst.any():
-            near_inst = ndimage.binary_dilation(near_inst, iterations=grace)
+            # ndimage.binary_dilation(near_inst, iterations=grace): the cross, grace times
+            u = near_inst.astype(np.uint8)
+            border = cv2.BORDER_CONSTANT
+            grown = cv2.dilate(u, _CROSS, iterations=grace, borderType=border, borderValue=0)
+            near_inst = np.asarray(grown > 0, dtype=np.bool_)
         obst = (obstacles[r0:r1, c0:c1] & ~near_inst & (lab == 0)).astype(np.uint8)
     return obst
 

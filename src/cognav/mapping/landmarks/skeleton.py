@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import cast
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
@@ -24,6 +25,8 @@ __all__ = [
     "bridges",
     "build_skeleton_graph",
     "clean",
+    "components",
+    "open4",
     "skeleton_of",
 ]
 
@@ -33,20 +36,40 @@ _skeletonize = cast(Callable[[BoolArray], BoolArray], skeletonize)
 
 # --------------------------------------------------------------------------- 1: the GVD
 
+#: The 4-connected cross (``ndimage.generate_binary_structure(2, 1)``) as a cv2 kernel.
+CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8)
+
+
+def open4(mask: BoolArray, iterations: int) -> BoolArray:
+    """``ndimage.binary_opening(mask, generate_binary_structure(2, 1), iterations)`` of an
+    (h, w) bool mask (outside the mask counts as unset), by cv2; (h, w) bool."""
+    u = mask.astype(np.uint8)
+    border = cv2.BORDER_CONSTANT
+    e = cv2.erode(u, CROSS, iterations=iterations, borderType=border, borderValue=0)
+    d = cv2.dilate(e, CROSS, iterations=iterations, borderType=border, borderValue=0)
+    return np.asarray(d > 0, dtype=np.bool_)
+
+
+def components(mask: BoolArray, connectivity: int) -> tuple[npt.NDArray[np.int32], int]:
+    """The connected components of an (h, w) bool mask (``connectivity`` 4 or 8): (h, w)
+    int32 labels (0 off the mask) and their number, as ``ndimage.label`` with the cross or
+    the 3 x 3 square gives them up to the numbering of the components (callers only count
+    and compare labels)."""
+    u = mask.astype(np.uint8)
+    n, lab = cv2.connectedComponents(u, connectivity=connectivity, ltype=cv2.CV_32S)
+    return np.asarray(lab, dtype=np.int32), int(n) - 1
+
 
 def clean(trav: BoolArray, cfg: LandmarkConfig, res: float) -> BoolArray:
     """Opening (that keeps thin passages which join two opened parts), small-hole filling and
     small-island removal of an (h, w) traversable crop at ``res`` m per cell; (h, w) bool."""
     t = trav
     if cfg.open_radius_cells > 0:
-        t = ndimage.binary_opening(
-            t, structure=ndimage.generate_binary_structure(2, 1), iterations=cfg.open_radius_cells
-        )
+        t = open4(t, cfg.open_radius_cells)
         t = t | bridges(trav, t)
-    k4 = ndimage.generate_binary_structure(2, 1)
     max_hole = cfg.hole_area_m2 / (res * res)
     if max_hole >= 1:
-        holes, nh = ndimage.label(~t, structure=k4)
+        holes, nh = components(~t, 4)
         if nh:
             size = np.bincount(holes.ravel())
             border = np.unique(np.concatenate([holes[0], holes[-1], holes[:, 0], holes[:, -1]]))
@@ -56,7 +79,7 @@ def clean(trav: BoolArray, cfg: LandmarkConfig, res: float) -> BoolArray:
             t = t | small[holes]
     min_comp = cfg.min_component_m2 / (res * res)
     if min_comp >= 1:
-        comp, nc = ndimage.label(t, structure=np.ones((3, 3), np.int32))
+        comp, nc = components(t, 8)
         if nc:
             size = np.bincount(comp.ravel())
             keep = size > min_comp
@@ -70,20 +93,19 @@ def bridges(orig: BoolArray, opened: BoolArray) -> BoolArray:
     the opened set (a doorway narrower than the opening), so that adding them back keeps the
     traversable area's connectivity; removed bumps touching one part stay removed. Both
     inputs and the result are (h, w) bool."""
-    k8 = np.ones((3, 3), np.int32)
     none = np.zeros_like(orig)
     removed = orig & ~opened
     if not removed.any():
         return none
-    parts, n_parts = ndimage.label(opened, structure=k8)
+    parts, n_parts = components(opened, 8)
     if n_parts < 2:
         return none
-    comps, _ = ndimage.label(orig, structure=k8)
+    comps, _ = components(orig, 8)
     # Parts per original component: nothing was cut if every component holds at most one.
     pairs = np.unique(comps[opened] * (n_parts + 1) + parts[opened])
     if len(np.unique(pairs // (n_parts + 1))) == len(pairs):
         return none
-    pieces, n_pieces = ndimage.label(removed, structure=k8)
+    pieces, n_pieces = components(removed, 8)
     big = n_parts + 1
     hi = ndimage.maximum_filter(parts, size=3, mode="constant", cval=0)
     lo = ndimage.minimum_filter(np.where(parts > 0, parts, big), size=3, mode="constant", cval=big)
