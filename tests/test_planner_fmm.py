@@ -150,3 +150,24 @@ def test_cache_tells_apart_inputs_that_differ() -> None:
     c = planner.plan(moved, ~moved, pose, (2.5, 2.0), FRAME)
     assert planner._fields.hits == 1
     assert c.distance_m > a.distance_m
+
+
+def test_local_goal_dilation_matches_the_whole_window() -> None:
+    """Dilating only around the goal cells gives the whole window's dilation, and every
+    set cell lies in the box it reports."""
+    from cognav.planning.fmm_planner import _dilate, _dilate_local
+
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        h, w = (int(v) for v in rng.integers(1, 80, 2))
+        mask = np.zeros((h, w), np.bool_)
+        k = int(rng.integers(0, 6))
+        mask[rng.integers(0, h, k), rng.integers(0, w, k)] = True
+        radius = float(rng.choice([0.5, 1.0, 2.5, 5.0, 7.3]))
+        got, box = _dilate_local(mask, radius)
+        want = _dilate(mask, radius)
+        assert np.array_equal(got, want)
+        if box is not None:
+            inside = np.zeros_like(got)
+            inside[box[0] : box[1], box[2] : box[3]] = True
+            assert not (got & ~inside).any()

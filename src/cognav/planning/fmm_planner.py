@@ -662,6 +662,24 @@ def _dilate(mask: BoolArray, radius_cells: float) -> BoolArray:
     return np.asarray(out > 0, dtype=np.bool_)
 
 
+def _dilate_local(mask: BoolArray, radius_cells: float) -> tuple[BoolArray, Window | None]:
+    """:func:`_dilate` of a mask, dilating only the set cells' bounding box grown by the
+    radius (nothing beyond it can be set), and that box as slice bounds (None when the mask
+    came back as a copy)."""
+    if radius_cells < 1.0 or not mask.any():
+        return mask.copy(), None
+    h, w = mask.shape
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    r = int(math.floor(radius_cells))
+    a0, a1 = max(int(rows[0]) - r, 0), min(int(rows[-1]) + r + 1, h)
+    b0, b1 = max(int(cols[0]) - r, 0), min(int(cols[-1]) + r + 1, w)
+    out = np.zeros((h, w), dtype=np.bool_)
+    grown = cv2.dilate(mask[a0:a1, b0:b1].astype(np.uint8), _disk(radius_cells))
+    out[a0:a1, b0:b1] = grown > 0
+    return out, (a0, a1, b0, b1)
+
+
 def _goal_window(goal: _GoalCells, window: Window) -> BoolArray:
     """The goal's cells in ``window`` as an (h, w) bool mask (a view of a mask goal)."""
     r0, r1, c0, c1 = window
@@ -992,9 +1010,10 @@ class FMMPlanner:
         ar, ac = agent[0] - r0, agent[1] - c0
         blocked[max(ar - 1, 0) : ar + 2, max(ac - 1, 0) : ac + 2] = False
         g = _goal_window(goal, window)
-        grown = _dilate(g, cfg.goal_radius / frame.resolution)
+        grown, near = _dilate_local(g, cfg.goal_radius / frame.resolution)
         stop = grown & ~blocked
         if not stop.any():
+            near = None
             free = ~blocked
             if not free.any():
                 return None
@@ -1008,7 +1027,11 @@ class FMMPlanner:
             stop = free & (edt <= dmin + cfg.goal_radius / frame.resolution)
         # March only as far as the agent is likely to be (twice the straight-line distance
         # plus 1 m); march everything if the agent lies beyond that band.
-        sr, sc = np.nonzero(stop)
+        if near is None:
+            sr, sc = np.nonzero(stop)
+        else:  # every stop cell lies in the grown goal's box
+            sr, sc = np.nonzero(stop[near[0] : near[1], near[2] : near[3]])
+            sr, sc = sr + near[0], sc + near[2]
         straight = float(np.sqrt(((sr - ar) ** 2 + (sc - ac) ** 2).min()))
         band = 2.0 * straight + 1.0 / frame.resolution
         if band >= max(blocked.shape) * 1.5:
