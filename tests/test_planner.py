@@ -222,3 +222,42 @@ def test_a_moving_agent_never_stalls_and_zero_turns_it_off() -> None:
     planner = FMMPlanner(PlannerConfig(stall_window=0))
     results = [planner.plan(empty(), empty(), START, (3.0, 0.0), FRAME) for _ in range(50)]
     assert not any(r.stalled for r in results)
+
+
+def _circling(planner: FMMPlanner, goal: tuple[float, float], calls: int) -> list[PlanResult]:
+    """``calls`` plans towards ``goal`` from poses on a 1 m circle around START (the agent
+    moves, but never gets closer to the goal than the circle allows)."""
+    out = []
+    for k in range(calls):
+        a = 2 * math.pi * k / 12
+        pose = Pose(START.x + math.cos(a), START.y + math.sin(a), 0.0)
+        out.append(planner.plan(empty(), empty(), pose, goal, FRAME))
+    return out
+
+
+def test_an_agent_that_moves_without_getting_closer_is_reported_stalled() -> None:
+    # The agent walks a circle (it never stays in a 0.3 m disc, so the spot rule is quiet);
+    # its distance to the goal 3 m away never falls 0.5 m below the best: no progress.
+    planner = FMMPlanner(PlannerConfig(stall_window=30, progress_window=20))
+    stalled_at = [k for k, r in enumerate(_circling(planner, (3.0, 0.0), 61)) if r.stalled]
+    assert stalled_at and stalled_at[0] <= 21
+    assert all(b - a >= 20 for a, b in zip(stalled_at, stalled_at[1:], strict=False))
+    off = FMMPlanner(PlannerConfig(stall_window=30, progress_window=0))
+    assert not any(r.stalled for r in _circling(off, (3.0, 0.0), 61))
+
+
+def test_progress_counts_per_goal_and_an_approach_is_progress() -> None:
+    # A new goal (its centre more than progress_reset_m away) starts the count again ...
+    planner = FMMPlanner(PlannerConfig(stall_window=0, progress_window=20))
+    goals = [(3.0, 0.0), (-3.0, 0.0)]
+    results = [
+        planner.plan(empty(), empty(), START, goals[(k // 15) % 2], FRAME) for k in range(60)
+    ]
+    assert not any(r.stalled for r in results)
+    # ... and an agent that drives to its goal is never stalled.
+    floor = empty()
+    rect(floor, -4.0, 4.0, -4.0, 4.0)
+    nav = navigable_from_floor(floor, empty(), 0.05)
+    planner = FMMPlanner(PlannerConfig(stall_window=0, progress_window=8))
+    _, results = drive(planner, nav, ~floor, (3.0, 0.0))
+    assert results[-1].reached and not any(r.stalled for r in results)

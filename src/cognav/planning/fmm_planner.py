@@ -577,6 +577,12 @@ class PlannerConfig(Config):
     ``stall_distance`` of one spot over the last ``stall_window`` calls (recoveries
     included), the result says ``stalled``: the planner cannot get it any closer, and the
     agent should settle for where it stands or choose another goal (0 turns it off).
+    ``progress_window`` / ``progress_distance``: the result also says ``stalled`` when the
+    geodesic distance to one goal has not fallen ``progress_distance`` below its best for
+    ``progress_window`` calls: the agent moves but does not get closer (a goal seen
+    through a gap that the map keeps closing, a route that keeps changing). A goal is the
+    same while the centre of its bounding box stays within ``progress_reset_m`` of where it
+    was when counting started (0 turns it off).
 
     Ranges: ``turn_angle`` in (0, 180); ``forward_step``, ``goal_radius``, ``lookahead``,
     ``stuck_distance``, ``collision_depth``, ``collision_half_width`` and ``max_goal_offset``
@@ -607,6 +613,9 @@ class PlannerConfig(Config):
     forget_radius: float = Field(default=1.0, ge=0)
     stall_window: int = Field(default=30, ge=0)
     stall_distance: float = Field(default=0.3, gt=0)
+    progress_window: int = Field(default=0, ge=0)
+    progress_distance: float = Field(default=0.5, gt=0)
+    progress_reset_m: float = Field(default=1.0, gt=0)
 
 
 @dataclass(frozen=True)
@@ -621,7 +630,8 @@ class PlanResult:
     look around; choose another goal); ``subgoal``: world ``(x, y)`` the agent is steering
     to, if any; ``recovering``: the action comes from a collision/stuck recovery manoeuvre;
     ``stalled``: the agent has not left a ``stall_distance`` disc over the last
-    ``stall_window`` calls (reported once, then the count starts again).
+    ``stall_window`` calls, or has not got ``progress_distance`` closer to the goal over
+    the last ``progress_window`` calls (reported once, then the count starts again).
     """
 
     action: Action
@@ -741,6 +751,17 @@ class _FieldCache:
 _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
 
+@dataclass
+class _Progress:
+    """``progress_window`` bookkeeping: the goal's box centre (world m) when counting
+    started, the best geodesic distance (m) to it since, and calls since that best."""
+
+    x: float
+    y: float
+    best: float
+    calls: int
+
+
 class FMMPlanner:
     """Fast Marching planner to discrete actions (see the module docstring)."""
 
@@ -756,6 +777,8 @@ class FMMPlanner:
         self._actions: deque[Action] = deque(maxlen=4)
         self._fields = _FieldCache()
         self._spots: deque[tuple[float, float]] = deque()
+        self._progress: _Progress | None = None
+        self._no_progress_now = False
 
     def reset(self) -> None:
         """Forget the collision map and the recovery state (call at each episode start)."""
@@ -769,6 +792,7 @@ class FMMPlanner:
         self._actions.clear()
         self._fields.clear()
         self._spots.clear()
+        self._progress = None
 
     @property
     def collision_map(self) -> BoolArray | None:
@@ -814,6 +838,7 @@ class FMMPlanner:
             self._collision = np.zeros(shape, dtype=np.bool_)
             self._frame = frame
         goal_mask, goal_box = self._goal_region(goal, frame)
+        self._no_progress_now = False
         self._observe(pose, collided, frame)
         self._spots.append((pose.x, pose.y))
         while len(self._spots) > max(self.config.stall_window, 1):
@@ -827,6 +852,7 @@ class FMMPlanner:
             )
         ar, ac = agent[0] - fld.window[0], agent[1] - fld.window[2]
         d_agent = float(fld.dist[ar, ac])
+        self._no_progress_now = self._no_progress(goal_box, frame, d_agent * res)
         if self._arrived(fld, (ar, ac), pose, frame):
             self._recovery.clear()
             return self._emit(
@@ -890,9 +916,34 @@ class FMMPlanner:
     def _emit(self, result: PlanResult) -> PlanResult:
         self._last_action = result.action
         self._actions.append(result.action)
-        if not result.reached and self._stalled():
-            result = replace(result, stalled=True)
+        if not result.reached:
+            stalled = self._stalled()
+            if stalled or self._no_progress_now:
+                result = replace(result, stalled=True)
         return result
+
+    def _no_progress(self, goal_box: Window, frame: GridFrame, distance_m: float) -> bool:
+        """``progress_window``: whether ``distance_m`` (the geodesic distance to the goal
+        whose bounding box is ``goal_box``) has not fallen ``progress_distance`` below its
+        best over the last ``progress_window`` calls with that goal (then counting starts
+        again from here)."""
+        n = self.config.progress_window
+        if n <= 0 or not math.isfinite(distance_m):
+            return False
+        r0, r1, c0, c1 = goal_box
+        cx, cy = frame.to_world((r0 + r1 - 1) / 2.0, (c0 + c1 - 1) / 2.0)
+        p = self._progress
+        if p is None or math.hypot(cx - p.x, cy - p.y) > self.config.progress_reset_m:
+            self._progress = _Progress(float(cx), float(cy), distance_m, 0)
+            return False
+        if distance_m < p.best - self.config.progress_distance:
+            p.best, p.calls = distance_m, 0
+            return False
+        p.calls += 1
+        if p.calls >= n:
+            p.best, p.calls = distance_m, 0
+            return True
+        return False
 
     def _stalled(self) -> bool:
         """Whether the last ``stall_window`` calls all stood within ``stall_distance`` of
