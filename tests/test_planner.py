@@ -261,3 +261,41 @@ def test_progress_counts_per_goal_and_an_approach_is_progress() -> None:
     planner = FMMPlanner(PlannerConfig(stall_window=0, progress_window=8))
     _, results = drive(planner, nav, ~floor, (3.0, 0.0))
     assert results[-1].reached and not any(r.stalled for r in results)
+
+
+def _object_behind_a_bar() -> tuple[BoolArray, BoolArray, BoolArray]:
+    """A 4 m room with an object (0.3 m square at x 2.0-2.3) and a low bar 0.1 m in front of
+    it (x 1.8-1.9, 1 m wide): (navigable, obstacle, object cells)."""
+    floor = empty()
+    rect(floor, -1.0, 4.0, -2.0, 2.0)
+    obj = empty()
+    rect(obj, 2.0, 2.3, -0.15, 0.15)
+    bar = empty()
+    rect(bar, 1.8, 1.9, -0.5, 0.5)
+    obstacle = ~floor | obj | bar
+    nav = navigable_from_floor(floor & ~obj & ~bar, empty(), 0.05)
+    return nav, obstacle, obj
+
+
+def test_goal_clearance_stops_in_front_of_an_object_whose_near_band_is_blocked() -> None:
+    # The bar's growth covers the free band 0.25 m in front of the object: without the
+    # clearance rule the only stop cells lie beside and behind it, so the agent walks round
+    # the bar; with it the stop region reaches out past the growth and it stops in front.
+    nav, obstacle, obj = _object_behind_a_bar()
+    plain, res_plain = drive(FMMPlanner(PlannerConfig(stall_window=0)), nav, obstacle, obj)
+    clear, res_clear = drive(
+        FMMPlanner(PlannerConfig(stall_window=0, goal_clearance=True)), nav, obstacle, obj
+    )
+    assert res_plain[-1].reached and res_clear[-1].reached
+    assert clear.x < 1.8 and abs(clear.y) < 0.6  # in front of the bar
+    assert len(res_clear) < len(res_plain)
+    assert plain.x > 1.8 or abs(plain.y) > 0.5  # beside or behind it
+
+
+def test_goal_clearance_leaves_point_goals_alone() -> None:
+    floor = empty()
+    rect(floor, -4.0, 4.0, -4.0, 4.0)
+    nav = navigable_from_floor(floor, empty(), 0.05)
+    a, ra = drive(FMMPlanner(), nav, ~floor, (3.0, 0.0))
+    b, rb = drive(FMMPlanner(PlannerConfig(goal_clearance=True)), nav, ~floor, (3.0, 0.0))
+    assert (a.x, a.y, len(ra)) == (b.x, b.y, len(rb))

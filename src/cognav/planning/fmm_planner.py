@@ -583,6 +583,14 @@ class PlannerConfig(Config):
     through a gap that the map keeps closing, a route that keeps changing). A goal is the
     same while the centre of its bounding box stays within ``progress_reset_m`` of where it
     was when counting started (0 turns it off).
+    ``goal_clearance``: for a region goal (an object's cells, which the map also holds as
+    obstacle), ``goal_radius`` is measured from the obstacle growth around it rather than
+    from its cells: the stop region is the free cells within ``goal_radius`` plus the growth
+    (``agent_radius + safety_margin``) of the region. Off, the stop region is the free cells
+    within ``goal_radius`` (0.25 m) of the object, a band one or two cells wide outside the
+    0.23 m growth that the object's own cells and anything standing near it block, so an
+    agent half a metre from its target can be sent round a wall to a stop cell on the far
+    side.
 
     Ranges: ``turn_angle`` in (0, 180); ``forward_step``, ``goal_radius``, ``lookahead``,
     ``stuck_distance``, ``collision_depth``, ``collision_half_width`` and ``max_goal_offset``
@@ -616,6 +624,7 @@ class PlannerConfig(Config):
     progress_window: int = Field(default=0, ge=0)
     progress_distance: float = Field(default=0.5, gt=0)
     progress_reset_m: float = Field(default=1.0, gt=0)
+    goal_clearance: bool = False
 
 
 @dataclass(frozen=True)
@@ -1061,7 +1070,10 @@ class FMMPlanner:
         ar, ac = agent[0] - r0, agent[1] - c0
         blocked[max(ar - 1, 0) : ar + 2, max(ac - 1, 0) : ac + 2] = False
         g = _goal_window(goal, window)
-        grown, near = _dilate_local(g, cfg.goal_radius / frame.resolution)
+        reach = cfg.goal_radius / frame.resolution
+        if cfg.goal_clearance and isinstance(goal, np.ndarray):
+            reach += radius_cells
+        grown, near = _dilate_local(g, reach)
         stop = grown & ~blocked
         if not stop.any():
             near = None
