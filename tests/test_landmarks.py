@@ -653,3 +653,32 @@ def test_cv2_morphology_matches_ndimage() -> None:
             # one label per reference component and vice versa
             pairs = np.unique(np.stack([lab[m], ref[m]], axis=1), axis=0)
             assert len(pairs) == n == len(np.unique(pairs[:, 0])) == len(np.unique(pairs[:, 1]))
+
+
+def test_zhang_suen_matches_skimage() -> None:
+    """The numba thinning is :func:`skimage.morphology.skeletonize` pixel for pixel on random
+    masks (noise, dilated noise, opened noise, rooms with furniture; sizes from one pixel)."""
+    from skimage.morphology import skeletonize
+
+    from cognav.mapping.landmarks.kernels import ZS_CLASSES, zhang_suen
+
+    rng = np.random.default_rng(7)
+    k4 = ndimage.generate_binary_structure(2, 1)
+    for i in range(1500):
+        h, w = (int(v) for v in rng.integers(1, 70, 2))
+        m = rng.random((h, w)) < rng.uniform(0.05, 0.97)
+        kind = i % 4
+        if kind == 1:
+            m = ndimage.binary_dilation(m, k4, iterations=int(rng.integers(1, 4)))
+        elif kind == 2:
+            m = ndimage.binary_opening(m, k4, iterations=int(rng.integers(1, 3)))
+        elif kind == 3:
+            m = np.ones((h, w), np.bool_)
+            for _ in range(int(rng.integers(0, 6))):
+                r0, c0 = int(rng.integers(0, h)), int(rng.integers(0, w))
+                m[r0 : r0 + int(rng.integers(1, 12)), c0 : c0 + int(rng.integers(1, 12))] = False
+        m = np.ascontiguousarray(m, dtype=np.bool_)
+        assert np.array_equal(zhang_suen(m, ZS_CLASSES), skeletonize(m))
+    for shape in ((0, 0), (0, 5), (5, 0)):
+        empty = np.zeros(shape, np.bool_)
+        assert zhang_suen(empty, ZS_CLASSES).shape == shape

@@ -9,7 +9,8 @@ scene graph are stored:
    ``open_radius_cells`` removes one-cell jaggies that would grow spurs, but the thin passages
    it would cut between two parts are put back, so connectivity is kept; holes up to
    ``hole_area_m2`` are filled and islands up to ``min_component_m2`` dropped) and skeletonized
-   with :func:`skimage.morphology.skeletonize` (Zhang-Suen thinning).
+   as :func:`skimage.morphology.skeletonize` does it (Zhang-Suen thinning; pixel for pixel
+   by a numba kernel that visits only the border pixels).
 2. **Reduced Voronoi Diagram.** Skeleton pixels with a number of skeleton neighbours other than
    two are node pixels; 8-connected clusters of them are one node each. A numba kernel traces
    the skeleton branches between them; edge lengths are the sum of pixel steps (1 or √2 cells)

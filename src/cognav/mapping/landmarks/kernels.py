@@ -1,5 +1,6 @@
 """The landmark build's numba kernels, all ``numba.njit(cache=True)``, on (h, w) crop rasters
-in cells: skeleton branch tracing (:func:`trace_edges`), ray marching for targets and line of
+in cells: skimage's Zhang-Suen thinning (:func:`zhang_suen`), skeleton branch tracing
+(:func:`trace_edges`), ray marching for targets and line of
 sight (:func:`march`, :func:`cast_fan`, :func:`sees_many`), straight traversable segments
 (:func:`first_free_line`), lengths along a split path (:func:`split_lengths`) and searches
 over the edge-cell index (:func:`cells_in_box`, :func:`find_cell`)."""
@@ -15,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "ZS_CLASSES",
     "cast_fan",
     "cells_in_box",
     "find_cell",
@@ -24,6 +26,7 @@ __all__ = [
     "sees_many",
     "split_lengths",
     "trace_edges",
+    "zhang_suen",
 ]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
@@ -581,3 +584,108 @@ def mcp_first_end(
         path[m, 0] = f % h
         path[m, 1] = f // h
     return (hit % h) * w + hit // h, cum[hit], path
+
+
+#: Zhang-Suen removal classes of :func:`skimage.morphology.skeletonize` per 8-neighbourhood
+#: code ``NW + 2 N + 4 NE + 8 E + 16 SE + 32 S + 64 SW + 128 W`` of a set pixel (256 digits:
+#: 0 kept, 1 removed in the first sub-pass, 2 in the second, 3 in both); checked against
+#: skimage in ``tests/test_landmarks.py``.
+ZS_CLASSES: npt.NDArray[np.uint8] = np.frombuffer(
+    (
+        b"0001001300311013000000002020303300000000300000000000000020003022"
+        b"0000000000000000000000000000000020000000200020003000000030003020"
+        b"0031001300000001000000000000000131000000000000002000000000000000"
+        b"2313001300000001000000000000000023010001000000003301000022002000"
+    ),
+    np.uint8,
+) - np.uint8(ord("0"))
+
+
+@_jit_helper
+def _zs_code(img: npt.NDArray[np.uint8], r: int, c: int) -> int:
+    """The 8-neighbourhood code (bit order of :data:`ZS_CLASSES`) of pixel ``(r, c)`` of the
+    zero-padded (h + 2, w + 2) 0/1 ``img`` (``1 <= r <= h``, ``1 <= c <= w``)."""
+    return (
+        int(img[r - 1, c - 1])
+        + 2 * int(img[r - 1, c])
+        + 4 * int(img[r - 1, c + 1])
+        + 8 * int(img[r, c + 1])
+        + 16 * int(img[r + 1, c + 1])
+        + 32 * int(img[r + 1, c])
+        + 64 * int(img[r + 1, c - 1])
+        + 128 * int(img[r, c - 1])
+    )
+
+
+@jit
+def zhang_suen(mask: npt.NDArray[np.bool_], lut: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
+    """:func:`skimage.morphology.skeletonize` (Zhang-Suen thinning) of an (h, w) bool mask,
+    pixel for pixel: (h, w) bool. ``lut`` is :data:`ZS_CLASSES`.
+
+    The passes are skimage's (the mask zero-padded by one pixel; each sub-pass decides every
+    set pixel on the image as it was before the sub-pass; pairs of sub-passes repeat until
+    a pair removes nothing), but a sub-pass visits only the candidates: the set pixels that
+    have an unset neighbour (one with all eight set has code 255, class 0, and is never
+    removed), kept in a list that drops each removed pixel and gains its set neighbours."""
+    h, w = mask.shape
+    img = np.zeros((h + 2, w + 2), np.uint8)
+    for r in range(h):
+        for c in range(w):
+            if mask[r, c]:
+                img[r + 1, c + 1] = 1
+    n_max = h * w + 1
+    cand_r = np.empty(n_max, np.int64)
+    cand_c = np.empty(n_max, np.int64)
+    rem_r = np.empty(n_max, np.int64)
+    rem_c = np.empty(n_max, np.int64)
+    listed = np.zeros((h + 2, w + 2), np.uint8)
+    n = 0
+    for r in range(1, h + 1):
+        for c in range(1, w + 1):
+            if img[r, c] and _zs_code(img, r, c) != 255:
+                cand_r[n] = r
+                cand_c[n] = c
+                listed[r, c] = 1
+                n += 1
+    removed_any = True
+    while removed_any:
+        removed_any = False
+        for sub in range(2):
+            want = 1 if sub == 0 else 2
+            n_rem = 0
+            m = 0
+            # Decide on the image before the sub-pass; the kept candidates are compacted.
+            for i in range(n):
+                r = cand_r[i]
+                c = cand_c[i]
+                k = lut[_zs_code(img, r, c)]
+                if k == 3 or k == want:
+                    rem_r[n_rem] = r
+                    rem_c[n_rem] = c
+                    n_rem += 1
+                else:
+                    cand_r[m] = r
+                    cand_c[m] = c
+                    m += 1
+            n = m
+            if n_rem == 0:
+                continue
+            removed_any = True
+            for j in range(n_rem):
+                img[rem_r[j], rem_c[j]] = 0
+                listed[rem_r[j], rem_c[j]] = 0
+            for j in range(n_rem):
+                for dr in range(-1, 2):
+                    for dc in range(-1, 2):
+                        r = rem_r[j] + dr
+                        c = rem_c[j] + dc
+                        if img[r, c] and not listed[r, c]:
+                            listed[r, c] = 1
+                            cand_r[n] = r
+                            cand_c[n] = c
+                            n += 1
+    out = np.zeros((h, w), np.bool_)
+    for r in range(h):
+        for c in range(w):
+            out[r, c] = img[r + 1, c + 1] != 0
+    return out

@@ -6,18 +6,14 @@ loops kept as loops, degree-2 nodes dissolved). Rasters are (h, w) crops; length
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import cast
-
 import cv2
 import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
-from skimage.morphology import skeletonize
 
 from cognav.core.types import BoolArray
 from cognav.mapping.landmarks.config import LandmarkConfig
-from cognav.mapping.landmarks.kernels import trace_edges
+from cognav.mapping.landmarks.kernels import ZS_CLASSES, trace_edges, zhang_suen
 from cognav.mapping.landmarks.workgraph import WorkGraph, step_lengths
 
 __all__ = [
@@ -29,10 +25,6 @@ __all__ = [
     "open4",
     "skeleton_of",
 ]
-
-#: :func:`skimage.morphology.skeletonize` (Zhang-Suen thinning), typed: (H, W) bool -> bool.
-_skeletonize = cast(Callable[[BoolArray], BoolArray], skeletonize)
-
 
 # --------------------------------------------------------------------------- 1: the GVD
 
@@ -122,10 +114,11 @@ def bridges(orig: BoolArray, opened: BoolArray) -> BoolArray:
 
 def skeleton_of(trav: BoolArray, cfg: LandmarkConfig, res: float) -> BoolArray:
     """(h, w) bool skeleton (Generalized Voronoi Diagram) of the cleaned (h, w) traversable
-    crop at ``res`` m per cell; all False when nothing is left after cleaning."""
+    crop at ``res`` m per cell (:func:`skimage.morphology.skeletonize`'s Zhang-Suen thinning,
+    pixel for pixel, by :func:`~cognav.mapping.landmarks.kernels.zhang_suen`); all False when
+    nothing is left after cleaning."""
     cleaned = clean(trav, cfg, res)
-    skel = _skeletonize(cleaned) if cleaned.any() else np.zeros_like(cleaned)
-    return np.asarray(skel, dtype=np.bool_)
+    return zhang_suen(np.ascontiguousarray(cleaned, dtype=np.bool_), ZS_CLASSES)
 
 
 # --------------------------------------------------------------------------- 2: the RVD
