@@ -682,3 +682,61 @@ def test_zhang_suen_matches_skimage() -> None:
     for shape in ((0, 0), (0, 5), (5, 0)):
         empty = np.zeros(shape, np.bool_)
         assert zhang_suen(empty, ZS_CLASSES).shape == shape
+
+
+IntpArray = npt.NDArray[np.intp]
+
+
+def _node_clusters_reference(
+    skel: npt.NDArray[np.bool_],
+) -> tuple[
+    npt.NDArray[np.int32], int, npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.intp]
+]:
+    """The node pixels, their ``ndimage.label`` clusters and each cluster's most central pixel
+    by ndimage and numpy (the build's code before :func:`node_clusters`)."""
+    k8 = np.ones((3, 3), np.int32)
+    s = skel.astype(np.int32)
+    deg = ndimage.convolve(s, k8, mode="constant") - s
+    node_mask = skel & (deg != 2)
+    comp, n_comp = ndimage.label(skel, structure=k8)
+    if n_comp:
+        has = np.zeros(n_comp + 1, np.bool_)
+        has[comp[node_mask]] = True
+        missing = np.flatnonzero(~has[1:]) + 1
+        if len(missing):
+            flat = comp.ravel()
+            order = np.argsort(flat, kind="stable")
+            node_mask.ravel()[order[np.searchsorted(flat[order], missing)]] = True
+    lab, n_lab = ndimage.label(node_mask, structure=k8)
+    lab = lab.astype(np.int32)
+    nr, nc = np.nonzero(node_mask)
+    ids = lab[nr, nc]
+    cnt = np.bincount(ids, minlength=n_lab + 1).astype(np.float64)
+    mr = np.bincount(ids, weights=nr, minlength=n_lab + 1) / np.maximum(cnt, 1)
+    mc = np.bincount(ids, weights=nc, minlength=n_lab + 1) / np.maximum(cnt, 1)
+    dd = (nr - mr[ids]) ** 2 + (nc - mc[ids]) ** 2
+    order = np.lexsort((dd, ids))
+    first = order[np.searchsorted(ids[order], np.arange(1, n_lab + 1))]
+    return lab, int(n_lab), nr, nc, first
+
+
+def test_node_clusters_match_ndimage() -> None:
+    """:func:`node_clusters` gives ndimage's node pixels, cluster labels (same numbering) and
+    representatives on random masks and their skeletons (loops, blobs, isolated pixels)."""
+    from skimage.morphology import skeletonize
+
+    from cognav.mapping.landmarks.kernels import node_clusters
+
+    rng = np.random.default_rng(11)
+    for i in range(800):
+        h, w = (int(v) for v in rng.integers(1, 60, 2))
+        m = rng.random((h, w)) < rng.uniform(0.05, 0.95)
+        if i % 2:
+            m = ndimage.binary_opening(m)
+        skel = np.ascontiguousarray(skeletonize(m) if i % 3 else m, dtype=np.bool_)
+        lab, n, nr, nc, first = node_clusters(skel)
+        r_lab, r_n, r_nr, r_nc, r_first = _node_clusters_reference(skel)
+        assert n == r_n
+        assert np.array_equal(lab, r_lab)
+        assert np.array_equal(nr, r_nr) and np.array_equal(nc, r_nc)
+        assert np.array_equal(first, r_first)

@@ -1,9 +1,10 @@
 """The landmark build's numba kernels, all ``numba.njit(cache=True)``, on (h, w) crop rasters
-in cells: skimage's Zhang-Suen thinning (:func:`zhang_suen`), skeleton branch tracing
-(:func:`trace_edges`), ray marching for targets and line of
-sight (:func:`march`, :func:`cast_fan`, :func:`sees_many`), straight traversable segments
-(:func:`first_free_line`), lengths along a split path (:func:`split_lengths`) and searches
-over the edge-cell index (:func:`cells_in_box`, :func:`find_cell`)."""
+in cells: skimage's Zhang-Suen thinning (:func:`zhang_suen`), node pixels and their clusters
+(:func:`node_clusters`), skeleton branch tracing (:func:`trace_edges`), ray marching for
+targets and line of sight (:func:`march`, :func:`cast_fan`, :func:`sees_many`), straight
+traversable segments (:func:`first_free_line`), lengths along a split path
+(:func:`split_lengths`) and searches over the edge-cell index (:func:`cells_in_box`,
+:func:`find_cell`)."""
 
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ __all__ = [
     "first_free_line",
     "jit",
     "march",
+    "node_clusters",
     "sees_many",
     "split_lengths",
     "trace_edges",
@@ -689,3 +691,117 @@ def zhang_suen(mask: npt.NDArray[np.bool_], lut: npt.NDArray[np.uint8]) -> npt.N
         for c in range(w):
             out[r, c] = img[r + 1, c + 1] != 0
     return out
+
+
+@jit
+def node_clusters(
+    skel: npt.NDArray[np.bool_],
+) -> tuple[
+    npt.NDArray[np.int32], int, npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]
+]:
+    """The node pixels of an (h, w) bool skeleton and their 8-connected clusters.
+
+    Node pixels are the skeleton pixels with a number of 8-neighbours on the skeleton other
+    than two, plus the first pixel (in row-major order) of each 8-connected skeleton
+    component that has none (a pure loop). Returns ``(lab, n, nr, nc, first)``: (h, w)
+    int32 cluster labels ``1..n`` numbered in row-major order of the clusters' first pixels
+    as ``ndimage.label`` numbers them (0 off the node pixels), the (P,) node pixels ``nr,
+    nc`` in row-major order, and per cluster (n,) the index into ``nr/nc`` of its pixel
+    nearest to the cluster's mean (the first such pixel on ties), the mean summed in
+    row-major order as ``np.bincount`` sums it."""
+    h, w = skel.shape
+    node = np.zeros((h, w), np.bool_)
+    n_skel = 0
+    for r in range(h):
+        for c in range(w):
+            if not skel[r, c]:
+                continue
+            n_skel += 1
+            deg = 0
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    r2 = r + dr
+                    c2 = c + dc
+                    if (dr or dc) and 0 <= r2 < h and 0 <= c2 < w and skel[r2, c2]:
+                        deg += 1
+            node[r, c] = deg != 2
+    # Skeleton components without a node pixel get their first pixel as one.
+    seen = np.zeros((h, w), np.bool_)
+    stack = np.empty(n_skel + 1, np.int64)
+    for r in range(h):
+        for c in range(w):
+            if not skel[r, c] or seen[r, c]:
+                continue
+            seen[r, c] = True
+            stack[0] = r * w + c
+            top = 1
+            found = False
+            while top:
+                top -= 1
+                r1 = stack[top] // w
+                c1 = stack[top] % w
+                if node[r1, c1]:
+                    found = True
+                for dr in range(-1, 2):
+                    for dc in range(-1, 2):
+                        r2 = r1 + dr
+                        c2 = c1 + dc
+                        if 0 <= r2 < h and 0 <= c2 < w and skel[r2, c2] and not seen[r2, c2]:
+                            seen[r2, c2] = True
+                            stack[top] = r2 * w + c2
+                            top += 1
+            if not found:
+                node[r, c] = True
+    lab = np.zeros((h, w), np.int32)
+    n_lab = 0
+    n_node = 0
+    for r in range(h):
+        for c in range(w):
+            if not node[r, c]:
+                continue
+            n_node += 1
+            if lab[r, c]:
+                continue
+            n_lab += 1
+            lab[r, c] = n_lab
+            stack[0] = r * w + c
+            top = 1
+            while top:
+                top -= 1
+                r1 = stack[top] // w
+                c1 = stack[top] % w
+                for dr in range(-1, 2):
+                    for dc in range(-1, 2):
+                        r2 = r1 + dr
+                        c2 = c1 + dc
+                        if 0 <= r2 < h and 0 <= c2 < w and node[r2, c2] and not lab[r2, c2]:
+                            lab[r2, c2] = n_lab
+                            stack[top] = r2 * w + c2
+                            top += 1
+    nr = np.empty(n_node, np.int64)
+    nc = np.empty(n_node, np.int64)
+    cnt = np.zeros(n_lab + 1, np.float64)
+    sr = np.zeros(n_lab + 1, np.float64)
+    sc = np.zeros(n_lab + 1, np.float64)
+    j = 0
+    for r in range(h):
+        for c in range(w):
+            if node[r, c]:
+                nr[j] = r
+                nc[j] = c
+                lb = lab[r, c]
+                cnt[lb] += 1.0
+                sr[lb] += r
+                sc[lb] += c
+                j += 1
+    first = np.full(n_lab, -1, np.int64)
+    best = np.empty(n_lab, np.float64)
+    for i in range(n_node):
+        lb = lab[nr[i], nc[i]]
+        mr = sr[lb] / max(cnt[lb], 1.0)
+        mc = sc[lb] / max(cnt[lb], 1.0)
+        dd = (nr[i] - mr) ** 2 + (nc[i] - mc) ** 2
+        if first[lb - 1] < 0 or dd < best[lb - 1]:
+            first[lb - 1] = i
+            best[lb - 1] = dd
+    return lab, n_lab, nr, nc, first

@@ -13,7 +13,7 @@ from scipy import ndimage
 
 from cognav.core.types import BoolArray
 from cognav.mapping.landmarks.config import LandmarkConfig
-from cognav.mapping.landmarks.kernels import ZS_CLASSES, trace_edges, zhang_suen
+from cognav.mapping.landmarks.kernels import ZS_CLASSES, node_clusters, trace_edges, zhang_suen
 from cognav.mapping.landmarks.workgraph import WorkGraph, step_lengths
 
 __all__ = [
@@ -124,63 +124,20 @@ def skeleton_of(trav: BoolArray, cfg: LandmarkConfig, res: float) -> BoolArray:
 # --------------------------------------------------------------------------- 2: the RVD
 
 
-def _node_pixels(skel: BoolArray) -> BoolArray:
-    """(h, w) bool node pixels of an (h, w) skeleton: pixels with a number of skeleton
-    neighbours other than two, plus one pixel of each skeleton component that has none (a
-    pure loop)."""
-    k8 = np.ones((3, 3), np.int32)
-    s = skel.astype(np.int32)
-    deg = ndimage.convolve(s, k8, mode="constant") - s
-    node_mask = skel & (deg != 2)
-    comp, n_comp = ndimage.label(skel, structure=k8)
-    if n_comp:
-        has = np.zeros(n_comp + 1, np.bool_)
-        has[comp[node_mask]] = True
-        missing = np.flatnonzero(~has[1:]) + 1
-        if len(missing):
-            flat = comp.ravel()
-            order = np.argsort(flat, kind="stable")
-            firsts = np.searchsorted(flat[order], missing)
-            idx = order[firsts]
-            node_mask.ravel()[idx] = True
-    return np.asarray(node_mask, dtype=np.bool_)
-
-
-def _cluster_representatives(
-    lab: npt.NDArray[np.int32], n_lab: int, nr: npt.NDArray[np.intp], nc: npt.NDArray[np.intp]
-) -> npt.NDArray[np.intp]:
-    """Per node-pixel cluster ``1..n_lab`` of the (h, w) label image ``lab``, the index into
-    the (P,) node pixels ``nr/nc`` of its pixel nearest to the cluster's mean; (n_lab,)."""
-    ids = lab[nr, nc]
-    cnt = np.bincount(ids, minlength=n_lab + 1).astype(np.float64)
-    mr = np.bincount(ids, weights=nr, minlength=n_lab + 1) / np.maximum(cnt, 1)
-    mc = np.bincount(ids, weights=nc, minlength=n_lab + 1) / np.maximum(cnt, 1)
-    dd = (nr - mr[ids]) ** 2 + (nc - mc[ids]) ** 2
-    order = np.lexsort((dd, ids))
-    return np.asarray(order[np.searchsorted(ids[order], np.arange(1, n_lab + 1))], np.intp)
-
-
 def build_skeleton_graph(wg: WorkGraph, skel: BoolArray) -> None:
     """Turn an (h, w) bool skeleton into ``wg``'s reduced graph: one ``junction`` per
     8-connected node-pixel cluster (at its most central pixel), one edge per traced branch
     (length in m from representative to representative), then degree-2 nodes dissolved and
     kinds set (``leaf`` / ``junction``)."""
     wg.reset_index()
-    k8 = np.ones((3, 3), np.int32)
-    node_mask = _node_pixels(skel)
-    lab, n_lab = ndimage.label(node_mask, structure=k8)
-    lab = lab.astype(np.int32)
-    nr, nc = np.nonzero(node_mask)
+    lab, n_lab, nr, nc, first = node_clusters(np.ascontiguousarray(skel, dtype=np.bool_))
     if n_lab == 0:
         return
-    first = _cluster_representatives(lab, n_lab, nr, nc)
     node_of = np.zeros(n_lab + 1, np.int64)
     for lbl in range(1, n_lab + 1):
         j = first[lbl - 1]
         node_of[lbl] = wg.new_node((int(nr[j]), int(nc[j])), "junction")
-    ea, eb, elen, ps, pe, pr, pc, ends = trace_edges(
-        skel.astype(np.uint8), lab, nr.astype(np.int64), nc.astype(np.int64)
-    )
+    ea, eb, elen, ps, pe, pr, pc, ends = trace_edges(skel.astype(np.uint8), lab, nr, nc)
     paths = np.stack([pr, pc], axis=1).astype(np.int64)
     # Lengths run from cluster representative to cluster representative.
     rep_r, rep_c = nr[first], nc[first]
