@@ -345,3 +345,45 @@ def test_room_types_for_points() -> None:
     assert room_types_for_points(np.array([1.0, 0.8]), [])[0] == ("unknown", 0.0)
     with pytest.raises(ValueError):
         room_types_for_points(np.zeros((3, 3)), list(store))
+
+
+class _Inst:
+    """What :func:`room_types_for_points` reads of a :class:`MapInstance`."""
+
+    def __init__(self, label: str, score: float, share: float, xy: tuple[float, float]) -> None:
+        self.label, self.score, self._share = label, score, share
+        self.centroid = np.array([xy[0], xy[1], 0.5])
+
+    def label_share(self) -> float:
+        return self._share
+
+
+class _PythonTyper(CooccurrenceRoomTyper):
+    """The same typer, which :func:`room_types_for_points` runs through its Python loop."""
+
+
+def test_room_types_kernel_matches_python_loop() -> None:
+    """The numba path for the co-occurrence typer gives the Python loop's answers, floats
+    bit for bit, on random places and instances (ties, unknown labels, zero scores)."""
+    rng = np.random.default_rng(3)
+    names = [*ROOM_PRIOR, "not_an_object"]
+    for trial in range(300):
+        n_inst = int(rng.integers(1, 25))
+        grid = trial % 3 == 0  # integer positions and scores: many exact ties
+        insts = [
+            _Inst(
+                names[int(rng.integers(0, len(names)))],
+                float(rng.integers(0, 3)) if grid else float(rng.uniform(0, 1)),
+                1.0 if grid else float(rng.choice([0.0, 0.5, rng.uniform(0, 1)])),
+                (float(rng.integers(0, 4)), float(rng.integers(0, 4)))
+                if grid
+                else (float(rng.uniform(0, 8)), float(rng.uniform(0, 8))),
+            )
+            for _ in range(n_inst)
+        ]
+        pts = rng.integers(0, 4, (12, 2)).astype(float) if grid else rng.uniform(0, 8, (12, 2))
+        radius = float(rng.choice([0.5, 2.5, 4.0]))
+        kw = {"min_evidence": float(rng.choice([0.0, 0.2, 1.0])), "saturation": 1.5}
+        fast = room_types_for_points(pts, insts, radius, CooccurrenceRoomTyper(**kw))  # type: ignore[arg-type]
+        slow = room_types_for_points(pts, insts, radius, _PythonTyper(**kw))  # type: ignore[arg-type]
+        assert fast == slow

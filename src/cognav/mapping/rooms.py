@@ -11,9 +11,10 @@ at once from the map's instances.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from typing import Protocol
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Protocol, TypeVar, cast
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -178,6 +179,8 @@ def room_types_for_points(
     base = np.array([inst.score * inst.label_share() for inst in instances], dtype=np.float64)
     labels = [inst.label for inst in instances]
     d = np.hypot(pts[:, None, 0] - centres[None, :, 0], pts[:, None, 1] - centres[None, :, 1])
+    if type(typer) is CooccurrenceRoomTyper and np.isfinite(base).all() and np.isfinite(d).all():
+        return _cooccurrence_types(typer, labels, base, d, float(radius))
     out: list[tuple[str, float]] = []
     for row in range(pts.shape[0]):
         near = np.flatnonzero(d[row] <= radius)
@@ -186,3 +189,97 @@ def room_types_for_points(
         ]
         out.append(typer.room_type(objs))
     return out
+
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _jit(fn: _F) -> _F:
+    """``numba.njit(cache=True)`` keeping the function's type for mypy."""
+    return cast(_F, numba.njit(cache=True)(fn))
+
+
+def _cooccurrence_types(
+    typer: CooccurrenceRoomTyper,
+    labels: Sequence[str],
+    base: npt.NDArray[np.float64],
+    d: npt.NDArray[np.float64],
+    radius: float,
+) -> list[tuple[str, float]]:
+    """:func:`room_types_for_points` for a :class:`CooccurrenceRoomTyper` and finite inputs,
+    by :func:`_cooccurrence_kernel`: the same sums in the same order, so the same floats.
+    ``labels`` and ``base`` (K,) the instances' labels and scores times label shares, ``d``
+    (N, K) metres from each place to each instance centroid."""
+    rooms = {r: i for i, r in enumerate(ROOM_TYPES)}
+    rows: dict[str, int] = {}
+    lab_idx = np.empty(len(labels), np.int64)
+    for k, label in enumerate(labels):
+        lab_idx[k] = rows.setdefault(label, len(rows))
+    weight = np.zeros((len(rows), len(ROOM_TYPES)), np.float64)
+    has = np.zeros((len(rows), len(ROOM_TYPES)), np.bool_)
+    for label, i in rows.items():
+        for room, w in typer.prior.get(label, {}).items():
+            weight[i, rooms[room]] = w
+            has[i, rooms[room]] = True
+    best, conf = _cooccurrence_kernel(
+        np.ascontiguousarray(d),
+        base,
+        lab_idx,
+        weight,
+        has,
+        radius,
+        typer.min_evidence,
+        typer.saturation,
+    )
+    return [
+        (UNKNOWN_ROOM, 0.0) if b < 0 else (ROOM_TYPES[b], float(c))
+        for b, c in zip(best.tolist(), conf.tolist(), strict=True)
+    ]
+
+
+@_jit
+def _cooccurrence_kernel(
+    d: npt.NDArray[np.float64],
+    base: npt.NDArray[np.float64],
+    lab_idx: npt.NDArray[np.int64],
+    weight: npt.NDArray[np.float64],
+    has: npt.NDArray[np.bool_],
+    radius: float,
+    min_evidence: float,
+    saturation: float,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """Per place (row of the (N, K) distances ``d`` in metres to the K instances), the room
+    :meth:`CooccurrenceRoomTyper.room_type` gives for the instances within ``radius``: the
+    index into ``ROOM_TYPES`` (-1 for unknown) and the confidence, (N,) each. ``base`` (K,)
+    score times label share, ``lab_idx`` (K,) row of each instance's label in the (L, R)
+    prior ``weight`` (``has`` where the prior names the room). Evidence is summed per room
+    in instance order and the total in room order, as the Python code does."""
+    n, k_max = d.shape
+    n_rooms = weight.shape[1]
+    best = np.full(n, -1, np.int64)
+    conf = np.zeros(n, np.float64)
+    ev = np.empty(n_rooms, np.float64)
+    for row in range(n):
+        ev[:] = 0.0
+        for k in range(k_max):
+            if not d[row, k] <= radius:
+                continue
+            score = base[k] * (1.0 - 0.5 * d[row, k] / radius)
+            s = score if score > 0.0 else 0.0
+            li = lab_idx[k]
+            for r in range(n_rooms):
+                if has[li, r]:
+                    ev[r] += s * weight[li, r]
+        total = 0.0
+        for r in range(n_rooms):
+            total += ev[r]
+        if total < min_evidence or total <= 0:
+            continue
+        b = 0
+        for r in range(1, n_rooms):
+            if ev[r] > ev[b]:
+                b = r
+        sat = total / saturation
+        best[row] = b
+        conf[row] = ev[b] / total * (sat if sat < 1.0 else 1.0)
+    return best, conf
