@@ -167,3 +167,29 @@ def test_backproject_then_project_reproduces_pixels(
     np.testing.assert_allclose(z, depth[vs, us], atol=1e-4, rtol=1e-4)
     np.testing.assert_allclose(uv[:, 0], us, atol=2e-3)
     np.testing.assert_allclose(uv[:, 1], vs, atol=2e-3)
+
+
+def test_pixel_indices_kernel_matches_numpy() -> None:
+    """The numba pixel selection is the numpy one (strided validity and mask, row-major
+    nonzero) on random depths with zeros, negatives, NaN and inf, random masks and strides,
+    float32 and float64, masked or not."""
+    rng = np.random.default_rng(5)
+    for i in range(300):
+        h, w = (int(v) for v in rng.integers(1, 50, 2))
+        depth = rng.uniform(-1.0, 5.0, (h, w))
+        bad = rng.random((h, w))
+        depth[bad < 0.05] = np.nan
+        depth[(bad >= 0.05) & (bad < 0.1)] = np.inf
+        depth[(bad >= 0.1) & (bad < 0.2)] = 0.0
+        depth = depth.astype(np.float32 if i % 2 else np.float64)
+        mask = rng.random((h, w)) < rng.uniform(0.0, 1.0) if i % 3 else None
+        stride = int(rng.integers(1, 6))
+        vs, us = pixel_indices(depth, mask, stride)
+        sub = depth[::stride, ::stride]
+        valid = np.isfinite(sub) & (sub > 0)
+        if mask is not None:
+            valid &= mask[::stride, ::stride]
+        rv, ru = np.nonzero(valid)
+        assert vs.dtype == us.dtype == np.int64
+        assert np.array_equal(vs, rv.astype(np.int64) * stride)
+        assert np.array_equal(us, ru.astype(np.int64) * stride)

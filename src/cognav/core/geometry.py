@@ -23,7 +23,10 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -90,14 +93,57 @@ def pixel_indices(
         raise ValueError(f"stride must be >= 1, got {stride}")
     if depth.ndim != 2:
         raise ValueError(f"depth must be (H, W), got shape {depth.shape}")
+    if mask is not None and mask.shape != depth.shape:
+        raise ValueError(f"mask shape {mask.shape} differs from depth shape {depth.shape}")
+    if depth.dtype in (np.float32, np.float64) and (mask is None or mask.dtype == np.bool_):
+        use_mask = mask is not None
+        m = mask if mask is not None else _NO_MASK
+        return _grid_pixels(depth, m, use_mask, stride)
     sub = depth[::stride, ::stride]
     valid = np.isfinite(sub) & (sub > 0)
     if mask is not None:
-        if mask.shape != depth.shape:
-            raise ValueError(f"mask shape {mask.shape} differs from depth shape {depth.shape}")
         valid &= mask[::stride, ::stride]
     vs, us = np.nonzero(valid)
     return vs.astype(np.int64) * stride, us.astype(np.int64) * stride
+
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _jit(fn: _F) -> _F:
+    """``numba.njit(cache=True)`` keeping the function's type for mypy."""
+    return cast(_F, numba.njit(cache=True)(fn))
+
+
+#: The (1, 1) mask handed to :func:`_grid_pixels` when there is none (it is not read).
+_NO_MASK = np.ones((1, 1), np.bool_)
+
+
+@_jit
+def _grid_pixels(
+    depth: npt.NDArray[np.floating],
+    mask: BoolArray,
+    use_mask: bool,
+    stride: int,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """:func:`pixel_indices` in one pass: rows and columns (int64, row-major) of
+    the pixels of the (H, W) float ``depth`` on the ``stride`` grid whose depth is finite and
+    positive and, when ``use_mask``, where the (H, W) bool ``mask`` is set."""
+    h, w = depth.shape
+    cap = ((h + stride - 1) // stride) * ((w + stride - 1) // stride)
+    vs = np.empty(cap, np.int64)
+    us = np.empty(cap, np.int64)
+    n = 0
+    for v in range(0, h, stride):
+        for u in range(0, w, stride):
+            if use_mask and not mask[v, u]:
+                continue
+            d = depth[v, u]
+            if d > 0 and math.isfinite(d):
+                vs[n] = v
+                us[n] = u
+                n += 1
+    return vs[:n].copy(), us[:n].copy()
 
 
 def backproject(
