@@ -26,6 +26,7 @@ from cognav.mapping.instances import (
     unpack_voxels,
     voxel_keys,
     voxel_overlap,
+    voxel_set,
 )
 
 CAM = Camera(width=320, height=240)
@@ -498,3 +499,26 @@ def test_union_keys_matches_union1d() -> None:
         want = np.union1d(a, b)
         assert got.dtype == want.dtype
         assert np.array_equal(got, want)
+
+
+def test_voxel_set_matches_unique_keys() -> None:
+    """:func:`voxel_set` is ``unpack_voxels(voxel_keys(...))`` on random float32 and float64
+    clouds (points on voxel faces, negatives, duplicates), and raises as it does."""
+    rng = np.random.default_rng(9)
+    for i in range(300):
+        n = int(rng.integers(0, 400))
+        pts = rng.uniform(-3.0, 3.0, (n, 3))
+        if i % 3 == 0:
+            pts = np.round(pts / VOXEL_SIZE) * VOXEL_SIZE  # on the faces
+        if n and i % 4 == 0:
+            pts = np.concatenate([pts, pts[: n // 2]])
+        cloud = pts.astype(np.float32) if i % 2 else pts
+        size = float(rng.choice([VOXEL_SIZE, 0.1, 0.037]))
+        got = voxel_set(cloud, size)
+        assert got.dtype == np.int64 and got.shape[1] == 3
+        assert np.array_equal(got, unpack_voxels(voxel_keys(cloud, size)))
+    for bad in (np.array([[np.nan, 0.0, 0.0]]), np.array([[1.0e6, 0.0, 0.0]])):
+        with pytest.raises(ValueError):
+            voxel_set(bad)
+    with pytest.raises(ValueError):
+        voxel_set(np.zeros((1, 3)), 0.0)

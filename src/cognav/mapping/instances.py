@@ -81,6 +81,7 @@ __all__ = [
     "box_overlap",
     "voxel_keys",
     "voxel_overlap",
+    "voxel_set",
 ]
 
 Int64Array = npt.NDArray[np.int64]
@@ -156,6 +157,55 @@ def voxel_indices(points: npt.ArrayLike, voxel_size: float = VOXEL_SIZE) -> Int6
     if idx.size and (float(np.abs(idx).max()) >= _LIMIT or not np.isfinite(idx).all()):
         raise ValueError(f"points outside the packable range ±{_LIMIT * voxel_size:.0f} m")
     return idx.astype(np.int64)
+
+
+def voxel_set(points: npt.ArrayLike, voxel_size: float = VOXEL_SIZE) -> Int64Array:
+    """The distinct voxels (M, 3) int64, in key (lexicographic) order, holding world points
+    (N, 3) m: ``unpack_voxels(voxel_keys(points, voxel_size))`` in one numba pass
+    (:func:`_voxel_set`) when every index is packable, else that (which raises).
+
+    Raises:
+        ValueError: as :func:`voxel_keys`.
+    """
+    if not voxel_size > 0:
+        raise ValueError(f"voxel_size must be > 0, got {voxel_size}")
+    p = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    out, ok = _voxel_set(p, float(voxel_size))
+    if not ok:
+        return unpack_voxels(np.unique(pack_voxels(voxel_indices(p, voxel_size))))
+    return out
+
+
+@_jit
+def _voxel_set(
+    p: Float64Array, voxel_size: float
+) -> tuple[Int64Array, bool]:  # pragma: no cover - numba
+    """:func:`voxel_set` of the (N, 3) float64 points ``p``: ``floor(p / voxel_size)``,
+    packed, sorted, deduplicated and unpacked; ``(empty, False)`` when an index is not finite
+    or outside the packable range."""
+    n = p.shape[0]
+    keys = np.empty(n, np.int64)
+    for i in range(n):
+        key = 0
+        for a in range(3):
+            f = np.floor(p[i, a] / voxel_size)
+            if not (abs(f) < _LIMIT):
+                return np.empty((0, 3), np.int64), False
+            key = (key << _BITS) | (int(f) + _OFFSET)
+        keys[i] = key
+    keys.sort()
+    m = 0
+    for i in range(n):
+        if i == 0 or keys[i] != keys[i - 1]:
+            keys[m] = keys[i]
+            m += 1
+    out = np.empty((m, 3), np.int64)
+    for i in range(m):
+        k = keys[i]
+        out[i, 0] = ((k >> _SHIFT_I) & _FIELD) - _OFFSET
+        out[i, 1] = ((k >> _SHIFT_J) & _FIELD) - _OFFSET
+        out[i, 2] = (k & _FIELD) - _OFFSET
+    return out, True
 
 
 def voxel_keys(points: npt.ArrayLike, voxel_size: float = VOXEL_SIZE) -> Int64Array:
@@ -850,7 +900,7 @@ class InstanceStore:
             if pts.shape[0] == 0:
                 continue
             d_med = float(np.median((pts.astype(np.float64) - centre) @ forward))
-            ijk = unpack_voxels(np.unique(pack_voxels(voxel_indices(pts, cfg.voxel_size))))
+            ijk = voxel_set(pts, cfg.voxel_size)
             sighting = Sighting(
                 step=step,
                 x=pose.x,
@@ -898,7 +948,7 @@ class InstanceStore:
         pts = pts[pts[:, 2] >= cfg.floor_height]
         if pts.shape[0] == 0:
             return None
-        ijk = unpack_voxels(np.unique(pack_voxels(voxel_indices(pts, cfg.voxel_size))))
+        ijk = voxel_set(pts, cfg.voxel_size)
         d_med = float(np.median(np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y)))
         sighting = Sighting(
             step, pose.x, pose.y, pose.yaw, tilt, label, float(score), pixels, d_med
