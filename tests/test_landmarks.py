@@ -740,3 +740,34 @@ def test_node_clusters_match_ndimage() -> None:
         assert np.array_equal(lab, r_lab)
         assert np.array_equal(nr, r_nr) and np.array_equal(nc, r_nc)
         assert np.array_equal(first, r_first)
+
+
+def test_visible_views_matches_sees_many() -> None:
+    """:func:`visible_views` keeps what the numpy filter and :func:`sees_many` keep (finite
+    distances of at least ``vmin`` whose nearest footprint cell is seen), in order, on random
+    rasters, footprints and query results."""
+    from cognav.mapping.landmarks.kernels import sees_many, visible_views
+
+    rng = np.random.default_rng(13)
+    for _ in range(300):
+        h, w = (int(v) for v in rng.integers(2, 40, 2))
+        trav = (rng.random((h, w)) < 0.8).astype(np.uint8)
+        obst = ((rng.random((h, w)) < 0.1) & (trav == 0)).astype(np.uint8)
+        lab = np.zeros((h, w), np.int32)
+        k = int(rng.integers(1, 12))
+        fp = np.stack([rng.integers(0, h, k), rng.integers(0, w, k)], axis=1).astype(np.int64)
+        lab[fp[:, 0], fp[:, 1]] = 5
+        n = int(rng.integers(0, 40))
+        pts = np.stack([rng.integers(0, h, n), rng.integers(0, w, n)], axis=1).astype(np.int64)
+        dist = rng.uniform(0.0, 20.0, n)
+        dist[rng.random(n) < 0.2] = np.inf
+        near = rng.integers(0, k, n).astype(np.int64)
+        near[~np.isfinite(dist)] = k  # what cKDTree returns past the bound
+        vmin, gap = float(rng.uniform(0.0, 5.0)), float(rng.choice([0.0, 1.5]))
+        got_c, got_d = visible_views(pts, dist, near, fp, vmin, lab, trav, obst, 5, gap)
+        ok = np.isfinite(dist) & (dist >= vmin)
+        p, d, nr = pts[ok], dist[ok], near[ok]
+        tgt = fp[nr]
+        sees = sees_many(lab, trav, obst, p[:, 0], p[:, 1], tgt[:, 0], tgt[:, 1], 5, gap)
+        assert np.array_equal(got_c, p[sees]) and got_c.shape == (int(sees.sum()), 2)
+        assert np.array_equal(got_d, d[sees])

@@ -28,6 +28,7 @@ __all__ = [
     "sees_many",
     "split_lengths",
     "trace_edges",
+    "visible_views",
     "zhang_suen",
 ]
 
@@ -301,17 +302,65 @@ def sees_many(
     n = rs.shape[0]
     out = np.zeros(n, np.bool_)
     for i in range(n):
-        dr = float(trs[i] - rs[i])
-        dc = float(tcs[i] - cs[i])
-        d = math.sqrt(dr * dr + dc * dc)
-        if d < 1e-9:
-            out[i] = lab[rs[i], cs[i]] == want
-            continue
-        code, _ = march(
-            lab, trav, obst, float(rs[i]), float(cs[i]), dr / d, dc / d, d + 1.0, gap, want
-        )
-        out[i] = code == want
+        out[i] = _sees(lab, trav, obst, rs[i], cs[i], trs[i], tcs[i], want, gap)
     return out
+
+
+@_jit_helper
+def _sees(
+    lab: npt.NDArray[np.int32],
+    trav: npt.NDArray[np.uint8],
+    obst: npt.NDArray[np.uint8],
+    r: int,
+    c: int,
+    tr: int,
+    tc: int,
+    want: int,
+    gap: float,
+) -> bool:
+    """Whether a ray from cell ``(r, c)`` towards ``(tr, tc)`` reaches a ``lab == want``
+    cell (:func:`sees_many` for one start cell)."""
+    dr = float(tr - r)
+    dc = float(tc - c)
+    d = math.sqrt(dr * dr + dc * dc)
+    if d < 1e-9:
+        return bool(lab[r, c] == want)
+    code, _ = march(lab, trav, obst, float(r), float(c), dr / d, dc / d, d + 1.0, gap, want)
+    return bool(code == want)
+
+
+@jit
+def visible_views(
+    pts: npt.NDArray[np.int64],
+    dist: npt.NDArray[np.float64],
+    near: npt.NDArray[np.int64],
+    fp: npt.NDArray[np.int64],
+    vmin: float,
+    lab: npt.NDArray[np.int32],
+    trav: npt.NDArray[np.uint8],
+    obst: npt.NDArray[np.uint8],
+    want: int,
+    gap: float,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """The view candidates among (N, 2) cells ``pts`` whose footprint distance ``dist``
+    (cells; ``inf`` beyond the query's bound) is finite and at least ``vmin`` and that see
+    their nearest footprint cell ``fp[near]`` (:func:`sees_many` with ``want``, ``gap``):
+    (M, 2) cells and (M,) distances, in order."""
+    n = pts.shape[0]
+    out = np.empty((n, 2), np.int64)
+    out_d = np.empty(n, np.float64)
+    m = 0
+    for i in range(n):
+        d = dist[i]
+        if not (math.isfinite(d) and d >= vmin):
+            continue
+        j = near[i]
+        if _sees(lab, trav, obst, pts[i, 0], pts[i, 1], fp[j, 0], fp[j, 1], want, gap):
+            out[m, 0] = pts[i, 0]
+            out[m, 1] = pts[i, 1]
+            out_d[m] = d
+            m += 1
+    return out[:m].copy(), out_d[:m].copy()
 
 
 @jit

@@ -15,7 +15,7 @@ import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from cognav.mapping.landmarks.graph import IntPairs
-from cognav.mapping.landmarks.kernels import sees_many
+from cognav.mapping.landmarks.kernels import visible_views
 from cognav.mapping.landmarks.workgraph import EMPTY_PATH, WorkGraph
 
 __all__ = ["FREE_VIEW_STRIDE", "ensure_views"]
@@ -98,23 +98,21 @@ def _view_candidates(
     if len(pts) == 0:
         return empty
     dist, near = near_fp.query(pts, vmax)
-    ok = np.isfinite(dist) & (dist >= vmin)
-    pts, dist, near = pts[ok], dist[ok], near[ok]
-    if len(pts) == 0:
-        return empty
-    tgt = fp[near]
-    sees = sees_many(
+    cells, cell_dist = visible_views(
+        np.ascontiguousarray(pts, dtype=np.int64),
+        np.ascontiguousarray(dist, dtype=np.float64),
+        np.ascontiguousarray(near, dtype=np.int64),
+        np.ascontiguousarray(fp, dtype=np.int64),
+        float(vmin),
         wg.lab,
         wg.trav_u8,
         wg.obst,
-        pts[:, 0],
-        pts[:, 1],
-        tgt[:, 0],
-        tgt[:, 1],
         iid,
         cfg.los_gap_m / wg.res,
     )
-    return pts[sees], dist[sees].astype(np.float64)
+    if len(cells) == 0:
+        return empty
+    return cells, cell_dist
 
 
 class _Candidates:
