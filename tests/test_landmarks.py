@@ -771,3 +771,23 @@ def test_visible_views_matches_sees_many() -> None:
         sees = sees_many(lab, trav, obst, p[:, 0], p[:, 1], tgt[:, 0], tgt[:, 1], 5, gap)
         assert np.array_equal(got_c, p[sees]) and got_c.shape == (int(sees.sum()), 2)
         assert np.array_equal(got_d, d[sees])
+
+
+def test_neighbour_max_min_matches_ndimage() -> None:
+    """The cv2 3 x 3 label maximum and non-zero minimum are ndimage's filters (constant
+    borders) on random label images."""
+    from cognav.mapping.landmarks.skeleton import neighbour_max_min
+
+    rng = np.random.default_rng(17)
+    for _ in range(300):
+        h, w = (int(v) for v in rng.integers(1, 50, 2))
+        n = int(rng.integers(1, 3000))
+        parts = rng.integers(0, n + 1, (h, w)).astype(np.int32)
+        parts[rng.random((h, w)) < 0.5] = 0
+        big = n + 1
+        hi, lo = neighbour_max_min(parts, big)
+        ref_hi = ndimage.maximum_filter(parts, size=3, mode="constant", cval=0)
+        ref_lo = ndimage.minimum_filter(
+            np.where(parts > 0, parts, big), size=3, mode="constant", cval=big
+        )
+        assert np.array_equal(hi, ref_hi) and np.array_equal(lo, ref_lo)

@@ -22,6 +22,7 @@ __all__ = [
     "build_skeleton_graph",
     "clean",
     "components",
+    "neighbour_max_min",
     "open4",
     "skeleton_of",
 ]
@@ -99,8 +100,7 @@ def bridges(orig: BoolArray, opened: BoolArray) -> BoolArray:
         return none
     pieces, n_pieces = components(removed, 8)
     big = n_parts + 1
-    hi = ndimage.maximum_filter(parts, size=3, mode="constant", cval=0)
-    lo = ndimage.minimum_filter(np.where(parts > 0, parts, big), size=3, mode="constant", cval=big)
+    hi, lo = neighbour_max_min(parts, big)
     pid = pieces[removed]
     order = np.argsort(pid, kind="stable")
     pid = pid[order]
@@ -110,6 +110,33 @@ def bridges(orig: BoolArray, opened: BoolArray) -> BoolArray:
     bridge = np.zeros(n_pieces + 1, np.bool_)
     bridge[pid[starts]] = (piece_lo < big) & (piece_lo < piece_hi)
     return np.asarray(bridge[pieces], dtype=np.bool_)
+
+
+#: The 3 x 3 square as a cv2 kernel.
+SQUARE = np.ones((3, 3), np.uint8)
+
+
+def neighbour_max_min(
+    parts: npt.NDArray[np.int32], big: int
+) -> tuple[npt.NDArray[np.int32], npt.NDArray[np.int32]]:
+    """Over each cell's 3 x 3 neighbourhood of the (h, w) label image ``parts`` (labels
+    ``0..big - 1``): the largest label (0 outside the image) and the smallest non-zero one
+    (``big`` where there is none, and outside), (h, w) int32 each; what
+    ``ndimage.maximum_filter(parts, 3, mode="constant", cval=0)`` and
+    ``ndimage.minimum_filter(where(parts > 0, parts, big), 3, mode="constant", cval=big)``
+    give, by cv2 on float32 (exact for labels below 2**24; ndimage beyond)."""
+    if big >= 1 << 24:
+        hi = ndimage.maximum_filter(parts, size=3, mode="constant", cval=0)
+        lo = ndimage.minimum_filter(
+            np.where(parts > 0, parts, big), size=3, mode="constant", cval=big
+        )
+        return np.asarray(hi, np.int32), np.asarray(lo, np.int32)
+    f = parts.astype(np.float32)
+    border = cv2.BORDER_CONSTANT
+    hi_f = cv2.dilate(f, SQUARE, borderType=border, borderValue=0.0)
+    f[f == 0] = float(big)
+    lo_f = cv2.erode(f, SQUARE, borderType=border, borderValue=float(big))
+    return hi_f.astype(np.int32), lo_f.astype(np.int32)
 
 
 def skeleton_of(trav: BoolArray, cfg: LandmarkConfig, res: float) -> BoolArray:
