@@ -79,14 +79,18 @@ def test_l_shaped_corridor_is_followed_to_the_goal() -> None:
     assert dists[-1] == 0.0
 
 
-def test_goal_region_mask() -> None:
+@pytest.mark.parametrize(("clearance", "min_y"), [(False, 2.7), (True, 2.45)])
+def test_goal_region_mask(clearance: bool, min_y: float) -> None:
+    # The region starts at y = 3: the agent stops within goal_radius (0.25 m) of it, or
+    # with goal_clearance within goal_radius beyond the obstacle growth (0.23 m).
     floor = l_corridor()
     nav = navigable_from_floor(floor, empty(), 0.05)
     region = empty()
     rect(region, 3.0, 4.0, 3.0, 4.0)
-    pose, results = drive(FMMPlanner(), nav, ~floor, region)
+    planner = FMMPlanner(PlannerConfig(goal_clearance=clearance))
+    pose, results = drive(planner, nav, ~floor, region)
     assert results[-1].reached
-    assert pose.y > 2.7
+    assert pose.y > min_y
 
 
 def test_reached_immediately_and_stop() -> None:
@@ -282,7 +286,9 @@ def test_goal_clearance_stops_in_front_of_an_object_whose_near_band_is_blocked()
     # clearance rule the only stop cells lie beside and behind it, so the agent walks round
     # the bar; with it the stop region reaches out past the growth and it stops in front.
     nav, obstacle, obj = _object_behind_a_bar()
-    plain, res_plain = drive(FMMPlanner(PlannerConfig(stall_window=0)), nav, obstacle, obj)
+    plain, res_plain = drive(
+        FMMPlanner(PlannerConfig(stall_window=0, goal_clearance=False)), nav, obstacle, obj
+    )
     clear, res_clear = drive(
         FMMPlanner(PlannerConfig(stall_window=0, goal_clearance=True)), nav, obstacle, obj
     )
@@ -296,6 +302,6 @@ def test_goal_clearance_leaves_point_goals_alone() -> None:
     floor = empty()
     rect(floor, -4.0, 4.0, -4.0, 4.0)
     nav = navigable_from_floor(floor, empty(), 0.05)
-    a, ra = drive(FMMPlanner(), nav, ~floor, (3.0, 0.0))
+    a, ra = drive(FMMPlanner(PlannerConfig(goal_clearance=False)), nav, ~floor, (3.0, 0.0))
     b, rb = drive(FMMPlanner(PlannerConfig(goal_clearance=True)), nav, ~floor, (3.0, 0.0))
     assert (a.x, a.y, len(ra)) == (b.x, b.y, len(rb))

@@ -590,7 +590,9 @@ class PlannerConfig(Config):
     within ``goal_radius`` (0.25 m) of the object, a band one or two cells wide outside the
     0.23 m growth that the object's own cells and anything standing near it block, so an
     agent half a metre from its target can be sent round a wall to a stop cell on the far
-    side.
+    side. On by default: on 50 training episodes (configs/ablation_clearance.yaml) it took
+    CogNav from 62 % / 21.0 % (SR / SPL) to 66 % / 26.1 % and fbe from 58 % / 24.9 % to
+    58 % / 26.0 %.
 
     Ranges: ``turn_angle`` in (0, 180); ``forward_step``, ``goal_radius``, ``lookahead``,
     ``stuck_distance``, ``collision_depth``, ``collision_half_width`` and ``max_goal_offset``
@@ -624,7 +626,7 @@ class PlannerConfig(Config):
     progress_window: int = Field(default=0, ge=0)
     progress_distance: float = Field(default=0.5, gt=0)
     progress_reset_m: float = Field(default=1.0, gt=0)
-    goal_clearance: bool = False
+    goal_clearance: bool = True
 
 
 @dataclass(frozen=True)
