@@ -64,7 +64,7 @@ class Served:
     def stop(self, sig: signal.Signals) -> tuple[int, str]:
         """Send ``sig``; the exit code and stderr."""
         self.proc.send_signal(sig)
-        _, err = self.proc.communicate(timeout=60)
+        _, err = self.proc.communicate(timeout=240)  # a cold numba cache on a loaded CI box
         return self.proc.returncode, err
 
     def kill(self) -> None:

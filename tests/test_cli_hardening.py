@@ -489,7 +489,8 @@ def test_ctrl_c_on_two_workers_stops_cleanly_and_resumes(tmp_path: Path) -> None
     same command then finishes the suite with every episode once."""
     cfg = _suite(tmp_path, scenes="procedural:0:2", episodes="sample:3")
     cfg_data = yaml.safe_load(cfg.read_text())
-    cfg_data["sim"]["max_steps"] = 30
+    # Long enough that the five episodes after the first cannot finish before the signal.
+    cfg_data["sim"]["max_steps"] = 300
     cfg.write_text(yaml.safe_dump(cfg_data))
     out = tmp_path / "out"
     results = out / "results.jsonl"
