@@ -262,3 +262,79 @@ def test_context_vs_frontier_weighs_relatedness_against_the_detour(
     assert side(v, d.landmark) == ("west" if vs_state == "BS" else "east")
     if vs_state == "BS":
         assert "a frontier is worth more" in d.reason
+
+
+def test_commit_keeps_the_search_goal_until_it_is_reached() -> None:
+    """The agent chose the west end (4 m against 5 m) and walked 2 m east: the east end is
+    now the nearer frontier. Without ``commit`` the next decision turns round; with it the
+    agent keeps its west goal (a landmark within 1 m of the goal point) until it is reached
+    or given up, and then chooses afresh."""
+    here = Pose(6.5, 3.5, 0.0)
+    for on, then in ((False, "east"), (True, "west")):
+        pol = policy(NO_CS, commit=on)
+        first = pol.decide(view(), "toilet", 10)
+        assert first.state == "BS" and side(view(), first.landmark) == "west"
+        v = view(agent=here)
+        d = pol.decide(v, "toilet", 20)
+        assert d.state == "BS"
+        x = graph(v).node(d.landmark or 0).xy[0]
+        assert (x < 4.5) == (then == "west")
+        if on:
+            assert d.reason.startswith("keep the current goal")
+            assert first.goal_xy is not None and d.goal_xy is not None
+            assert abs(d.goal_xy[0] - first.goal_xy[0]) <= 1.0
+            pol.goal_done(d, reached=False)  # given up: the next decision is free again
+            d2 = pol.decide(v, "toilet", 21)
+            assert d2.goal_xy is not None and d2.goal_xy[0] > 4.5
+
+
+def test_commit_gives_way_to_a_candidate_of_the_target() -> None:
+    """A toilet is mapped after the agent chose its west goal: Observe Target interrupts
+    the kept search goal at once."""
+    pol = policy(NO_CS, commit=True)
+    first = pol.decide(view(), "toilet", 10)
+    assert first.state == "BS"
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    for _ in range(3):
+        sees(store, box_points((8.6, 4.15, 0.0), (9.1, 4.6, 0.45)), "toilet")
+    d = pol.decide(view(store), "toilet", 20)
+    assert d.state in ("OT", "CV", "TC")
+
+
+class _Recorder:
+    """An LLM client that answers BS, then the first landmark offered, and keeps the
+    messages it was sent."""
+
+    def __init__(self) -> None:
+        self.sent: list[list[dict[str, str]]] = []
+
+    def chat_json(
+        self, messages: list[dict[str, str]], schema: dict[str, object]
+    ) -> dict[str, object]:
+        self.sent.append(list(messages))
+        if "landmark" in str(schema.get("properties", {})):
+            enum = schema["properties"]["landmark"]["enum"]  # type: ignore[index]
+            return {"landmark": enum[0], "reason": "first"}
+        return {"state": "BS", "reason": "search"}
+
+
+def test_the_landmark_prompt_marks_the_committed_goal_for_the_llm_engine() -> None:
+    """With ``commit`` the ``llm`` engine's landmark prompt marks the landmark at the current
+    search goal (``Current goal: yes``, explained in the legend); without it, or before any
+    goal, no line carries the mark."""
+    here = Pose(6.5, 3.5, 0.0)
+    for on in (False, True):
+        client = _Recorder()
+        cfg = PolicyConfig(engine="llm", enabled_states=NO_CS, search=SearchConfig(commit=on))  # type: ignore[arg-type]
+        pol = CognitivePolicy(cfg, scorer=PriorScorer(), client=client, prompts=PromptBuilder())
+        pol.decide(view(), "toilet", 10)
+        first_prompt = " ".join(m["content"] for m in client.sent[-1])
+        assert "Current goal" not in first_prompt
+        pol.decide(view(agent=here), "toilet", 20)
+        user = client.sent[-1][1]["content"]
+        system = client.sent[-1][0]["content"]
+        assert ("Current goal: yes" in user) is on
+        assert ("Current goal:" in system) is on
+        if on:
+            marked = [line for line in user.splitlines() if "Current goal: yes" in line]
+            assert len(marked) == 1

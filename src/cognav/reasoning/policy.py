@@ -98,6 +98,14 @@ class SearchConfig(Config):
       landmark faces plus the room bonus, BS's its ``beyond`` score when that is on), rather
       than whenever a CS landmark exists. Without it a detector's clutter of related objects
       keeps the agent in CS, away from nearer frontiers;
+    * ``commit`` — a Broad or Contextual Search goal is kept until it is reached, given up
+      or no longer a candidate of its state: a later decision in BS or CS re-chooses the
+      landmark within ``commit_radius_m`` of the current goal point (landmark ids change
+      when the graph is rebuilt), as ``fbe`` holds its frontier, rather than ranking all
+      landmarks afresh every ``decide_every`` steps. A candidate of the target (OT, CV, TC)
+      still interrupts at once. The failure analysis found 20–30 goal switches in a failed
+      episode's 500 steps. The ``llm`` engine's landmark prompt marks that landmark
+      (``Current goal: yes``);
     * ``look_down_when_lost`` — when the agent has nowhere to go (no candidate landmark and
       no frontier at least ``cognav.min_frontier_distance`` away) it tilts the camera down
       one notch while it turns, so that the floor a level camera never sees (within about
@@ -122,6 +130,8 @@ class SearchConfig(Config):
     context_once: bool = False
     context_fresh: bool = False
     context_vs_frontier: bool = True
+    commit: bool = False
+    commit_radius_m: float = Field(default=1.0, gt=0.0, allow_inf_nan=False)
     close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
     room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
     object_weight: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
@@ -289,6 +299,8 @@ class EpisodeMemory:
     given_up: dict[int, int] = field(default_factory=dict)
     #: The instance Target Confirmation approaches (``keep_confirmed``).
     confirming: int | None = None
+    #: The current search goal (state, world x, y m) that ``search.commit`` keeps.
+    committed: tuple[State, float, float] | None = None
 
 
 def _share(inst: MapInstance, target: str) -> float:
@@ -746,6 +758,7 @@ class CognitivePolicy:
                 self.memory.refuted.add(inst)
         if decision.goal_xy is not None and not decision.goal_is_instance:
             self.memory.done.append((float(decision.goal_xy[0]), float(decision.goal_xy[1])))
+        self.memory.committed = None
         if decision.state == "CS" and self.memory.context_goal is not None:
             self.memory.context_done.add(self.memory.context_goal)
             self.memory.context_goal = None
@@ -775,6 +788,8 @@ class CognitivePolicy:
             candidate = self.evidence.candidate(instances, target, mem)
             cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k, fresh)
         ranked = self.evidence.rank(state, cands, view, target, candidate, mem)
+        if self.config.search.commit and state in ("BS", "CS"):
+            state, ranked, reason = self._keep_goal(state, ranked, cands, reason)
         decision = self._evidence_decision(step, state, ranked, candidate, cands, reason, view)
         if self.config.engine == "llm":
             decision = self._llm_decision(step, view, target, candidate, cands, decision)
@@ -787,6 +802,10 @@ class CognitivePolicy:
             mem.context_goal = self._related_target(view, decision, instances)
         if decision.instance is not None:
             mem.approached.add(decision.instance)
+        mem.committed = None
+        if decision.state in ("BS", "CS") and decision.landmark is not None:
+            assert decision.goal_xy is not None
+            mem.committed = (decision.state, float(decision.goal_xy[0]), float(decision.goal_xy[1]))
         where = (
             f"landmark {decision.landmark}"
             if decision.landmark is not None
@@ -851,6 +870,32 @@ class CognitivePolicy:
             candidates=cands.ids(),
         )
 
+    def committed_landmark(self, cands: Candidates) -> tuple[State, Landmark] | None:
+        """``search.commit``: the state of the current search goal and the landmark of that
+        state's candidates nearest its goal point, if one lies within ``commit_radius_m``."""
+        kept = self.memory.committed
+        if not self.config.search.commit or kept is None:
+            return None
+        prev, x, y = kept
+        best: tuple[float, int, Landmark] | None = None
+        for lm in cands.by_state[prev]:
+            d = math.hypot(lm.xy[0] - x, lm.xy[1] - y)
+            if d <= self.config.search.commit_radius_m and (best is None or (d, lm.id) < best[:2]):
+                best = (d, lm.id, lm)
+        return None if best is None else (prev, best[2])
+
+    def _keep_goal(
+        self, state: State, ranked: list[Landmark], cands: Candidates, reason: str
+    ) -> tuple[State, list[Landmark], str]:
+        """``search.commit``: a BS or CS decision keeps the current search goal (its state and
+        the landmark at it) while that is still a candidate; else ``state`` and ``ranked``."""
+        kept = self.committed_landmark(cands)
+        if kept is None:
+            return state, ranked, reason
+        prev, lm = kept
+        rest = [r for r in ranked if r.id != lm.id] if prev == state else []
+        return prev, [lm, *rest], f"keep the current goal (landmark {lm.id}); {reason}"
+
     def _related_target(
         self, view: MapView, decision: Decision, instances: Sequence[MapInstance]
     ) -> int | None:
@@ -910,14 +955,15 @@ class CognitivePolicy:
                     fallback, exchanges, f"LLM chose {state}, which has no candidate landmark"
                 )
             scores = self._prompt_scores(state, cands, view, target, candidate)
+            kept = self.committed_landmark(cands)
+            extra: dict[str, Any] = {}
             if scores:
-                msgs2, schema2, offered = self.prompts.landmark_query(
-                    view, target, state, pool, list(mem.history), scores=scores
-                )
-            else:
-                msgs2, schema2, offered = self.prompts.landmark_query(
-                    view, target, state, pool, list(mem.history)
-                )
+                extra["scores"] = scores
+            if kept is not None and kept[0] == state:
+                extra["current"] = kept[1].id
+            msgs2, schema2, offered = self.prompts.landmark_query(
+                view, target, state, pool, list(mem.history), **extra
+            )
             ans2 = self.client.chat_json(msgs2, schema2)
             exchanges.append({"query": "landmark", "messages": msgs2, "answer": ans2})
             choice = coerce_choice(str(ans2.get("landmark", "")), [str(i) for i in offered])

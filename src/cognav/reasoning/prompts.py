@@ -330,6 +330,8 @@ class _Renderer:
         self._described: set[int] | None = None
         #: Landmark id -> the evidence engine's search score, shown as ``Target score``.
         self.scores: Mapping[int, float] = {}
+        #: The landmark at the current search goal (``policy.search.commit``), if any.
+        self.current: int | None = None
 
     # -- graph
     def need_graph(self) -> LandmarkGraph:
@@ -443,6 +445,8 @@ class _Renderer:
             parts.append(f"Explored: {_yes_no(lm.explored)}")
         if lm.id in self.scores:
             parts.append(f"Target score: {float(self.scores[lm.id]):.2f}")
+        if self.current is not None and lm.id == self.current:
+            parts.append("Current goal: yes")
         return " | ".join(parts)
 
     def location(self, lm: Landmark) -> str:
@@ -730,9 +734,10 @@ class PromptBuilder:
         return {k: t.path for k, t in self._templates.items()}
 
     # -- shared parts
-    def legend(self, scores: bool = False) -> str:
+    def legend(self, scores: bool = False, current: bool = False) -> str:
         """What the fields of a landmark line mean, for the enabled components (``scores``:
-        the landmark lines carry the evidence engine's ``Target score``)."""
+        the landmark lines carry the evidence engine's ``Target score``; ``current``: one
+        line is marked ``Current goal``)."""
         opt = self.options
         near = f"- Nearby: other objects within {_num(opt.object_radius_m)}m"
         if opt.categories_only:
@@ -756,12 +761,18 @@ class PromptBuilder:
                 "type's commonsense likelihood and the related objects nearby (higher is "
                 "more likely; the path length is not included)"
             )
+        if current:
+            lines.append(
+                "- Current goal: the robot is on its way there (keeping a goal until it is "
+                "reached saves walking back and forth)"
+            )
         return "\n".join(lines)
 
     def _messages(
-        self, user: _Template, values: dict[str, str], scores: bool = False
+        self, user: _Template, values: dict[str, str], scores: bool = False, current: bool = False
     ) -> list[Message]:
-        system = self._system.render({"legend": self.legend(scores), "target": values["target"]})
+        legend = self.legend(scores, current)
+        system = self._system.render({"legend": legend, "target": values["target"]})
         return [
             {"role": "system", "content": system},
             {"role": "user", "content": user.render(values)},
@@ -896,13 +907,16 @@ class PromptBuilder:
         candidates: Sequence[int],
         history: Sequence[str],
         scores: Mapping[int, float] | None = None,
+        current: int | None = None,
     ) -> list[Message]:
         """Chat messages asking to choose one landmark of :meth:`shortlist` ``(candidates)``
         (all of them when there are at most ``max_landmarks``) for ``state``. Pair the answer
         with ``LANDMARK_SCHEMA(candidates)`` (or :meth:`landmark_query`). ``scores``: landmark
         id -> the evidence engine's search score (:class:`~cognav.reasoning.policy.
         SearchConfig`), shown on each landmark line as ``Target score`` (None or empty: the
-        prompt is the one without scores, word for word).
+        prompt is the one without scores, word for word). ``current``: the landmark at the
+        robot's current search goal (``policy.search.commit``), marked ``Current goal: yes``
+        when offered (None: no mark, the prompt word for word as without it).
 
         Raises:
             CognavError: an unknown state, no landmark graph, no candidates, an id not in the
@@ -912,6 +926,7 @@ class PromptBuilder:
         offered = self.shortlist(view, candidates)
         r = _Renderer(view, self.options)
         r.scores = dict(scores or {})
+        r.current = current if current in offered else None
         choices = ", ".join(str(i) for i in sorted(offered))
         answer = (
             'Answer with a JSON object: {"landmark": <one of '
@@ -930,7 +945,9 @@ class PromptBuilder:
             "choices": choices,
             "answer_format": answer,
         }
-        return self._messages(self._templates["landmark"], values, bool(r.scores))
+        return self._messages(
+            self._templates["landmark"], values, bool(r.scores), r.current is not None
+        )
 
     def landmark_query(
         self,
@@ -940,11 +957,13 @@ class PromptBuilder:
         candidates: Sequence[int],
         history: Sequence[str],
         scores: Mapping[int, float] | None = None,
+        current: int | None = None,
     ) -> tuple[list[Message], dict[str, Any], list[int]]:
         """:meth:`landmark_prompt`, its :func:`LANDMARK_SCHEMA` and the offered ids (the
         shortlist, ascending), consistent even when the candidates exceed ``max_landmarks``.
         With ``scores``, the shortlist keeps the best-scored candidates (ties: nearest first)
-        rather than the nearest."""
+        rather than the nearest. ``current`` (the landmark at the current search goal) is
+        always offered when it is a candidate."""
         if scores:
             ids = _candidate_ids(candidates)
             if len(set(ids)) > self.options.max_landmarks:
@@ -955,5 +974,9 @@ class PromptBuilder:
             offered = sorted(self.shortlist(view, ids))
         else:
             offered = sorted(self.shortlist(view, candidates))
-        msgs = self.landmark_prompt(view, target, state, offered, history, scores=scores)
+        if current is not None and current not in offered and current in set(candidates):
+            offered = sorted([*offered[: max(self.options.max_landmarks - 1, 0)], current])
+        msgs = self.landmark_prompt(
+            view, target, state, offered, history, scores=scores, current=current
+        )
         return msgs, LANDMARK_SCHEMA(offered), offered
