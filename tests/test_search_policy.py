@@ -31,6 +31,7 @@ FRAME = GridFrame(0.0, 0.0, 0.05, (220, 220))
 CORRIDOR = rect_cells(FRAME, 0.5, 9.5, 3.0, 4.0)
 WEST = np.nonzero(rect_cells(FRAME, 0.3, 0.45, 3.0, 4.0))
 EAST = np.nonzero(rect_cells(FRAME, 9.55, 9.7, 3.0, 4.0))
+NORTH = np.nonzero(rect_cells(FRAME, 2.8, 3.2, 4.05, 4.2))
 AGENT = Pose(4.5, 3.5, 0.0)
 
 
@@ -39,9 +40,11 @@ def view(
     rooms: dict[str, str] | None = None,
     agent: Pose = AGENT,
     visited: npt.NDArray[np.float64] | None = None,
+    north_door: bool = False,
 ) -> View:
     """The corridor's landmark graph from ``agent``; ``rooms``: "west"/"east" -> the room
-    type of the landmarks at that end (the middle stays untyped)."""
+    type of the landmarks at that end (the middle stays untyped); ``north_door``: a third
+    frontier on the corridor's north side at x 2.8-3.2 m."""
     store = store or InstanceStore(InstanceConfig(merge_every=0))
     cells = {i.id: i.footprint_cells(FRAME) for i in store}
     lg = build_landmark_graph(
@@ -49,7 +52,8 @@ def view(
         FRAME,
         (agent.x, agent.y),
         cells,
-        frontiers=[(1, WEST[0], WEST[1]), (2, EAST[0], EAST[1])],
+        frontiers=[(1, WEST[0], WEST[1]), (2, EAST[0], EAST[1])]
+        + ([(3, NORTH[0], NORTH[1])] if north_door else []),
         visited=np.array([[agent.x, agent.y]], dtype=np.float64) if visited is None else visited,
         step=0,
     )
@@ -264,28 +268,43 @@ def test_context_vs_frontier_weighs_relatedness_against_the_detour(
         assert "a frontier is worth more" in d.reason
 
 
-def test_commit_keeps_the_search_goal_until_it_is_reached() -> None:
-    """The agent chose the west end (4 m against 5 m) and walked 2 m east: the east end is
-    now the nearer frontier. Without ``commit`` the next decision turns round; with it the
-    agent keeps its west goal (a landmark within 1 m of the goal point) until it is reached
-    or given up, and then chooses afresh."""
-    here = Pose(6.5, 3.5, 0.0)
-    for on, then in ((False, "east"), (True, "west")):
+def test_commit_keeps_the_search_goal_while_the_agent_gets_closer() -> None:
+    """The agent chose the west end (4 m against 5 m) and walked 1 m towards it; a door to
+    the north then opened a frontier 0.6 m away. Without ``commit`` the next decision turns
+    to the door; with it the agent keeps its west goal (a landmark within 1 m of the goal
+    point, now 1 m nearer) until it is reached or given up, and then chooses afresh."""
+    here = Pose(3.5, 3.5, 0.0)
+    for on in (False, True):
         pol = policy(NO_CS, commit=on)
         first = pol.decide(view(), "toilet", 10)
         assert first.state == "BS" and side(view(), first.landmark) == "west"
-        v = view(agent=here)
+        assert first.goal_xy is not None and first.goal_xy[0] < 1.5
+        start = np.array([[AGENT.x, AGENT.y]], dtype=np.float64)
+        v = view(agent=here, north_door=True, visited=start)
         d = pol.decide(v, "toilet", 20)
-        assert d.state == "BS"
-        x = graph(v).node(d.landmark or 0).xy[0]
-        assert (x < 4.5) == (then == "west")
+        assert d.state == "BS" and d.goal_xy is not None
+        kept = abs(d.goal_xy[0] - first.goal_xy[0]) <= 1.0
+        assert kept is on
         if on:
             assert d.reason.startswith("keep the current goal")
-            assert first.goal_xy is not None and d.goal_xy is not None
-            assert abs(d.goal_xy[0] - first.goal_xy[0]) <= 1.0
             pol.goal_done(d, reached=False)  # given up: the next decision is free again
             d2 = pol.decide(v, "toilet", 21)
-            assert d2.goal_xy is not None and d2.goal_xy[0] > 4.5
+            assert d2.goal_xy is not None and d2.goal_xy[0] > 2.0
+        else:
+            assert 2.0 < d.goal_xy[0] < 4.0  # a landmark at the door
+
+
+def test_commit_lets_go_of_a_goal_the_agent_gets_no_nearer_to() -> None:
+    """The agent chose the west end and then drifted 2 m east (the planner circled, say):
+    the kept goal is no nearer, so the next decision ranks afresh (the east end, now 3 m
+    against 6 m)."""
+    pol = policy(NO_CS, commit=True)
+    first = pol.decide(view(), "toilet", 10)
+    assert side(view(), first.landmark) == "west"
+    v = view(agent=Pose(6.5, 3.5, 0.0))
+    d = pol.decide(v, "toilet", 20)
+    assert d.goal_xy is not None and d.goal_xy[0] > 7.0
+    assert not d.reason.startswith("keep the current goal")
 
 
 def test_commit_gives_way_to_a_candidate_of_the_target() -> None:
@@ -322,7 +341,7 @@ def test_the_landmark_prompt_marks_the_committed_goal_for_the_llm_engine() -> No
     """With ``commit`` the ``llm`` engine's landmark prompt marks the landmark at the current
     search goal (``Current goal: yes``, explained in the legend); without it, or before any
     goal, no line carries the mark."""
-    here = Pose(6.5, 3.5, 0.0)
+    here = Pose(3.5, 3.5, 0.0)
     for on in (False, True):
         client = _Recorder()
         cfg = PolicyConfig(engine="llm", enabled_states=NO_CS, search=SearchConfig(commit=on))  # type: ignore[arg-type]
@@ -330,7 +349,8 @@ def test_the_landmark_prompt_marks_the_committed_goal_for_the_llm_engine() -> No
         pol.decide(view(), "toilet", 10)
         first_prompt = " ".join(m["content"] for m in client.sent[-1])
         assert "Current goal" not in first_prompt
-        pol.decide(view(agent=here), "toilet", 20)
+        start = np.array([[AGENT.x, AGENT.y]], dtype=np.float64)
+        pol.decide(view(agent=here, north_door=True, visited=start), "toilet", 20)
         user = client.sent[-1][1]["content"]
         system = client.sent[-1][0]["content"]
         assert ("Current goal: yes" in user) is on

@@ -98,11 +98,13 @@ class SearchConfig(Config):
       landmark faces plus the room bonus, BS's its ``beyond`` score when that is on), rather
       than whenever a CS landmark exists. Without it a detector's clutter of related objects
       keeps the agent in CS, away from nearer frontiers;
-    * ``commit`` — a Broad or Contextual Search goal is kept until it is reached, given up
-      or no longer a candidate of its state: a later decision in BS or CS re-chooses the
-      landmark within ``commit_radius_m`` of the current goal point (landmark ids change
-      when the graph is rebuilt), as ``fbe`` holds its frontier, rather than ranking all
-      landmarks afresh every ``decide_every`` steps. A candidate of the target (OT, CV, TC)
+    * ``commit`` — a Broad or Contextual Search goal is kept until it is reached, given up,
+      no longer a candidate of its state, or no nearer: a later decision in BS or CS
+      re-chooses the landmark within ``commit_radius_m`` of the current goal point (landmark
+      ids change when the graph is rebuilt), as ``fbe`` holds its frontier, rather than
+      ranking all landmarks afresh every ``decide_every`` steps, as long as the agent got at
+      least ``commit_progress_m`` closer to it (path along the landmark graph) since the
+      decision before. A candidate of the target (OT, CV, TC)
       still interrupts at once. The failure analysis found 20–30 goal switches in a failed
       episode's 500 steps. The ``llm`` engine's landmark prompt marks that landmark
       (``Current goal: yes``);
@@ -132,6 +134,7 @@ class SearchConfig(Config):
     context_vs_frontier: bool = True
     commit: bool = False
     commit_radius_m: float = Field(default=1.0, gt=0.0, allow_inf_nan=False)
+    commit_progress_m: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
     close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
     room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
     object_weight: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
@@ -299,8 +302,9 @@ class EpisodeMemory:
     given_up: dict[int, int] = field(default_factory=dict)
     #: The instance Target Confirmation approaches (``keep_confirmed``).
     confirming: int | None = None
-    #: The current search goal (state, world x, y m) that ``search.commit`` keeps.
-    committed: tuple[State, float, float] | None = None
+    #: The current search goal (state, world x, y m, path m from the agent when chosen or
+    #: last kept) that ``search.commit`` keeps.
+    committed: tuple[State, float, float, float] | None = None
 
 
 def _share(inst: MapInstance, target: str) -> float:
@@ -382,6 +386,16 @@ def _distances(graph: LandmarkGraph, pose: Pose) -> dict[int, float]:
             d if math.isfinite(d) else math.hypot(lm.xy[0] - pose.x, lm.xy[1] - pose.y) + 5.0
         )
     return out
+
+
+def _path_to(graph: LandmarkGraph, lm_id: int, pose: Pose) -> float:
+    """Metres from the agent to a landmark along the graph, or (when the graph does not
+    reach it) the straight-line distance plus a 5 m penalty, as :func:`_distances`."""
+    d = graph.distance_from_agent(lm_id)
+    if math.isfinite(d):
+        return float(d)
+    lm = graph.node(lm_id)
+    return math.hypot(lm.xy[0] - pose.x, lm.xy[1] - pose.y) + 5.0
 
 
 def room_score(room: str | None, probs: Mapping[str, float], weight: float) -> float:
@@ -789,7 +803,7 @@ class CognitivePolicy:
             cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k, fresh)
         ranked = self.evidence.rank(state, cands, view, target, candidate, mem)
         if self.config.search.commit and state in ("BS", "CS"):
-            state, ranked, reason = self._keep_goal(state, ranked, cands, reason)
+            state, ranked, reason = self._keep_goal(state, ranked, cands, reason, view.agent_pose)
         decision = self._evidence_decision(step, state, ranked, candidate, cands, reason, view)
         if self.config.engine == "llm":
             decision = self._llm_decision(step, view, target, candidate, cands, decision)
@@ -804,8 +818,10 @@ class CognitivePolicy:
             mem.approached.add(decision.instance)
         mem.committed = None
         if decision.state in ("BS", "CS") and decision.landmark is not None:
-            assert decision.goal_xy is not None
-            mem.committed = (decision.state, float(decision.goal_xy[0]), float(decision.goal_xy[1]))
+            assert decision.goal_xy is not None and view.landmarks is not None
+            gx, gy = float(decision.goal_xy[0]), float(decision.goal_xy[1])
+            dist = _path_to(view.landmarks, decision.landmark, view.agent_pose)
+            mem.committed = (decision.state, gx, gy, dist)
         where = (
             f"landmark {decision.landmark}"
             if decision.landmark is not None
@@ -870,26 +886,33 @@ class CognitivePolicy:
             candidates=cands.ids(),
         )
 
-    def committed_landmark(self, cands: Candidates) -> tuple[State, Landmark] | None:
+    def committed_landmark(self, cands: Candidates, pose: Pose) -> tuple[State, Landmark] | None:
         """``search.commit``: the state of the current search goal and the landmark of that
-        state's candidates nearest its goal point, if one lies within ``commit_radius_m``."""
+        state's candidates nearest its goal point, if one lies within ``commit_radius_m`` and
+        the agent at ``pose`` got ``commit_progress_m`` closer to it since the last decision."""
         kept = self.memory.committed
-        if not self.config.search.commit or kept is None:
+        search = self.config.search
+        if not search.commit or kept is None or cands.graph is None:
             return None
-        prev, x, y = kept
+        prev, x, y, before = kept
         best: tuple[float, int, Landmark] | None = None
         for lm in cands.by_state[prev]:
             d = math.hypot(lm.xy[0] - x, lm.xy[1] - y)
-            if d <= self.config.search.commit_radius_m and (best is None or (d, lm.id) < best[:2]):
+            if d <= search.commit_radius_m and (best is None or (d, lm.id) < best[:2]):
                 best = (d, lm.id, lm)
-        return None if best is None else (prev, best[2])
+        if best is None:
+            return None
+        now = _path_to(cands.graph, best[2].id, pose)
+        if not now <= before - search.commit_progress_m:
+            return None  # no nearer: choose afresh
+        return prev, best[2]
 
     def _keep_goal(
-        self, state: State, ranked: list[Landmark], cands: Candidates, reason: str
+        self, state: State, ranked: list[Landmark], cands: Candidates, reason: str, pose: Pose
     ) -> tuple[State, list[Landmark], str]:
         """``search.commit``: a BS or CS decision keeps the current search goal (its state and
         the landmark at it) while that is still a candidate; else ``state`` and ``ranked``."""
-        kept = self.committed_landmark(cands)
+        kept = self.committed_landmark(cands, pose)
         if kept is None:
             return state, ranked, reason
         prev, lm = kept
@@ -955,7 +978,7 @@ class CognitivePolicy:
                     fallback, exchanges, f"LLM chose {state}, which has no candidate landmark"
                 )
             scores = self._prompt_scores(state, cands, view, target, candidate)
-            kept = self.committed_landmark(cands)
+            kept = self.committed_landmark(cands, view.agent_pose)
             extra: dict[str, Any] = {}
             if scores:
                 extra["scores"] = scores
