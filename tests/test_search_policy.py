@@ -294,17 +294,28 @@ def test_commit_keeps_the_search_goal_while_the_agent_gets_closer() -> None:
             assert 2.0 < d.goal_xy[0] < 4.0  # a landmark at the door
 
 
-def test_commit_lets_go_of_a_goal_the_agent_gets_no_nearer_to() -> None:
+def test_commit_gives_up_a_goal_the_agent_gets_no_nearer_to() -> None:
     """The agent chose the west end and then drifted 2 m east (the planner circled, say):
-    the kept goal is no nearer, so the next decision ranks afresh (the east end, now 3 m
-    against 6 m)."""
+    the kept goal is no nearer. It is kept for one more decision (``commit_patience`` 2);
+    no nearer at the second, it is given up: the decision goes east (now 3 m against 6 m),
+    and the west end is no Broad Search candidate any more."""
     pol = policy(NO_CS, commit=True)
     first = pol.decide(view(), "toilet", 10)
     assert side(view(), first.landmark) == "west"
     v = view(agent=Pose(6.5, 3.5, 0.0))
     d = pol.decide(v, "toilet", 20)
-    assert d.goal_xy is not None and d.goal_xy[0] > 7.0
-    assert not d.reason.startswith("keep the current goal")
+    assert d.goal_xy is not None and d.goal_xy[0] < 2.0  # one miss: kept
+    assert d.reason.startswith("keep the current goal")
+    d2 = pol.decide(v, "toilet", 30)
+    assert d2.goal_xy is not None and d2.goal_xy[0] > 7.0
+    assert not d2.reason.startswith("keep the current goal")
+    assert all(graph(v).node(i).xy[0] > 4.5 for i in d2.candidates["BS"])
+    # without commit the drift turns the agent east at once and the west end stays a candidate
+    plain = policy(NO_CS)
+    plain.decide(view(), "toilet", 10)
+    d3 = plain.decide(v, "toilet", 20)
+    assert d3.goal_xy is not None and d3.goal_xy[0] > 7.0
+    assert any(graph(v).node(i).xy[0] < 2.0 for i in d3.candidates["BS"])
 
 
 def test_commit_gives_way_to_a_candidate_of_the_target() -> None:

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal, Protocol
 
@@ -102,9 +102,10 @@ class SearchConfig(Config):
       no longer a candidate of its state, or no nearer: a later decision in BS or CS
       re-chooses the landmark within ``commit_radius_m`` of the current goal point (landmark
       ids change when the graph is rebuilt), as ``fbe`` holds its frontier, rather than
-      ranking all landmarks afresh every ``decide_every`` steps, as long as the agent got at
-      least ``commit_progress_m`` closer to it (path along the landmark graph) since the
-      decision before. A candidate of the target (OT, CV, TC)
+      ranking all landmarks afresh every ``decide_every`` steps. A kept goal that the agent
+      got no ``commit_progress_m`` closer to (path along the landmark graph) in
+      ``commit_patience`` decisions in a row is given up (no landmark near it is a
+      candidate again, as for a goal the planner gave up). A candidate of the target (OT, CV, TC)
       still interrupts at once. The failure analysis found 20–30 goal switches in a failed
       episode's 500 steps. The ``llm`` engine's landmark prompt marks that landmark
       (``Current goal: yes``);
@@ -135,6 +136,7 @@ class SearchConfig(Config):
     commit: bool = False
     commit_radius_m: float = Field(default=1.0, gt=0.0, allow_inf_nan=False)
     commit_progress_m: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
+    commit_patience: int = Field(default=2, ge=1)
     close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
     room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
     object_weight: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
@@ -302,9 +304,10 @@ class EpisodeMemory:
     given_up: dict[int, int] = field(default_factory=dict)
     #: The instance Target Confirmation approaches (``keep_confirmed``).
     confirming: int | None = None
-    #: The current search goal (state, world x, y m, path m from the agent when chosen or
-    #: last kept) that ``search.commit`` keeps.
-    committed: tuple[State, float, float, float] | None = None
+    #: The current search goal that ``search.commit`` keeps: state, world x, y (m), the
+    #: shortest path (m) from the agent to it at a decision so far, decisions since it last
+    #: got shorter.
+    committed: tuple[State, float, float, float, int] | None = None
 
 
 def _share(inst: MapInstance, target: str) -> float:
@@ -785,6 +788,7 @@ class CognitivePolicy:
         """Take one decision from the current map."""
         mem = self.memory
         self.evidence.prepare(target, mem)
+        self._track_commitment(view)
         instances = view.instances()
         radius = self.config.done_radius
         candidate = self.evidence.candidate(instances, target, mem)
@@ -803,7 +807,7 @@ class CognitivePolicy:
             cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k, fresh)
         ranked = self.evidence.rank(state, cands, view, target, candidate, mem)
         if self.config.search.commit and state in ("BS", "CS"):
-            state, ranked, reason = self._keep_goal(state, ranked, cands, reason, view.agent_pose)
+            state, ranked, reason = self._keep_goal(state, ranked, cands, reason)
         decision = self._evidence_decision(step, state, ranked, candidate, cands, reason, view)
         if self.config.engine == "llm":
             decision = self._llm_decision(step, view, target, candidate, cands, decision)
@@ -816,12 +820,7 @@ class CognitivePolicy:
             mem.context_goal = self._related_target(view, decision, instances)
         if decision.instance is not None:
             mem.approached.add(decision.instance)
-        mem.committed = None
-        if decision.state in ("BS", "CS") and decision.landmark is not None:
-            assert decision.goal_xy is not None and view.landmarks is not None
-            gx, gy = float(decision.goal_xy[0]), float(decision.goal_xy[1])
-            dist = _path_to(view.landmarks, decision.landmark, view.agent_pose)
-            mem.committed = (decision.state, gx, gy, dist)
+        mem.committed = self._commitment_after(decision, view)
         where = (
             f"landmark {decision.landmark}"
             if decision.landmark is not None
@@ -886,33 +885,78 @@ class CognitivePolicy:
             candidates=cands.ids(),
         )
 
-    def committed_landmark(self, cands: Candidates, pose: Pose) -> tuple[State, Landmark] | None:
-        """``search.commit``: the state of the current search goal and the landmark of that
-        state's candidates nearest its goal point, if one lies within ``commit_radius_m`` and
-        the agent at ``pose`` got ``commit_progress_m`` closer to it since the last decision."""
-        kept = self.memory.committed
-        search = self.config.search
-        if not search.commit or kept is None or cands.graph is None:
-            return None
-        prev, x, y, before = kept
+    def _near_goal(self, landmarks: Iterable[Landmark], x: float, y: float) -> Landmark | None:
+        """The landmark nearest (x, y) within ``search.commit_radius_m`` (ties: lower id)."""
         best: tuple[float, int, Landmark] | None = None
-        for lm in cands.by_state[prev]:
+        for lm in landmarks:
             d = math.hypot(lm.xy[0] - x, lm.xy[1] - y)
-            if d <= search.commit_radius_m and (best is None or (d, lm.id) < best[:2]):
+            if d <= self.config.search.commit_radius_m and (best is None or (d, lm.id) < best[:2]):
                 best = (d, lm.id, lm)
-        if best is None:
+        return None if best is None else best[2]
+
+    def _track_commitment(self, view: MapView) -> None:
+        """``search.commit``, before a decision: note whether the agent got
+        ``commit_progress_m`` nearer the kept goal; give it up (as a goal the planner gave up)
+        after ``commit_patience`` decisions in a row without."""
+        mem, search = self.memory, self.config.search
+        graph = view.landmarks
+        if not search.commit or mem.committed is None or graph is None:
+            return
+        prev, x, y, best, misses = mem.committed
+        lm = self._near_goal(graph.landmarks(), x, y)
+        if lm is None:
+            mem.committed = None
+            return
+        now = _path_to(graph, lm.id, view.agent_pose)
+        if now <= best - search.commit_progress_m:
+            mem.committed = (prev, x, y, now, 0)
+            return
+        misses += 1
+        if misses >= search.commit_patience:
+            log.info(
+                "policy: no nearer the %s goal (%.1f, %.1f) in %d decisions", prev, x, y, misses
+            )
+            mem.done.append((x, y))
+            mem.committed = None
+            return
+        mem.committed = (prev, x, y, best, misses)
+
+    def _commitment_after(
+        self, decision: Decision, view: MapView
+    ) -> tuple[State, float, float, float, int] | None:
+        """The search goal to keep after ``decision``: the tracked one when the decision kept
+        it (moved to the landmark's new position), a fresh one for a new BS or CS landmark
+        goal, else None."""
+        graph = view.landmarks
+        if decision.state not in ("BS", "CS") or decision.landmark is None or graph is None:
             return None
-        now = _path_to(cands.graph, best[2].id, pose)
-        if not now <= before - search.commit_progress_m:
-            return None  # no nearer: choose afresh
-        return prev, best[2]
+        assert decision.goal_xy is not None
+        gx, gy = float(decision.goal_xy[0]), float(decision.goal_xy[1])
+        old = self.memory.committed
+        radius = self.config.search.commit_radius_m
+        if (
+            old is not None
+            and old[0] == decision.state
+            and math.hypot(gx - old[1], gy - old[2]) <= radius
+        ):
+            return (decision.state, gx, gy, old[3], old[4])
+        return (decision.state, gx, gy, _path_to(graph, decision.landmark, view.agent_pose), 0)
+
+    def committed_landmark(self, cands: Candidates) -> tuple[State, Landmark] | None:
+        """``search.commit``: the state of the current search goal and the landmark of that
+        state's candidates nearest its goal point, if one lies within ``commit_radius_m``."""
+        kept = self.memory.committed
+        if not self.config.search.commit or kept is None or cands.graph is None:
+            return None
+        lm = self._near_goal(cands.by_state[kept[0]], kept[1], kept[2])
+        return None if lm is None else (kept[0], lm)
 
     def _keep_goal(
-        self, state: State, ranked: list[Landmark], cands: Candidates, reason: str, pose: Pose
+        self, state: State, ranked: list[Landmark], cands: Candidates, reason: str
     ) -> tuple[State, list[Landmark], str]:
         """``search.commit``: a BS or CS decision keeps the current search goal (its state and
         the landmark at it) while that is still a candidate; else ``state`` and ``ranked``."""
-        kept = self.committed_landmark(cands, pose)
+        kept = self.committed_landmark(cands)
         if kept is None:
             return state, ranked, reason
         prev, lm = kept
@@ -978,7 +1022,7 @@ class CognitivePolicy:
                     fallback, exchanges, f"LLM chose {state}, which has no candidate landmark"
                 )
             scores = self._prompt_scores(state, cands, view, target, candidate)
-            kept = self.committed_landmark(cands, view.agent_pose)
+            kept = self.committed_landmark(cands)
             extra: dict[str, Any] = {}
             if scores:
                 extra["scores"] = scores
