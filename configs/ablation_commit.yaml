@@ -10,5 +10,6 @@ episodes: sample:2
 seed: 1
 workers: 2
 variants:
+  - {name: cognav-commit, agent: cognav, engine: evidence, policy: {search: {commit: true, commit_patience: 2}}}
+  - {name: cognav-commit-p1, agent: cognav, engine: evidence, policy: {search: {commit: true, commit_patience: 1}}}
   - {name: cognav, agent: cognav, engine: evidence, policy: {search: {commit: false}}}
-  - {name: cognav-commit, agent: cognav, engine: evidence, policy: {search: {commit: true}}}

@@ -49,6 +49,13 @@ class CogNavConfig(Config):
     when none is ``min_frontier_distance`` away. Without it the fallback is re-chosen every
     step, and the failure analysis found agents in small rooms flipping between two
     frontiers, or turning in place beside frontiers nearer than 1 m, for hundreds of steps;
+    ``stop_in_view_m``: in the stop state (Target Confirmation), stop as soon as the
+    confirmed instance is detected in the current frame and the agent stands within this
+    distance (m) of its mapped cells, rather than only in the planner's stop region
+    (``planner.goal_radius`` from the obstacle growth around it); 0 turns it off. A
+    success needs the agent within 1 m of the object where it can see it (habitat-lab's view
+    points), and the planner's region is often walled off by what stands around the object;
+    ``fbe`` has the same rule;
     ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
@@ -66,6 +73,7 @@ class CogNavConfig(Config):
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
     stall_stop_m: float = Field(default=0.9, ge=0)
     hold_fallback: bool = True
+    stop_in_view_m: float = Field(default=0.0, ge=0, allow_inf_nan=False)
 
 
 class CogNavAgent:
@@ -188,8 +196,10 @@ class CogNavAgent:
             if self._lost_tilt > 0:  # somewhere to go again: the camera back up first
                 self._lost_tilt = 0
                 return Action.LOOK_UP
-            res = self._plan(obs, goal)
             stop_goal = decision.state == self.policy.config.stop_state
+            if stop_goal and decision.goal_is_instance and self._in_view_and_near(obs, decision):
+                return Action.STOP
+            res = self._plan(obs, goal)
             if res.reached:
                 if stop_goal and decision.goal_is_instance:
                     return Action.STOP
@@ -241,6 +251,25 @@ class CogNavAgent:
         self._decision = decision
         self._last_decision_step = step
         self.decisions.append(decision)
+
+    def _in_view_and_near(self, obs: Observation, decision: Decision) -> bool:
+        """``stop_in_view_m``: whether the decision's instance got a detection of the target
+        in this frame and the agent stands within ``stop_in_view_m`` of its mapped cells."""
+        limit = self.config.stop_in_view_m
+        if limit <= 0.0 or decision.instance is None:
+            return False
+        inst = self.map.instance(decision.instance)
+        if inst is None or not inst.sightings:
+            return False
+        now = self.map.step
+        seen = any(s.step == now and s.label == self._target for s in reversed(inst.sightings))
+        if not seen:
+            return False
+        cells = self.map.instance_footprint(decision.instance)
+        if cells is None or len(cells[0]) == 0:
+            return False
+        near = distance_to_cells(cells[0], cells[1], self.map.frame, obs.pose.x, obs.pose.y)
+        return near <= limit
 
     def _near_instance(self, pose: Pose, instance: int | None) -> bool:
         """Whether ``pose`` is within ``stall_stop_m`` of the instance's mapped cells."""

@@ -37,6 +37,10 @@ class FBEConfig(Config):
     ``stall_stop_m``: when the planner stalls (``planner.stall_window``) while approaching
     the detection, stop if the agent stands within this distance (m) of its cells, else
     give the detection up; a stalled frontier goal is abandoned;
+    ``stop_in_view_m``: while approaching, stop as soon as a target detection at or above
+    ``score_threshold`` is in the current frame and the agent stands within this distance
+    (m) of the approached detection's cells, rather than only in the planner's stop region;
+    0 turns it off (CogNav has the same rule);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields).
 
@@ -52,6 +56,7 @@ class FBEConfig(Config):
     initial_spin: bool = True
     max_goal_failures: int = Field(default=3, ge=1)
     stall_stop_m: float = Field(default=0.9, ge=0)
+    stop_in_view_m: float = Field(default=0.0, ge=0, allow_inf_nan=False)
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
 
@@ -118,6 +123,8 @@ class FBEAgent:
                 x, y = self.map.frame.to_world(float(np.mean(rows)), float(np.mean(cols)))
                 self._goal_xy = (float(x), float(y))
                 self.state = "approach"
+        if self._goal_cells is not None and self._in_view_and_near(observation):
+            return Action.STOP
         if self._goal_cells is not None:
             res = self._plan(observation, self._goal_cells)
             if res.reached:
@@ -136,6 +143,22 @@ class FBEAgent:
             self._spin_left -= 1
             return Action.TURN_LEFT
         return self._explore(observation)
+
+    def _in_view_and_near(self, obs: Observation) -> bool:
+        """``stop_in_view_m``: whether a target detection at or above ``score_threshold`` is in
+        this frame and the agent stands within ``stop_in_view_m`` of the approached cells."""
+        limit = self.config.stop_in_view_m
+        if limit <= 0.0 or self._goal_cells is None:
+            return False
+        if not self._last_detections:
+            self._last_detections = self.detector.detect(obs)
+        if not any(
+            d.label == self._target and d.score >= self.config.score_threshold
+            for d in self._last_detections
+        ):
+            return False
+        rows, cols = np.nonzero(self._goal_cells)
+        return distance_to_cells(rows, cols, self.map.frame, obs.pose.x, obs.pose.y) <= limit
 
     def map_picture(self, path: Sequence[Pose], target_px: int = 480) -> ByteArray:
         """The occupancy map around the explored area, world y up (``path`` and
