@@ -19,5 +19,6 @@ variants:
   - {name: fbe, agent: fbe, score_threshold: 0.8, stop_in_view_m: 0.0}
   - {name: fbe-stop, agent: fbe, score_threshold: 0.8, stop_in_view_m: 0.75}
   - {name: fbe-stop-prog, agent: fbe, score_threshold: 0.8, stop_in_view_m: 0.75, planner: {progress_window: 60}}
+  - {name: cognav-stop, agent: cognav, engine: evidence, stop_in_view_m: 0.75, policy: {search: {commit: false}}}
   - {name: cognav-commit-stop, agent: cognav, engine: evidence, stop_in_view_m: 0.75, policy: {search: {commit: true}}}
   - {name: cognav-commit-stop-prog, agent: cognav, engine: evidence, stop_in_view_m: 0.75, policy: {search: {commit: true}}, planner: {progress_window: 60}}
