@@ -60,7 +60,6 @@ import numba
 import numpy as np
 import numpy.typing as npt
 from pydantic import Field, field_validator
-from sklearn.cluster import DBSCAN
 
 from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.frames import GridFrame
@@ -423,7 +422,10 @@ def _dbscan_grid(
 
 def _dbscan_reference(x: Float64Array, eps: float, min_samples: int) -> npt.NDArray[np.intp]:
     """``DBSCAN(eps, min_samples, algorithm="ball_tree").fit_predict(x)`` (scikit-learn);
-    what :func:`_dbscan_labels` computes, kept for the tests."""
+    what :func:`_dbscan_labels` computes, kept for the tests (scikit-learn is imported
+    here only: importing it costs about a second in every evaluation worker)."""
+    from sklearn.cluster import DBSCAN
+
     out: npt.NDArray[np.intp] = DBSCAN(
         eps=eps, min_samples=min_samples, algorithm="ball_tree"
     ).fit_predict(x)

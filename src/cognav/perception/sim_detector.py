@@ -634,13 +634,20 @@ class SimDetector:
         h, w = ids.shape
         out: list[Detection] = []
         step = int(observation.step)
-        keys, inverse = np.unique(cells, axis=0, return_inverse=True)
-        inverse = np.asarray(inverse).reshape(-1)
-        for j, key in enumerate(keys):
-            sel = inverse == j
-            if int(sel.sum()) * stride * stride < min_area:
+        # The anchors in lexicographic order of their cubes (np.unique(cells, axis=0)'s
+        # order), each with its pixels in grid order (a stable sort keeps it).
+        order = np.lexsort((cells[:, 2], cells[:, 1], cells[:, 0]))
+        sorted_cells = cells[order]
+        change = np.ones(order.size, dtype=np.bool_)
+        change[1:] = np.any(sorted_cells[1:] != sorted_cells[:-1], axis=1)
+        starts = np.flatnonzero(change).tolist()
+        ends = [*starts[1:], int(order.size)]
+        free: BoolArray | None = None
+        for a, b in zip(starts, ends, strict=True):
+            if (b - a) * stride * stride < min_area:
                 continue
-            cell = tuple(int(c) for c in key)
+            cell = tuple(int(c) for c in sorted_cells[a])
+            sel = order[a:b]
             rv, ru = vs[sel], us[sel]
             cv, cu = float(rv.mean()), float(ru.mean())
             lo, hi = cfg.false_positive_radius_px
@@ -656,12 +663,21 @@ class SimDetector:
             p = cfg.detection_probability(area / scale, d)
             if _unit(self._seed, _T_PATCH_ATTR, 5, *cell) >= p:  # one draw per anchor
                 continue
-            small = np.zeros((gh, gw), dtype=np.bool_)
-            small[rv, ru] = True
-            mask = np.repeat(np.repeat(small, stride, axis=0), stride, axis=1)[:h, :w]
-            mask &= (ids <= 0) & (depth > 0.0)
-            if np.count_nonzero(mask) < min_area:
+            # The patch's grid pixels blown up to stride x stride blocks, within its box.
+            r0, r1 = int(rv.min()), int(rv.max()) + 1
+            c0, c1 = int(ru.min()), int(ru.max()) + 1
+            small = np.zeros((r1 - r0, c1 - c0), dtype=np.bool_)
+            small[rv - r0, ru - c0] = True
+            top, left = r0 * stride, c0 * stride
+            bottom, right = min(h, r1 * stride), min(w, c1 * stride)
+            if free is None:
+                free = (ids <= 0) & (depth > 0.0)
+            block = np.repeat(np.repeat(small, stride, axis=0), stride, axis=1)
+            block = block[: bottom - top, : right - left] & free[top:bottom, left:right]
+            if np.count_nonzero(block) < min_area:
                 continue
+            mask = np.zeros((h, w), dtype=np.bool_)
+            mask[top:bottom, left:right] = block
             names = cfg.false_positive_categories
             u = _unit(self._seed, _T_PATCH_ATTR, 3, *cell)
             label = names[min(int(u * len(names)), len(names) - 1)]
