@@ -38,6 +38,12 @@ from the instance id), distinct floor and ceiling colours, a Lambert-like factor
 orientation (±x, ±y faces from the traversal axis crossed and its direction; top and bottom
 faces) and a mild darkening with depth ``1 / (1 + 0.06 t)``.
 
+A ray's elevation slope and depth scale depend on its image row alone, so per frame what
+follows from them (where the ray leaves the volume; the floor, ceiling or fog pixel of a
+ray that meets no interval) is computed once per row, and a pixel that meets the same face
+at the same distance as the pixel resolved before it in its bin (the rows of one wall cell
+seen by a level camera) copies that pixel's values instead of shading them again.
+
 Everything per scene is prepared once by :func:`prepare_scene`; per camera and tilt the ray
 tables are memoised (pure function of the intrinsics, the tilt and the method). The kernel
 is compiled with ``cache=True`` (a later process loads it from ``__pycache__``) and runs
@@ -254,6 +260,9 @@ class _RayTable:
     pix_index: npt.NDArray[np.int32]
     pix_e: npt.NDArray[np.float64]
     pix_invw: npt.NDArray[np.float64]
+    pix_row: npt.NDArray[np.int32]
+    row_e: npt.NDArray[np.float64]
+    row_invw: npt.NDArray[np.float64]
 
 
 @functools.lru_cache(maxsize=32)
@@ -296,8 +305,20 @@ def _ray_table(
         pix_index=np.ascontiguousarray(order, dtype=np.int32),
         pix_e=np.ascontiguousarray(e[order], dtype=np.float64),
         pix_invw=np.ascontiguousarray(invw[order], dtype=np.float64),
+        pix_row=np.ascontiguousarray(order // width, dtype=np.int32),
+        row_e=np.ascontiguousarray(e.reshape(height, width)[:, 0], dtype=np.float64),
+        row_invw=np.ascontiguousarray(invw.reshape(height, width)[:, 0], dtype=np.float64),
     )
-    for arr in (table.bin_alpha, table.bin_start, table.pix_index, table.pix_e, table.pix_invw):
+    for arr in (
+        table.bin_alpha,
+        table.bin_start,
+        table.pix_index,
+        table.pix_e,
+        table.pix_invw,
+        table.pix_row,
+        table.row_e,
+        table.row_invw,
+    ):
         arr.flags.writeable = False
     return table
 
@@ -375,6 +396,63 @@ def _write_fallback(
 
 
 @_jit
+def _fallback_rows(
+    oz: float,
+    ceiling: float,
+    t_max: float,
+    row_e: npt.NDArray[np.float64],
+    row_invw: npt.NDArray[np.float64],
+    n_ids: int,
+    colours: npt.NDArray[np.float32],
+    shade: npt.NDArray[np.float32],
+    min_depth: float,
+    max_depth: float,
+    row_send: npt.NDArray[np.float64],
+    fb_rgb: npt.NDArray[np.uint8],
+    fb_depth: npt.NDArray[np.float32],
+    fb_ids: npt.NDArray[np.int32],
+) -> None:
+    """Per image row: where its rays leave the volume or the range (``row_send``, in s) and
+    the floor/ceiling/fog pixel a ray that hits no interval gets (``fb_*``). Both depend on
+    the row alone: a pixel's elevation slope and depth scale are functions of its row."""
+    rows = row_e.shape[0]
+    row_p = np.arange(rows).astype(np.int32)
+    for v in range(rows):
+        e = row_e[v]
+        se = t_max / row_invw[v]
+        if e < 0.0:
+            sf = -oz / e
+            se = min(se, sf)
+        elif e > 0.0:
+            sf = (ceiling - oz) / e
+            se = min(se, sf)
+        row_send[v] = se
+        _write_fallback(
+            v, oz, ceiling, t_max, row_p, row_e, row_invw, n_ids, colours, shade, min_depth,
+            max_depth, fb_rgb, fb_depth, fb_ids,
+        )  # fmt: skip
+
+
+@_jit
+def _copy_row(
+    p: int,
+    v: int,
+    fb_rgb: npt.NDArray[np.uint8],
+    fb_depth: npt.NDArray[np.float32],
+    fb_ids: npt.NDArray[np.int32],
+    rgb: npt.NDArray[np.uint8],
+    depth: npt.NDArray[np.float32],
+    ids: npt.NDArray[np.int32],
+) -> None:
+    """Pixel ``p`` (image row ``v``) hit no interval: its row's floor/ceiling/fog values."""
+    depth[p] = fb_depth[v]
+    ids[p] = fb_ids[v]
+    rgb[p, 0] = fb_rgb[v, 0]
+    rgb[p, 1] = fb_rgb[v, 1]
+    rgb[p, 2] = fb_rgb[v, 2]
+
+
+@_jit
 def _find(parent: npt.NDArray[np.int32], i: int, end: int) -> int:
     """First unresolved sorted pixel at or after ``i`` in its bin (``end`` if none)."""
     while i < end:
@@ -428,11 +506,15 @@ def _trace_bin(
     pix_index: npt.NDArray[np.int32],
     pix_e: npt.NDArray[np.float64],
     pix_invw: npt.NDArray[np.float64],
+    pix_row: npt.NDArray[np.int32],
+    row_send: npt.NDArray[np.float64],
+    fb_rgb: npt.NDArray[np.uint8],
+    fb_depth: npt.NDArray[np.float32],
+    fb_ids: npt.NDArray[np.int32],
     t_max: float,
     min_depth: float,
     max_depth: float,
     parent: npt.NDArray[np.int32],
-    s_end: npt.NDArray[np.float64],
     rgb: npt.NDArray[np.uint8],
     depth: npt.NDArray[np.float32],
     ids: npt.NDArray[np.int32],
@@ -450,17 +532,14 @@ def _trace_bin(
     s_stop = 0.0
     for i in range(start, end):
         parent[i] = i
-        e = pix_e[i]
-        se = t_max / pix_invw[i]
-        if e < 0.0:
-            sf = -oz / e
-            se = min(se, sf)
-        elif e > 0.0:
-            sf = (ceiling - oz) / e
-            se = min(se, sf)
-        s_end[i] = se
-        s_stop = max(s_stop, se)
+        s_stop = max(s_stop, row_send[pix_row[i]])
     remaining = end - start
+    # The last pixel shaded from scratch and its inputs (a pixel with the same inputs copies it).
+    last_p = -1
+    last_s = 0.0
+    last_invw = 0.0
+    last_cid = -1
+    last_face = -1
 
     # Grid traversal set-up.
     gx1 = x0 + n_cols * res
@@ -585,16 +664,37 @@ def _trace_bin(
                             best_k = k
                             best_face = fc
                     if best_k >= 0:
-                        if best_s <= s_end[i]:
-                            _write_pixel(
-                                pix_index[i], best_s * pix_invw[i], iv_id[best_k], best_face,
-                                n_ids, colours, shade, min_depth, max_depth, rgb, depth, ids,
-                            )  # fmt: skip
+                        if best_s <= row_send[pix_row[i]]:
+                            p = pix_index[i]
+                            invw = pix_invw[i]
+                            cid = iv_id[best_k]
+                            if (
+                                last_p >= 0
+                                and best_s == last_s
+                                and invw == last_invw
+                                and cid == last_cid
+                                and best_face == last_face
+                            ):
+                                # the same hit as the pixel before: the same values
+                                depth[p] = depth[last_p]
+                                ids[p] = ids[last_p]
+                                rgb[p, 0] = rgb[last_p, 0]
+                                rgb[p, 1] = rgb[last_p, 1]
+                                rgb[p, 2] = rgb[last_p, 2]
+                            else:
+                                _write_pixel(
+                                    p, best_s * invw, cid, best_face, n_ids, colours, shade,
+                                    min_depth, max_depth, rgb, depth, ids,
+                                )  # fmt: skip
+                                last_p = p
+                                last_s = best_s
+                                last_invw = invw
+                                last_cid = cid
+                                last_face = best_face
                         else:
-                            _write_fallback(
-                                i, oz, ceiling, t_max, pix_index, pix_e, pix_invw, n_ids,
-                                colours, shade, min_depth, max_depth, rgb, depth, ids,
-                            )  # fmt: skip
+                            _copy_row(
+                                pix_index[i], pix_row[i], fb_rgb, fb_depth, fb_ids, rgb, depth, ids
+                            )
                         parent[i] = i + 1
                         remaining -= 1
                     i = _find(parent, i + 1, end)
@@ -622,10 +722,7 @@ def _trace_bin(
     if remaining > 0:
         for i in range(start, end):
             if parent[i] == i:
-                _write_fallback(
-                    i, oz, ceiling, t_max, pix_index, pix_e, pix_invw, n_ids, colours, shade,
-                    min_depth, max_depth, rgb, depth, ids,
-                )  # fmt: skip
+                _copy_row(pix_index[i], pix_row[i], fb_rgb, fb_depth, fb_ids, rgb, depth, ids)
 
 
 @_jit_parallel
@@ -654,11 +751,15 @@ def _render_kernel(
     pix_index: npt.NDArray[np.int32],
     pix_e: npt.NDArray[np.float64],
     pix_invw: npt.NDArray[np.float64],
+    pix_row: npt.NDArray[np.int32],
+    row_send: npt.NDArray[np.float64],
+    fb_rgb: npt.NDArray[np.uint8],
+    fb_depth: npt.NDArray[np.float32],
+    fb_ids: npt.NDArray[np.int32],
     t_max: float,
     min_depth: float,
     max_depth: float,
     parent: npt.NDArray[np.int32],
-    s_end: npt.NDArray[np.float64],
     rgb: npt.NDArray[np.uint8],
     depth: npt.NDArray[np.float32],
     ids: npt.NDArray[np.int32],
@@ -668,8 +769,8 @@ def _render_kernel(
         _trace_bin(
             bn, x0, y0, res, n_rows, n_cols, ceiling, cell_start, iv_lo, iv_hi, iv_id, dist,
             n_ids, colours, shade, ox, oy, oz, cos_yaw, sin_yaw, bin_alpha, bin_start,
-            pix_index, pix_e, pix_invw, t_max, min_depth, max_depth, parent, s_end, rgb, depth,
-            ids,
+            pix_index, pix_e, pix_invw, pix_row, row_send, fb_rgb, fb_depth, fb_ids, t_max,
+            min_depth, max_depth, parent, rgb, depth, ids,
         )  # fmt: skip
 
 
@@ -719,7 +820,28 @@ def render(
     depth = np.empty(n, dtype=np.float32)
     ids = np.empty(n, dtype=np.int32)
     parent = np.empty(n, dtype=np.int32)
-    s_end = np.empty(n, dtype=np.float64)
+    h = camera.height
+    row_send = np.empty(h, dtype=np.float64)
+    fb_rgb = np.empty((h, 3), dtype=np.uint8)
+    fb_depth = np.empty(h, dtype=np.float32)
+    fb_ids = np.empty(h, dtype=np.int32)
+    oz = float(camera.height_m)
+    _fallback_rows(
+        oz,
+        rs.ceiling_height,
+        t_max,
+        table.row_e,
+        table.row_invw,
+        rs.n_ids,
+        rs.colours,
+        rs.shade,
+        float(camera.min_depth),
+        float(camera.max_depth),
+        row_send,
+        fb_rgb,
+        fb_depth,
+        fb_ids,
+    )
     fr = rs.frame
     _render_kernel(
         float(fr.x0),
@@ -746,11 +868,15 @@ def render(
         table.pix_index,
         table.pix_e,
         table.pix_invw,
+        table.pix_row,
+        row_send,
+        fb_rgb,
+        fb_depth,
+        fb_ids,
         t_max,
         float(camera.min_depth),
         float(camera.max_depth),
         parent,
-        s_end,
         rgb,
         depth,
         ids,
