@@ -40,7 +40,8 @@ class FBEConfig(Config):
     ``stop_in_view_m``: while approaching, stop as soon as a target detection at or above
     ``score_threshold`` is in the current frame and the agent stands within this distance
     (m) of the approached detection's cells, rather than only in the planner's stop region;
-    0 turns it off (CogNav has the same rule);
+    0 turns it off (CogNav has the same rule; 0.75 m by default for both since
+    configs/ablation_stop.yaml);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields).
 
@@ -56,7 +57,7 @@ class FBEConfig(Config):
     initial_spin: bool = True
     max_goal_failures: int = Field(default=3, ge=1)
     stall_stop_m: float = Field(default=0.9, ge=0)
-    stop_in_view_m: float = Field(default=0.0, ge=0, allow_inf_nan=False)
+    stop_in_view_m: float = Field(default=0.75, ge=0, allow_inf_nan=False)
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
 

@@ -582,7 +582,9 @@ class PlannerConfig(Config):
     ``progress_window`` calls: the agent moves but does not get closer (a goal seen
     through a gap that the map keeps closing, a route that keeps changing). A goal is the
     same while the centre of its bounding box stays within ``progress_reset_m`` of where it
-    was when counting started (0 turns it off).
+    was when counting started (0 turns it off; 60 by default since
+    configs/ablation_stop.yaml, where it tied fbe's SR and gained it SPL and changed no
+    CogNav episode).
     ``goal_clearance``: for a region goal (an object's cells, which the map also holds as
     obstacle), ``goal_radius`` is measured from the obstacle growth around it rather than
     from its cells: the stop region is the free cells within ``goal_radius`` plus the growth
@@ -623,7 +625,7 @@ class PlannerConfig(Config):
     forget_radius: float = Field(default=1.0, ge=0)
     stall_window: int = Field(default=30, ge=0)
     stall_distance: float = Field(default=0.3, gt=0)
-    progress_window: int = Field(default=0, ge=0)
+    progress_window: int = Field(default=60, ge=0)
     progress_distance: float = Field(default=0.5, gt=0)
     progress_reset_m: float = Field(default=1.0, gt=0)
     goal_clearance: bool = True

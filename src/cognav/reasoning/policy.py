@@ -63,7 +63,8 @@ class Relatedness(Protocol):
 class SearchConfig(Config):
     """The paper's search refinements of the evidence engine, each behind its own switch
     (all off by default but ``close_look``, on since the sweep of configs/sweep_noisy2.yaml,
-    and ``context_vs_frontier``, on since configs/ablation_robust.yaml).
+    ``context_vs_frontier``, on since configs/ablation_robust.yaml, and ``commit``, on since
+    configs/ablation_stop.yaml).
 
     * ``beyond`` — Broad Search ranks its frontier landmarks by what lies beyond them
       (:func:`beyond_scores`): the target's commonsense likelihood of the room type γ of the
@@ -133,7 +134,7 @@ class SearchConfig(Config):
     context_once: bool = False
     context_fresh: bool = False
     context_vs_frontier: bool = True
-    commit: bool = False
+    commit: bool = True
     commit_radius_m: float = Field(default=1.0, gt=0.0, allow_inf_nan=False)
     commit_progress_m: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
     commit_patience: int = Field(default=2, ge=1)
