@@ -311,7 +311,7 @@ def test_commit_gives_up_a_goal_the_agent_gets_no_nearer_to() -> None:
     assert not d2.reason.startswith("keep the current goal")
     assert all(graph(v).node(i).xy[0] > 4.5 for i in d2.candidates["BS"])
     # without commit the drift turns the agent east at once and the west end stays a candidate
-    plain = policy(NO_CS)
+    plain = policy(NO_CS, commit=False)
     plain.decide(view(), "toilet", 10)
     d3 = plain.decide(v, "toilet", 20)
     assert d3.goal_xy is not None and d3.goal_xy[0] > 7.0
