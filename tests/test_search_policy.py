@@ -369,3 +369,27 @@ def test_the_landmark_prompt_marks_the_committed_goal_for_the_llm_engine() -> No
         if on:
             marked = [line for line in user.splitlines() if "Current goal: yes" in line]
             assert len(marked) == 1
+
+
+def test_a_glimpse_of_the_target_draws_broad_search_to_look_closer() -> None:
+    """A weak toilet detection (too weak for the map) came from the east end: with
+    ``glimpse`` Broad Search goes to the landmark nearest it instead of the nearer west end;
+    once that goal is reached the glimpse is spent and the search goes west again. Without
+    ``glimpse`` the policy ignores it."""
+    v = view()
+    off = policy(NO_CS, commit=False)
+    off.note_glimpse((9.3, 3.5), 0.6)
+    assert side(v, off.decide(v, "toilet", 10).landmark) == "west"
+    on = policy(NO_CS, commit=False, glimpse=True)
+    on.note_glimpse((9.3, 3.5), 0.6)
+    d = on.decide(v, "toilet", 10)
+    assert d.state == "BS" and side(v, d.landmark) == "east"
+    assert d.reason.startswith("look closer at a glimpse of the target (score 0.60)")
+    on.goal_done(d)
+    assert on.memory.glimpse is None
+    assert side(v, on.decide(v, "toilet", 11).landmark) == "west"
+    # a glimpse far from every landmark leads nowhere yet, and waits
+    far = policy(NO_CS, commit=False, glimpse=True)
+    far.note_glimpse((4.5, 9.0), 0.6)
+    assert side(v, far.decide(v, "toilet", 10).landmark) == "west"
+    assert far.memory.glimpse is not None

@@ -1,6 +1,6 @@
 """``stop_in_view_m`` (both agents): while approaching the target, stop as soon as it is
 detected in the current frame and the agent stands within that distance of its mapped cells,
-rather than only in the planner's stop region."""
+rather than only in the planner's stop region; and CogNav's glimpses (weak target detections)."""
 
 from __future__ import annotations
 
@@ -122,3 +122,29 @@ def test_cognav_stops_near_a_confirmed_target_in_view(
     assert (action is Action.STOP) is stops
     if not stops:
         assert action is Action.MOVE_FORWARD
+
+
+@pytest.mark.parametrize(
+    ("on", "score", "noted"),
+    [(True, 0.6, True), (True, 0.9, False), (True, 0.3, False), (False, 0.6, False)],
+)
+def test_cognav_notes_a_weak_target_detection_as_a_glimpse(
+    on: bool, score: float, noted: bool
+) -> None:
+    """``policy.search.glimpse``: a target detection from ``glimpse_score`` (0.5) up to the
+    map's ``min_score`` (0.8) is handed to the policy as a glimpse, with its points'
+    position; a stronger one is mapped as usual and a weaker one ignored."""
+    sim = _sim()
+    spec = spec_from_mapping(
+        {"agent": "cognav", "initial_spin": False, "policy": {"search": {"glimpse": on}}}
+    )
+    agent = spec.build(BuildContext(0, sim))
+    assert isinstance(agent, CogNavAgent)
+    obs, target = _start(sim, agent)
+    agent.detector = _Says(target, score)  # type: ignore[assignment]
+    agent.act(obs)
+    g = agent.policy.memory.glimpse
+    assert (g is not None) is noted
+    if g is not None:
+        assert g[2] == pytest.approx(score)
+        assert 0.3 < np.hypot(g[0] - obs.pose.x, g[1] - obs.pose.y) < 6.0

@@ -158,6 +158,8 @@ class CogNavAgent:
         detections = self.detector.detect(observation)
         self.timings["detection"] += time.perf_counter() - t0
         self._last_detections = list(detections)
+        if self.policy.config.search.glimpse:
+            self._note_glimpses(observation, detections)
         if self.refiner is not None:
             self.refiner.set_frame(
                 observation.rgb, self._masks_by_instance(observation, detections)
@@ -251,6 +253,21 @@ class CogNavAgent:
         self._decision = decision
         self._last_decision_step = step
         self.decisions.append(decision)
+
+    def _note_glimpses(self, obs: Observation, detections: Sequence[Detection]) -> None:
+        """``policy.search.glimpse``: the best weak target detection of this frame (scored
+        from ``glimpse_score`` up to the map's ``min_score``), as the median of its points."""
+        lo = self.policy.config.search.glimpse_score
+        hi = self.config.map.instances.min_score
+        for det in detections:  # highest score first
+            if det.label != self._target or not lo <= det.score < hi:
+                continue
+            pts = backproject(obs.depth, obs.camera, obs.pose, obs.tilt, mask=det.mask, stride=4)
+            if len(pts) == 0:
+                continue
+            x, y = float(np.median(pts[:, 0])), float(np.median(pts[:, 1]))
+            self.policy.note_glimpse((x, y), float(det.score))
+            return
 
     def _in_view_and_near(self, obs: Observation, decision: Decision) -> bool:
         """``stop_in_view_m``: whether the decision's instance got a detection of the target

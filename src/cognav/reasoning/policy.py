@@ -110,6 +110,12 @@ class SearchConfig(Config):
       still interrupts at once. The failure analysis found 20–30 goal switches in a failed
       episode's 500 steps. The ``llm`` engine's landmark prompt marks that landmark
       (``Current goal: yes``);
+    * ``glimpse`` — a detection of the target scored at least ``glimpse_score`` but below
+      the map's ``min_score`` (too weak to map an instance) is a *glimpse*: while no
+      candidate is mapped, a Broad or Contextual Search decision goes to the landmark
+      nearest the latest glimpse (within ``glimpse_radius_m``) to look closer, rather than
+      to the search's own choice. The failure analysis found the target first in view at
+      step 54 and the first candidate at step 90 on the episodes both agents solve;
     * ``look_down_when_lost`` — when the agent has nowhere to go (no candidate landmark and
       no frontier at least ``cognav.min_frontier_distance`` away) it tilts the camera down
       one notch while it turns, so that the floor a level camera never sees (within about
@@ -138,6 +144,9 @@ class SearchConfig(Config):
     commit_radius_m: float = Field(default=1.0, gt=0.0, allow_inf_nan=False)
     commit_progress_m: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
     commit_patience: int = Field(default=2, ge=1)
+    glimpse: bool = False
+    glimpse_score: float = Field(default=0.5, ge=0.0, le=1.0)
+    glimpse_radius_m: float = Field(default=2.0, gt=0.0, allow_inf_nan=False)
     close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
     room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
     object_weight: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
@@ -309,6 +318,8 @@ class EpisodeMemory:
     #: shortest path (m) from the agent to it at a decision so far, decisions since it last
     #: got shorter.
     committed: tuple[State, float, float, float, int] | None = None
+    #: The latest glimpse of the target (world x, y m, score), ``search.glimpse``.
+    glimpse: tuple[float, float, float] | None = None
 
 
 def _share(inst: MapInstance, target: str) -> float:
@@ -776,6 +787,13 @@ class CognitivePolicy:
                 self.memory.refuted.add(inst)
         if decision.goal_xy is not None and not decision.goal_is_instance:
             self.memory.done.append((float(decision.goal_xy[0]), float(decision.goal_xy[1])))
+            g = self.memory.glimpse
+            near = self.config.search.glimpse_radius_m
+            if (
+                g is not None
+                and math.hypot(decision.goal_xy[0] - g[0], decision.goal_xy[1] - g[1]) <= near
+            ):
+                self.memory.glimpse = None  # looked closer (or could not): the glimpse is spent
         self.memory.committed = None
         if decision.state == "CS" and self.memory.context_goal is not None:
             self.memory.context_done.add(self.memory.context_goal)
@@ -809,6 +827,8 @@ class CognitivePolicy:
         ranked = self.evidence.rank(state, cands, view, target, candidate, mem)
         if self.config.search.commit and state in ("BS", "CS"):
             state, ranked, reason = self._keep_goal(state, ranked, cands, reason)
+        if self.config.search.glimpse and state in ("BS", "CS") and candidate is None:
+            state, ranked, reason = self._look_closer(state, ranked, view, reason)
         decision = self._evidence_decision(step, state, ranked, candidate, cands, reason, view)
         if self.config.engine == "llm":
             decision = self._llm_decision(step, view, target, candidate, cands, decision)
@@ -963,6 +983,40 @@ class CognitivePolicy:
         prev, lm = kept
         rest = [r for r in ranked if r.id != lm.id] if prev == state else []
         return prev, [lm, *rest], f"keep the current goal (landmark {lm.id}); {reason}"
+
+    def note_glimpse(self, xy: tuple[float, float], score: float) -> None:
+        """``search.glimpse``: remember a weak detection of the target at world ``xy`` (m)."""
+        self.memory.glimpse = (float(xy[0]), float(xy[1]), float(score))
+
+    def _look_closer(
+        self, state: State, ranked: list[Landmark], view: MapView, reason: str
+    ) -> tuple[State, list[Landmark], str]:
+        """``search.glimpse``: Broad Search to the landmark nearest the latest glimpse of the
+        target (within ``glimpse_radius_m``, not near a goal already reached or given up);
+        else ``state`` and ``ranked``."""
+        g = self.memory.glimpse
+        graph = view.landmarks
+        if g is None or graph is None:
+            return state, ranked, reason
+        gx, gy, score = g
+        radius = self.config.done_radius
+        best: tuple[float, int, Landmark] | None = None
+        for lm in graph.landmarks():
+            d = math.hypot(lm.xy[0] - gx, lm.xy[1] - gy)
+            if d > self.config.search.glimpse_radius_m:
+                continue
+            if any(math.hypot(lm.xy[0] - x, lm.xy[1] - y) <= radius for x, y in self.memory.done):
+                continue
+            if best is None or (d, lm.id) < best[:2]:
+                best = (d, lm.id, lm)
+        if best is None:  # no landmark near it yet: the glimpse waits
+            return state, ranked, reason
+        lm = best[2]
+        return (
+            "BS",
+            [lm, *[r for r in ranked if r.id != lm.id]],
+            (f"look closer at a glimpse of the target (score {score:.2f}); {reason}"),
+        )
 
     def _related_target(
         self, view: MapView, decision: Decision, instances: Sequence[MapInstance]
