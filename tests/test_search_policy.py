@@ -393,3 +393,26 @@ def test_a_glimpse_of_the_target_draws_broad_search_to_look_closer() -> None:
     far.note_glimpse((4.5, 9.0), 0.6)
     assert side(v, far.decide(v, "toilet", 10).landmark) == "west"
     assert far.memory.glimpse is not None
+
+
+def test_the_landmark_prompt_marks_a_glimpse_for_the_llm_engine() -> None:
+    """With ``glimpse`` the ``llm`` engine's landmark prompt marks the frontier landmark
+    nearest a weak detection of the target (``Weak target detection nearby``, explained in
+    the legend); without a glimpse no line carries the mark."""
+    for noted in (False, True):
+        client = _Recorder()
+        cfg = PolicyConfig(
+            engine="llm",
+            enabled_states=NO_CS,  # type: ignore[arg-type]
+            search=SearchConfig(commit=False, glimpse=True),
+        )
+        pol = CognitivePolicy(cfg, scorer=PriorScorer(), client=client, prompts=PromptBuilder())
+        if noted:
+            pol.note_glimpse((9.3, 3.5), 0.6)
+        pol.decide(view(), "toilet", 10)
+        system, user = client.sent[-1][0]["content"], client.sent[-1][1]["content"]
+        assert ("Weak target detection nearby: score 0.60" in user) is noted
+        assert ("Weak target detection nearby:" in system) is noted
+        if noted:
+            marked = [ln for ln in user.splitlines() if "Weak target detection nearby" in ln]
+            assert len(marked) == 1

@@ -115,7 +115,9 @@ class SearchConfig(Config):
       candidate is mapped, a Broad or Contextual Search decision goes to the landmark
       nearest the latest glimpse (within ``glimpse_radius_m``) to look closer, rather than
       to the search's own choice. The failure analysis found the target first in view at
-      step 54 and the first candidate at step 90 on the episodes both agents solve;
+      step 54 and the first candidate at step 90 on the episodes both agents solve. The
+      landmark may lie outside the state's candidates; the ``llm`` engine's landmark prompt
+      marks it (``Weak target detection nearby``) when it is one of them;
     * ``look_down_when_lost`` — when the agent has nowhere to go (no candidate landmark and
       no frontier at least ``cognav.min_frontier_distance`` away) it tilts the camera down
       one notch while it turns, so that the floor a level camera never sees (within about
@@ -988,6 +990,30 @@ class CognitivePolicy:
         """``search.glimpse``: remember a weak detection of the target at world ``xy`` (m)."""
         self.memory.glimpse = (float(xy[0]), float(xy[1]), float(score))
 
+    def _glimpse_landmark(self, view: MapView) -> tuple[int, float] | None:
+        """``search.glimpse``: (landmark id, score) of the landmark nearest the latest glimpse
+        of the target, as :meth:`_look_closer` chooses it, or None."""
+        g = self.memory.glimpse
+        if not self.config.search.glimpse or g is None or view.landmarks is None:
+            return None
+        lm = self._glimpse_target(view.landmarks, g[0], g[1])
+        return None if lm is None else (lm.id, g[2])
+
+    def _glimpse_target(self, graph: LandmarkGraph, gx: float, gy: float) -> Landmark | None:
+        """The landmark nearest (gx, gy) within ``glimpse_radius_m`` and not within
+        ``done_radius`` of a goal already reached or given up (ties: lower id)."""
+        radius = self.config.done_radius
+        best: tuple[float, int, Landmark] | None = None
+        for lm in graph.landmarks():
+            d = math.hypot(lm.xy[0] - gx, lm.xy[1] - gy)
+            if d > self.config.search.glimpse_radius_m:
+                continue
+            if any(math.hypot(lm.xy[0] - x, lm.xy[1] - y) <= radius for x, y in self.memory.done):
+                continue
+            if best is None or (d, lm.id) < best[:2]:
+                best = (d, lm.id, lm)
+        return None if best is None else best[2]
+
     def _look_closer(
         self, state: State, ranked: list[Landmark], view: MapView, reason: str
     ) -> tuple[State, list[Landmark], str]:
@@ -999,19 +1025,9 @@ class CognitivePolicy:
         if g is None or graph is None:
             return state, ranked, reason
         gx, gy, score = g
-        radius = self.config.done_radius
-        best: tuple[float, int, Landmark] | None = None
-        for lm in graph.landmarks():
-            d = math.hypot(lm.xy[0] - gx, lm.xy[1] - gy)
-            if d > self.config.search.glimpse_radius_m:
-                continue
-            if any(math.hypot(lm.xy[0] - x, lm.xy[1] - y) <= radius for x, y in self.memory.done):
-                continue
-            if best is None or (d, lm.id) < best[:2]:
-                best = (d, lm.id, lm)
-        if best is None:  # no landmark near it yet: the glimpse waits
+        lm = self._glimpse_target(graph, gx, gy)
+        if lm is None:  # no landmark near it yet: the glimpse waits
             return state, ranked, reason
-        lm = best[2]
         return (
             "BS",
             [lm, *[r for r in ranked if r.id != lm.id]],
@@ -1083,6 +1099,9 @@ class CognitivePolicy:
                 extra["scores"] = scores
             if kept is not None and kept[0] == state:
                 extra["current"] = kept[1].id
+            near = self._glimpse_landmark(view) if candidate is None else None
+            if near is not None:
+                extra["glimpse"] = near
             msgs2, schema2, offered = self.prompts.landmark_query(
                 view, target, state, pool, list(mem.history), **extra
             )

@@ -332,6 +332,8 @@ class _Renderer:
         self.scores: Mapping[int, float] = {}
         #: The landmark at the current search goal (``policy.search.commit``), if any.
         self.current: int | None = None
+        #: The landmark nearest a glimpse of the target and its score (``search.glimpse``).
+        self.glimpse: tuple[int, float] | None = None
 
     # -- graph
     def need_graph(self) -> LandmarkGraph:
@@ -447,6 +449,8 @@ class _Renderer:
             parts.append(f"Target score: {float(self.scores[lm.id]):.2f}")
         if self.current is not None and lm.id == self.current:
             parts.append("Current goal: yes")
+        if self.glimpse is not None and lm.id == self.glimpse[0]:
+            parts.append(f"Weak target detection nearby: score {self.glimpse[1]:.2f}")
         return " | ".join(parts)
 
     def location(self, lm: Landmark) -> str:
@@ -734,10 +738,11 @@ class PromptBuilder:
         return {k: t.path for k, t in self._templates.items()}
 
     # -- shared parts
-    def legend(self, scores: bool = False, current: bool = False) -> str:
+    def legend(self, scores: bool = False, current: bool = False, glimpse: bool = False) -> str:
         """What the fields of a landmark line mean, for the enabled components (``scores``:
         the landmark lines carry the evidence engine's ``Target score``; ``current``: one
-        line is marked ``Current goal``)."""
+        line is marked ``Current goal``; ``glimpse``: one line carries ``Weak target detection
+        nearby``)."""
         opt = self.options
         near = f"- Nearby: other objects within {_num(opt.object_radius_m)}m"
         if opt.categories_only:
@@ -766,12 +771,22 @@ class PromptBuilder:
                 "- Current goal: the robot is on its way there (keeping a goal until it is "
                 "reached saves walking back and forth)"
             )
+        if glimpse:
+            lines.append(
+                "- Weak target detection nearby: the target may have been seen near there, "
+                "too faintly to map it (a closer look may confirm it)"
+            )
         return "\n".join(lines)
 
     def _messages(
-        self, user: _Template, values: dict[str, str], scores: bool = False, current: bool = False
+        self,
+        user: _Template,
+        values: dict[str, str],
+        scores: bool = False,
+        current: bool = False,
+        glimpse: bool = False,
     ) -> list[Message]:
-        legend = self.legend(scores, current)
+        legend = self.legend(scores, current, glimpse)
         system = self._system.render({"legend": legend, "target": values["target"]})
         return [
             {"role": "system", "content": system},
@@ -908,6 +923,7 @@ class PromptBuilder:
         history: Sequence[str],
         scores: Mapping[int, float] | None = None,
         current: int | None = None,
+        glimpse: tuple[int, float] | None = None,
     ) -> list[Message]:
         """Chat messages asking to choose one landmark of :meth:`shortlist` ``(candidates)``
         (all of them when there are at most ``max_landmarks``) for ``state``. Pair the answer
@@ -916,7 +932,9 @@ class PromptBuilder:
         SearchConfig`), shown on each landmark line as ``Target score`` (None or empty: the
         prompt is the one without scores, word for word). ``current``: the landmark at the
         robot's current search goal (``policy.search.commit``), marked ``Current goal: yes``
-        when offered (None: no mark, the prompt word for word as without it).
+        when offered (None: no mark, the prompt word for word as without it). ``glimpse``:
+        (landmark id, score) of the landmark nearest a weak detection of the target
+        (``policy.search.glimpse``), marked ``Weak target detection nearby`` when offered.
 
         Raises:
             CognavError: an unknown state, no landmark graph, no candidates, an id not in the
@@ -927,6 +945,7 @@ class PromptBuilder:
         r = _Renderer(view, self.options)
         r.scores = dict(scores or {})
         r.current = current if current in offered else None
+        r.glimpse = glimpse if glimpse is not None and glimpse[0] in offered else None
         choices = ", ".join(str(i) for i in sorted(offered))
         answer = (
             'Answer with a JSON object: {"landmark": <one of '
@@ -946,7 +965,11 @@ class PromptBuilder:
             "answer_format": answer,
         }
         return self._messages(
-            self._templates["landmark"], values, bool(r.scores), r.current is not None
+            self._templates["landmark"],
+            values,
+            bool(r.scores),
+            r.current is not None,
+            r.glimpse is not None,
         )
 
     def landmark_query(
@@ -958,12 +981,13 @@ class PromptBuilder:
         history: Sequence[str],
         scores: Mapping[int, float] | None = None,
         current: int | None = None,
+        glimpse: tuple[int, float] | None = None,
     ) -> tuple[list[Message], dict[str, Any], list[int]]:
         """:meth:`landmark_prompt`, its :func:`LANDMARK_SCHEMA` and the offered ids (the
         shortlist, ascending), consistent even when the candidates exceed ``max_landmarks``.
         With ``scores``, the shortlist keeps the best-scored candidates (ties: nearest first)
         rather than the nearest. ``current`` (the landmark at the current search goal) is
-        always offered when it is a candidate."""
+        always offered when it is a candidate, and so is ``glimpse``'s landmark."""
         if scores:
             ids = _candidate_ids(candidates)
             if len(set(ids)) > self.options.max_landmarks:
@@ -974,9 +998,11 @@ class PromptBuilder:
             offered = sorted(self.shortlist(view, ids))
         else:
             offered = sorted(self.shortlist(view, candidates))
-        if current is not None and current not in offered and current in set(candidates):
-            offered = sorted([*offered[: max(self.options.max_landmarks - 1, 0)], current])
+        pool = set(candidates)
+        for must in (current, None if glimpse is None else glimpse[0]):
+            if must is not None and must not in offered and must in pool:
+                offered = sorted([*offered[: max(self.options.max_landmarks - 1, 0)], must])
         msgs = self.landmark_prompt(
-            view, target, state, offered, history, scores=scores, current=current
+            view, target, state, offered, history, scores=scores, current=current, glimpse=glimpse
         )
         return msgs, LANDMARK_SCHEMA(offered), offered
