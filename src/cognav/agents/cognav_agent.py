@@ -279,7 +279,13 @@ class CogNavAgent:
         if inst is None or not inst.sightings:
             return False
         now = self.map.step
-        seen = any(s.step == now and s.label == self._target for s in reversed(inst.sightings))
+        seen = False
+        for s in reversed(inst.sightings):  # sorted by step: only this step's are looked at
+            if s.step != now:
+                break
+            if s.label == self._target:
+                seen = True
+                break
         if not seen:
             return False
         cells = self.map.instance_footprint(decision.instance)

@@ -405,6 +405,18 @@ def _distances(graph: LandmarkGraph, pose: Pose) -> dict[int, float]:
     return out
 
 
+def _nearest_landmark(
+    landmarks: Iterable[Landmark], x: float, y: float, radius: float
+) -> Landmark | None:
+    """The landmark nearest world (x, y) m within ``radius`` m (ties: lower id), or None."""
+    best: tuple[float, int, Landmark] | None = None
+    for lm in landmarks:
+        d = math.hypot(lm.xy[0] - x, lm.xy[1] - y)
+        if d <= radius and (best is None or (d, lm.id) < best[:2]):
+            best = (d, lm.id, lm)
+    return None if best is None else best[2]
+
+
 def _path_to(graph: LandmarkGraph, lm_id: int, pose: Pose) -> float:
     """Metres from the agent to a landmark along the graph, or (when the graph does not
     reach it) the straight-line distance plus a 5 m penalty, as :func:`_distances`."""
@@ -910,12 +922,7 @@ class CognitivePolicy:
 
     def _near_goal(self, landmarks: Iterable[Landmark], x: float, y: float) -> Landmark | None:
         """The landmark nearest (x, y) within ``search.commit_radius_m`` (ties: lower id)."""
-        best: tuple[float, int, Landmark] | None = None
-        for lm in landmarks:
-            d = math.hypot(lm.xy[0] - x, lm.xy[1] - y)
-            if d <= self.config.search.commit_radius_m and (best is None or (d, lm.id) < best[:2]):
-                best = (d, lm.id, lm)
-        return None if best is None else best[2]
+        return _nearest_landmark(landmarks, x, y, self.config.search.commit_radius_m)
 
     def _track_commitment(self, view: MapView) -> None:
         """``search.commit``, before a decision: note whether the agent got
@@ -1003,16 +1010,12 @@ class CognitivePolicy:
         """The landmark nearest (gx, gy) within ``glimpse_radius_m`` and not within
         ``done_radius`` of a goal already reached or given up (ties: lower id)."""
         radius = self.config.done_radius
-        best: tuple[float, int, Landmark] | None = None
-        for lm in graph.landmarks():
-            d = math.hypot(lm.xy[0] - gx, lm.xy[1] - gy)
-            if d > self.config.search.glimpse_radius_m:
-                continue
-            if any(math.hypot(lm.xy[0] - x, lm.xy[1] - y) <= radius for x, y in self.memory.done):
-                continue
-            if best is None or (d, lm.id) < best[:2]:
-                best = (d, lm.id, lm)
-        return None if best is None else best[2]
+        fresh = [
+            lm
+            for lm in graph.landmarks()
+            if all(math.hypot(lm.xy[0] - x, lm.xy[1] - y) > radius for x, y in self.memory.done)
+        ]
+        return _nearest_landmark(fresh, gx, gy, self.config.search.glimpse_radius_m)
 
     def _look_closer(
         self, state: State, ranked: list[Landmark], view: MapView, reason: str
