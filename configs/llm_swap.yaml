@@ -31,6 +31,8 @@ seed: 0
 max_episodes: 6
 workers: 2
 variants:
+  # the evidence engine under the same decision rhythm, for reference (no model)
+  - {name: evidence-50, agent: cognav, engine: evidence, decide_every: 50}
   - name: gemma3-270m
     agent: cognav
     engine: llm
