@@ -1,7 +1,8 @@
 """``CogNavAgent``: perception -> cognitive map -> cognitive policy -> FMM planner.
 
 Every step the detector's detections update the cognitive map. Every ``decide_every`` steps,
-on arrival at the current goal, and when the goal turns out unreachable, the policy takes a
+on arrival at the current goal, when the goal turns out unreachable, and (``policy.react``)
+when a target candidate appears, is lost or becomes confirmed, the policy takes a
 decision (state + landmark, see :mod:`cognav.reasoning.policy`); the FMM planner turns the
 goal into actions. On arrival in the stopping state (Target Confirmation) the agent stops.
 The agent keeps a trace of its decisions (states, prompts, answers) for reports.
@@ -179,6 +180,8 @@ class CogNavAgent:
             return Action.LOOK_UP if up else Action.LOOK_DOWN
         step = obs.step
         due = step - self._last_decision_step >= self.policy.config.decide_every
+        if not due and self._decision is not None and self.policy.config.react:
+            due = self.policy.evidence_changed(self.map, self._target)
         if self._decision is None or due:
             self._decide(step)
         for _ in range(3):  # arrival or a dead goal triggers a fresh decision at once

@@ -181,7 +181,11 @@ class PolicyConfig(Config):
     """Policy settings.
 
     ``enabled_states``: any subset containing BS. ``decide_every``: K, steps between
-    decisions (also on arrival). Evidence thresholds: a target-labelled instance is a
+    decisions (also on arrival). ``react``: also decide at once when the target evidence a
+    decision acts on changes between decisions (:meth:`CognitivePolicy.evidence_changed`: a
+    candidate appears or is lost, or it becomes confirmed or stops being so), rather than at
+    the next of every K steps; a change of which instance is the candidate does not count.
+    Evidence thresholds: a target-labelled instance is a
     *candidate* when its vote share for the target is >= ``candidate_share``; it is
     *confirmed* with share >= ``confirm_share``, >= ``confirm_detections`` detections and
     (when CV is enabled) >= ``confirm_views`` distinct viewpoints, and (``confirm_score`` >
@@ -214,6 +218,7 @@ class PolicyConfig(Config):
     enabled_states: tuple[State, ...] = STATES
     engine: Engine = "evidence"
     decide_every: int = Field(default=10, ge=1)
+    react: bool = False
     candidate_share: float = Field(default=0.5, ge=0.0, le=1.0)
     confirm_share: float = Field(default=0.6, ge=0.0, le=1.0)
     confirm_detections: int = 4
@@ -322,6 +327,9 @@ class EpisodeMemory:
     committed: tuple[State, float, float, float, int] | None = None
     #: The latest glimpse of the target (world x, y m, score), ``search.glimpse``.
     glimpse: tuple[float, float, float] | None = None
+    #: The target evidence after the last decision (``react``): whether a candidate is
+    #: mapped, and whether it is confirmed.
+    evidence_key: tuple[bool, bool] | None = None
 
 
 def _share(inst: MapInstance, target: str) -> float:
@@ -817,6 +825,21 @@ class CognitivePolicy:
     def state(self) -> State:
         return self.memory.state
 
+    def evidence_key(self, view: MapView, target: str) -> tuple[bool, bool]:
+        """What a decision acts on of the target evidence: whether the evidence engine has a
+        candidate for ``target`` (:meth:`EvidenceEngine.candidate`, with this episode's
+        refutations and kept instances) and whether it is confirmed. Reads the map's
+        instances without copying them."""
+        instances = list(view.scene_graph.store)
+        cand = self.evidence.candidate(instances, target, self.memory)
+        return (cand is not None, cand is not None and self.evidence.confirmed(cand, target))
+
+    def evidence_changed(self, view: MapView, target: str) -> bool:
+        """Whether :meth:`evidence_key` differs from what it was after the last decision
+        (``react``); False before the first decision."""
+        last = self.memory.evidence_key
+        return last is not None and self.evidence_key(view, target) != last
+
     def decide(self, view: MapView, target: str, step: int) -> Decision:
         """Take one decision from the current map."""
         mem = self.memory
@@ -856,6 +879,8 @@ class CognitivePolicy:
         if decision.instance is not None:
             mem.approached.add(decision.instance)
         mem.committed = self._commitment_after(decision, view)
+        if self.config.react:
+            mem.evidence_key = self.evidence_key(view, target)
         where = (
             f"landmark {decision.landmark}"
             if decision.landmark is not None
