@@ -743,7 +743,8 @@ class InstanceConfig(Config):
     viewing ray scaled by ``dbscan_radial_scale`` (so the radius along the ray is
     ``eps / dbscan_radial_scale``, 0.4 m by default); ``dbscan_min_samples`` counts voxels.
     ``min_voxels``: smallest accepted denoised detection. ``min_score``: detections scored
-    below it are not fused (0.8, with ``policy.confirm_score`` 0.9: the winner of
+    below it are not fused (0.8, with ``policy.confirm_score`` 0.9 then, 0.85 since
+    configs/sweep_thresholds.yaml, where 0.8 won again: the winner of
     configs/sweep_noisy2.yaml on the training houses after the detector's calibration step
     E, SR 72 % against 56-60 % for the other rows; 0.7 won configs/sweep_cognav.yaml before
     it).

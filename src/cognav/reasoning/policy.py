@@ -190,7 +190,8 @@ class PolicyConfig(Config):
     *confirmed* with share >= ``confirm_share``, >= ``confirm_detections`` detections and
     (when CV is enabled) >= ``confirm_views`` distinct viewpoints, and (``confirm_score`` >
     0; 0.9 with ``map.instances.min_score`` 0.8 and ``search.close_look`` won the sweep of
-    configs/sweep_noisy2.yaml) at least one detection of the target scored >=
+    configs/sweep_noisy2.yaml, 0.85 tied it on SR and won on SPL in configs/
+    sweep_thresholds.yaml) at least one detection of the target scored >=
     ``confirm_score``; in CV it is *refuted*
     when its share falls below ``refute_share`` or no unexplored view is left unconfirmed.
     ``relevant_top_k``: how many categories count as related to the target (by the scorer);
@@ -223,7 +224,7 @@ class PolicyConfig(Config):
     confirm_share: float = Field(default=0.6, ge=0.0, le=1.0)
     confirm_detections: int = 4
     confirm_views: int = 2
-    confirm_score: float = Field(default=0.9, ge=0.0, le=1.0)
+    confirm_score: float = Field(default=0.85, ge=0.0, le=1.0)
     refute_share: float = Field(default=0.4, ge=0.0, le=1.0)
     verify_radius: float = 2.0
     relevant_top_k: int = 6
