@@ -148,3 +148,70 @@ def test_a_suite_writes_diagnostics_and_the_report_tabulates_them(tmp_path: Path
             assert ln["steps_per_state"] is None
     table = failure_analysis_table(load_results(out))
     assert table is not None and [r[0].text for r in table.rows] == ["fbe", "cognav"]
+
+
+def _timeline_record(variant: str, i: int, ok: bool, visible: int, cand: int, steps: int) -> str:
+    import json
+
+    rec = {
+        "episode_id": f"h-{i:04d}",
+        "scene": "h",
+        "object_category": "chair",
+        "success": ok,
+        "spl": 0.5 if ok else 0.0,
+        "soft_spl": 0.5,
+        "distance_to_goal": 0.0 if ok else 3.0,
+        "steps": steps,
+        "wall_time_s": 1.0,
+        "path_length": steps / 10,
+        "collisions": 0,
+        "called_stop": ok,
+        "agent": "fbe" if variant != "cognav" else "cognav",
+        "seed": 0,
+        "llm_calls": 0,
+        "llm_prompt_tokens": 0,
+        "llm_completion_tokens": 0,
+        "variant": variant,
+        "failure": None if ok else "timeout",
+        "target_first_visible_step": visible,
+        "target_first_detected_step": visible + 1,
+        "target_first_candidate_step": cand,
+    }
+    return json.dumps(rec)
+
+
+def test_timeline_table_compares_the_episodes_every_variant_solves(tmp_path: Path) -> None:
+    """Only the episodes that all variants with a success solve count: a variant that
+    solves none (``random``) is left out rather than emptying the table."""
+    from cognav.report.tables import timeline_table
+
+    lines = [
+        # fbe solves episodes 0, 1, 2; cognav 0 and 2 (later); random none
+        _timeline_record("fbe", 0, True, 10, 20, 30),
+        _timeline_record("fbe", 1, True, 10, 20, 40),
+        _timeline_record("fbe", 2, True, 30, 40, 50),
+        _timeline_record("cognav", 0, True, 20, 40, 70),
+        _timeline_record("cognav", 1, False, 20, 40, 500),
+        _timeline_record("cognav", 2, True, 40, 60, 90),
+        _timeline_record("random", 0, False, 5, 6, 500),
+        _timeline_record("random", 1, False, 5, 6, 500),
+        _timeline_record("random", 2, False, 5, 6, 500),
+    ]
+    (tmp_path / "results.jsonl").write_text("\n".join(lines) + "\n")
+    table = timeline_table(load_results(tmp_path))
+    assert table is not None and "2 episodes" in table.title
+    got = {r[0].text: [c.text for c in r[1:]] for r in table.rows}
+    assert set(got) == {"fbe", "cognav"}
+    # fbe over episodes 0 and 2: in view (10+30)/2, detected 21, candidate 30, after 10,
+    # steps 40, path 4.0 m
+    assert got["fbe"] == ["20", "21", "30", "10", "40", "4.0"]
+    assert got["cognav"] == ["30", "31", "50", "30", "80", "8.0"]
+    # each solves an episode the other does not: no table
+    crossed = [
+        _timeline_record("fbe", 0, False, 10, 20, 500),
+        _timeline_record("fbe", 1, True, 10, 20, 40),
+        _timeline_record("cognav", 0, True, 20, 40, 70),
+        _timeline_record("cognav", 1, False, 20, 40, 500),
+    ]
+    (tmp_path / "results.jsonl").write_text("\n".join(crossed) + "\n")
+    assert timeline_table(load_results(tmp_path)) is None

@@ -1041,6 +1041,83 @@ def failure_analysis_table(results: Results) -> Table | None:
     )
 
 
+_TIMELINE_FIELDS = (
+    "target_first_visible_step",
+    "target_first_detected_step",
+    "target_first_candidate_step",
+)
+
+
+def timeline_table(results: Results) -> Table | None:
+    """Where the steps go on the episodes that every variant solves (those with the
+    diagnostics of :func:`failure_analysis_table`, at least one success and all the
+    episodes of the fullest one): per variant, the mean step at which the target was first
+    in view, first correctly detected and first a true candidate, the mean number of steps
+    from that candidate to the end, the mean episode length (steps) and path (m). None when
+    no episode is solved by all of them."""
+    names = [
+        v.name
+        for v in results.variants
+        if any(r.get("success") for r in results.of(v.name))
+        and any(r.get("target_first_visible_step") is not None for r in results.of(v.name))
+    ]
+    sets = episode_sets(results)
+    names = [n for n in names if n not in _partial_variants(sets, names)]
+    if not names:
+        return None
+    solved: dict[str, dict[tuple[str, str], Mapping[str, Any]]] = {
+        n: {
+            (str(r["scene"]), str(r["episode_id"])): r
+            for r in results.of(n)
+            if r.get("success") and all(r.get(f) is not None for f in _TIMELINE_FIELDS)
+        }
+        for n in names
+    }
+    common = set.intersection(*(set(d) for d in solved.values()))
+    if not common:
+        return None
+    rows = []
+    for n in names:
+        rs = [solved[n][k] for k in sorted(common)]
+
+        def mean(values: Iterable[float]) -> float:
+            vals = list(values)
+            return sum(vals) / len(vals)
+
+        first = [mean(float(r[f]) for r in rs) for f in _TIMELINE_FIELDS]
+        after = mean(float(r["steps"]) - float(r["target_first_candidate_step"]) for r in rs)
+        steps = mean(float(r["steps"]) for r in rs)
+        path = mean(float(r.get("path_length") or 0.0) for r in rs)
+        rows.append(
+            (
+                Cell(n),
+                *[Cell(f"{x:.0f}") for x in first],
+                Cell(f"{after:.0f}"),
+                Cell(f"{steps:.0f}"),
+                Cell(f"{path:.1f}"),
+            )
+        )
+    return Table(
+        "timeline",
+        f"Where the steps go (the {len(common)} episode{'s' if len(common) != 1 else ''} "
+        "every variant solves)",
+        (
+            "Variant",
+            "first in view (step)",
+            "first detected",
+            "first true candidate",
+            "steps after it",
+            "steps",
+            "path (m)",
+        ),
+        tuple(rows),
+        "Means over the episodes that every variant here solves: the step at which the "
+        "target was first in the camera's view (simulator truth), first correctly detected, "
+        "and first a mapped true candidate; the steps from that candidate to the stop; the "
+        "episode's steps and path length.",
+    )
+
+
 def all_tables(results: Results) -> list[Table]:
     """Every table that the results support, in report order."""
     tables: list[Table | None] = [
@@ -1053,6 +1130,7 @@ def all_tables(results: Results) -> list[Table]:
         timing_table(results),
         failure_table(results),
         failure_analysis_table(results),
+        timeline_table(results),
     ]
     return [t for t in tables if t is not None]
 
