@@ -19,7 +19,9 @@ docs/scenes.md ("Goal objects and their view points") switched off in turn, to m
 what each one contributes. ``--leaks`` prints, with the object-floor margin rule on and off,
 the goal instances whose view points fall into parts (8-connected) more than
 :data:`SPLIT_GEODESIC` metres apart by geodesic distance from the largest part: where a rule
-might let an object be seen from a second room, to be drawn and looked at.
+might let an object be seen from a second room, to be drawn and looked at. ``--areas``
+prints, per goal category, the median area (m²) of each instance's navigable cells within
+1 m and of its view points: how much floor an agent has to find a target from.
 """
 
 from __future__ import annotations
@@ -90,6 +92,31 @@ def count(scenes: list[Scene]) -> tuple[dict[str, list[int]], list[tuple[Scene, 
                 else:
                     unseen.append((scene, inst.id))
     return rows, unseen
+
+
+def print_areas(scenes: list[Scene]) -> None:
+    """Per goal category: the median area (m²) of an instance's navigable cells within 1 m
+    (``line_of_sight=False``) and of its view points, and the share of the one seen."""
+    print(
+        f"{'category':<12} {'instances':>9} {'within 1 m (m2)':>15} {'seen (m2)':>9} {'share':>6}"
+    )
+    for cat in GOAL_CATEGORIES:
+        near: list[float] = []
+        seen: list[float] = []
+        for scene in scenes:
+            cell = scene.frame.resolution**2
+            for inst in scene.instances_of(cat):
+                near.append(
+                    float(instance_view_points(scene, inst.id, line_of_sight=False).sum()) * cell
+                )
+                seen.append(float(instance_view_points(scene, inst.id).sum()) * cell)
+        if not near:
+            continue
+        share = sum(seen) / sum(near) if sum(near) > 0 else 0.0
+        print(
+            f"{cat:<12} {len(near):>9} {float(np.median(near)):>15.2f} "
+            f"{float(np.median(seen)):>9.2f} {share:>6.2f}"
+        )
 
 
 def print_table(rows: dict[str, list[int]]) -> None:
@@ -203,6 +230,9 @@ def main(argv: list[str]) -> None:
     for pair in unusable:
         print(f"  {pair}")
     print(f"GoalDistance.build, {builds} (house, category) pairs: {build_s:.1f} s in all")
+    if "--areas" in argv:
+        print("\nnavigable area within 1 m of a goal instance and its view points (medians):")
+        print_areas(scenes)
     if "--leaks" in argv:
         for label, values in (("on", {}), ("off", {"MAX_MARGIN_GAP": -1.0})):
             with _patched(semexp, **values):
