@@ -377,7 +377,7 @@ def test_a_glimpse_of_the_target_draws_broad_search_to_look_closer() -> None:
     once that goal is reached the glimpse is spent and the search goes west again. Without
     ``glimpse`` the policy ignores it."""
     v = view()
-    off = policy(NO_CS, commit=False)
+    off = policy(NO_CS, commit=False, glimpse=False)
     off.note_glimpse((9.3, 3.5), 0.6)
     assert side(v, off.decide(v, "toilet", 10).landmark) == "west"
     on = policy(NO_CS, commit=False, glimpse=True)

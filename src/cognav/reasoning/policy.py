@@ -63,8 +63,9 @@ class Relatedness(Protocol):
 class SearchConfig(Config):
     """The paper's search refinements of the evidence engine, each behind its own switch
     (all off by default but ``close_look``, on since the sweep of configs/sweep_noisy2.yaml,
-    ``context_vs_frontier``, on since configs/ablation_robust.yaml, and ``commit``, on since
-    configs/ablation_stop.yaml).
+    ``context_vs_frontier``, on since configs/ablation_robust.yaml, ``commit``, on since
+    configs/ablation_stop.yaml, and ``glimpse``, on since configs/ablation_glimpse2.yaml:
+    it tied the defaults on SR and gained SPL there and in configs/ablation_glimpse.yaml).
 
     * ``beyond`` — Broad Search ranks its frontier landmarks by what lies beyond them
       (:func:`beyond_scores`): the target's commonsense likelihood of the room type γ of the
@@ -146,7 +147,7 @@ class SearchConfig(Config):
     commit_radius_m: float = Field(default=1.0, gt=0.0, allow_inf_nan=False)
     commit_progress_m: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
     commit_patience: int = Field(default=2, ge=1)
-    glimpse: bool = False
+    glimpse: bool = True
     glimpse_score: float = Field(default=0.5, ge=0.0, le=1.0)
     glimpse_radius_m: float = Field(default=2.0, gt=0.0, allow_inf_nan=False)
     close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
@@ -866,7 +867,7 @@ class CognitivePolicy:
         if self.config.search.commit and state in ("BS", "CS"):
             state, ranked, reason = self._keep_goal(state, ranked, cands, reason)
         if self.config.search.glimpse and state in ("BS", "CS") and candidate is None:
-            state, ranked, reason = self._look_closer(state, ranked, view, reason)
+            state, ranked, reason = self._look_closer(state, ranked, view, reason, cands)
         decision = self._evidence_decision(step, state, ranked, candidate, cands, reason, view)
         if self.config.engine == "llm":
             decision = self._llm_decision(step, view, target, candidate, cands, decision)
@@ -1044,11 +1045,17 @@ class CognitivePolicy:
         return _nearest_landmark(fresh, gx, gy, self.config.search.glimpse_radius_m)
 
     def _look_closer(
-        self, state: State, ranked: list[Landmark], view: MapView, reason: str
+        self,
+        state: State,
+        ranked: list[Landmark],
+        view: MapView,
+        reason: str,
+        cands: Candidates,
     ) -> tuple[State, list[Landmark], str]:
         """``search.glimpse``: Broad Search to the landmark nearest the latest glimpse of the
-        target (within ``glimpse_radius_m``, not near a goal already reached or given up);
-        else ``state`` and ``ranked``."""
+        target (within ``glimpse_radius_m``, not near a goal already reached or given up),
+        which becomes one of Broad Search's candidates (``cands``) if it was not, so that the
+        ``llm`` engine's landmark prompt offers it too; else ``state`` and ``ranked``."""
         g = self.memory.glimpse
         graph = view.landmarks
         if g is None or graph is None:
@@ -1057,6 +1064,8 @@ class CognitivePolicy:
         lm = self._glimpse_target(graph, gx, gy)
         if lm is None:  # no landmark near it yet: the glimpse waits
             return state, ranked, reason
+        if all(c.id != lm.id for c in cands.by_state["BS"]):
+            cands.by_state["BS"].append(lm)
         return (
             "BS",
             [lm, *[r for r in ranked if r.id != lm.id]],
