@@ -117,8 +117,8 @@ class SearchConfig(Config):
       nearest the latest glimpse (within ``glimpse_radius_m``) to look closer, rather than
       to the search's own choice. The failure analysis found the target first in view at
       step 54 and the first candidate at step 90 on the episodes both agents solve. The
-      landmark may lie outside the state's candidates; the ``llm`` engine's landmark prompt
-      marks it (``Weak target detection nearby``) when it is one of them;
+      landmark joins Broad Search's candidates if it was not one, and the ``llm`` engine's
+      landmark prompt marks it (``Weak target detection nearby``);
     * ``look_down_when_lost`` — when the agent has nowhere to go (no candidate landmark and
       no frontier at least ``cognav.min_frontier_distance`` away) it tilts the camera down
       one notch while it turns, so that the floor a level camera never sees (within about
