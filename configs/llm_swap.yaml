@@ -1,8 +1,10 @@
 # The LLM swap table: the same CogNav (llm engine, a decision every 50 steps and on arrival)
-# with different language models, on the first 6 of the 50 Gibson episodes of Table 1.
+# with different language models, on the first 4 episodes of two per Gibson training house
+# (seed 0; 4 rather than 6 since session 9, for CPU time: live, each episode costs 5-15
+# minutes of the 2-core machine per model).
 # Both rows here run on a CPU with no server:
 #   gemma3-270m    the embedded Gemma 3 270M base (the [local-llm] extra); it shares its
-#                  replay cache with Table 1's cognav-llm row (same prompts, same answers)
+#                  replay cache with configs/table4_prompts.yaml (answers keyed by prompt)
 #   smollm2-135m   SmolLM2-135M-Instruct with its own chat template (the [smollm2] extra)
 #
 #   cognav eval --config configs/llm_swap.yaml --workers 2 --out runs/llm_swap
@@ -28,7 +30,7 @@ name: llm_swap
 scenes: semexp:data:semexp-gibson/train/train_info.pbz2
 episodes: sample:2
 seed: 0
-max_episodes: 6
+max_episodes: 4
 workers: 2
 variants:
   # the evidence engine under the same decision rhythm, for reference (no model)
