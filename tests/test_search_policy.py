@@ -5,6 +5,8 @@ Broad Search goes west; what lies beyond the ends decides the refinements."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import numpy.typing as npt
 import pytest
@@ -14,6 +16,7 @@ from cognav.core.frames import GridFrame
 from cognav.core.types import Pose
 from cognav.mapping.instances import InstanceConfig, InstanceStore
 from cognav.mapping.landmarks import Landmark, LandmarkGraph, build_landmark_graph
+from cognav.mapping.occupancy import OccupancyConfig, OccupancyMap
 from cognav.mapping.scene_graph import SceneGraph
 from cognav.reasoning.commonsense import PriorScorer
 from cognav.reasoning.policy import (
@@ -26,6 +29,7 @@ from cognav.reasoning.policy import (
 )
 from cognav.reasoning.prompts import PromptBuilder
 from cognav.reasoning.prompts import StaticMapView as View
+from cognav.reasoning.side_view import side_view_point
 
 FRAME = GridFrame(0.0, 0.0, 0.05, (220, 220))
 CORRIDOR = rect_cells(FRAME, 0.5, 9.5, 3.0, 4.0)
@@ -416,3 +420,82 @@ def test_the_landmark_prompt_marks_a_glimpse_for_the_llm_engine() -> None:
         if noted:
             marked = [ln for ln in user.splitlines() if "Weak target detection nearby" in ln]
             assert len(marked) == 1
+
+
+@dataclass(frozen=True)
+class OccupancyView(View):
+    """A static view that also shows an occupancy map (as the cognitive map does)."""
+
+    occupancy: OccupancyMap | None = None
+
+
+def corridor_occupancy(obstacles: npt.NDArray[np.bool_]) -> OccupancyMap:
+    """The corridor explored and free in an occupancy map over ``FRAME``, with ``obstacles``."""
+    occ = OccupancyMap(OccupancyConfig(size=FRAME.shape[0], resolution=FRAME.resolution))
+    half = FRAME.shape[0] * FRAME.resolution / 2.0
+    occ.reset(Pose(half, half, 0.0))
+    assert occ.frame == FRAME
+    occ.explored[...] = CORRIDOR | obstacles
+    occ.obstacle[...] = obstacles
+    return occ
+
+
+def test_a_candidate_without_unexplored_views_is_seen_from_a_new_side_before_refuting() -> None:
+    """The chair of the close-look test, seen once from (4.0, 3.5): standing beside it, plain
+    verification refutes it; with ``side_views`` the agent goes first to a free point
+    1.2-2.5 m from it at a bearing at least 45 degrees from where it was seen (down the
+    corridor's east end), keeps that goal while under way, and refutes the chair only when
+    the side view it was given is spent."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    chair = box_points((4.8, 4.1, 0.0), (5.2, 4.5, 0.9))
+    iid = store.add_points(chair, "chair", 0.9, Pose(4.0, 3.5, 0.0), 0)
+    inst = store.get(iid)
+    assert inst is not None
+    walked = np.array([[x, 3.5] for x in np.arange(0.5, 9.51, 0.25)], dtype=np.float64)
+    occ = corridor_occupancy(rect_cells(FRAME, 4.8, 5.2, 4.1, 4.5))
+    base = view(store, agent=Pose(4.9, 3.6, 0.0), visited=walked)
+    close = OccupancyView(base.landmarks, base.scene_graph, base.agent_pose, 0, occ)
+
+    plain = policy().decide(close, "chair", 10)
+    assert plain.state != "CV"  # refuted: no unexplored view, already up close
+
+    pol = policy(side_views=1)
+    d = pol.decide(close, "chair", 10)
+    assert d.state == "CV" and d.instance == iid and not d.goal_is_instance
+    assert "another side" in d.reason and d.goal_xy is not None
+    gx, gy = d.goal_xy
+    cx, cy = float(inst.centroid[0]), float(inst.centroid[1])
+    seen = np.arctan2(3.5 - cy, 4.0 - cx)
+    bearing = np.arctan2(gy - cy, gx - cx)
+    assert abs(np.remainder(bearing - seen + np.pi, 2 * np.pi) - np.pi) >= np.radians(45.0)
+    foot = inst.footprint_xy()
+    assert 1.2 <= float(np.hypot(foot[:, 0] - gx, foot[:, 1] - gy).min()) <= 2.5
+    assert CORRIDOR[FRAME.to_cell(gx, gy)]  # a free cell of the corridor
+    assert gx > cx  # the west side is too close to where it was seen from
+
+    again = pol.decide(close, "chair", 20)  # a timed decision while under way: same goal
+    assert again.state == "CV" and again.goal_xy == d.goal_xy
+    pol.goal_done(again)  # arrived; the chair was not seen from there
+    at = OccupancyView(base.landmarks, base.scene_graph, Pose(gx, gy, 0.0), 0, occ)
+    looks = pol.decide(at, "chair", 30)  # the side view spent: up close, as before
+    assert looks.state == "CV" and looks.goal_is_instance and "up close" in looks.reason
+    last = pol.decide(close, "chair", 40)
+    assert last.state != "CV" and iid in pol.memory.refuted
+
+
+def test_a_side_view_needs_a_clear_line_to_the_candidate() -> None:
+    """A wall across the corridor east of the chair hides it from the east end: the side
+    view is the west end's, or none when the west is too near the old viewpoint."""
+    chair = rect_cells(FRAME, 4.8, 5.2, 4.1, 4.5)
+    wall = rect_cells(FRAME, 5.6, 5.7, 3.0, 4.6)
+    occ = corridor_occupancy(chair | wall)
+    foot = np.array([(x, y) for x in (4.825, 5.175) for y in (4.125, 4.475)])
+    args = (occ.traversable(), occ.obstacle, FRAME, (5.0, 4.3), foot)
+    open_ = side_view_point(
+        occ.traversable(), chair, FRAME, (5.0, 4.3), foot, np.array([[4.0, 3.5]]), (4.9, 3.6)
+    )
+    assert open_ is not None and open_[0] > 5.7  # without the wall: the east end
+    walled = side_view_point(*args, np.array([[4.0, 3.5]]), (4.9, 3.6))
+    assert walled is None or walled[0] < 5.6
+    seen_west = side_view_point(*args, np.array([[3.0, 3.5], [4.0, 3.5]]), (4.9, 3.6))
+    assert seen_west is None or seen_west[0] < 5.6

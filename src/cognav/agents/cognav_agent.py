@@ -29,6 +29,7 @@ from cognav.core.types import (
     EpisodeInfo,
     Observation,
     Pose,
+    wrap_angle,
 )
 from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
 from cognav.perception.base import Detector
@@ -208,6 +209,9 @@ class CogNavAgent:
             if res.reached:
                 if stop_goal and decision.goal_is_instance:
                     return Action.STOP
+                turn = self._face_candidate(obs.pose, decision)
+                if turn is not None:
+                    return turn
                 self._drop_fallback(fallback)
                 self.policy.goal_done(decision)  # so that it is not chosen again at once
                 self._decide(step)
@@ -296,6 +300,26 @@ class CogNavAgent:
             return False
         near = distance_to_cells(cells[0], cells[1], self.map.frame, obs.pose.x, obs.pose.y)
         return near <= limit
+
+    def _face_candidate(self, pose: Pose, decision: Decision) -> Action | None:
+        """``policy.search.side_views``: on arrival at a Candidate Verification point goal,
+        the turn towards the candidate's centroid while it lies more than half a turn off
+        the heading; None once it is faced (or for any other decision)."""
+        if (
+            self.policy.config.search.side_views <= 0
+            or decision.state != "CV"
+            or decision.goal_is_instance
+            or decision.instance is None
+        ):
+            return None
+        inst = self.map.instance(decision.instance)
+        if inst is None:
+            return None
+        bearing = math.atan2(float(inst.centroid[1]) - pose.y, float(inst.centroid[0]) - pose.x)
+        err = wrap_angle(bearing - pose.yaw)
+        if abs(err) <= math.radians(self.config.planner.turn_angle) / 2.0:
+            return None
+        return Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT
 
     def _near_instance(self, pose: Pose, instance: int | None) -> bool:
         """Whether ``pose`` is within ``stall_stop_m`` of the instance's mapped cells."""

@@ -43,7 +43,9 @@ from cognav.core.errors import CognavError
 from cognav.core.types import Pose
 from cognav.mapping.instances import MapInstance
 from cognav.mapping.landmarks import Landmark, LandmarkGraph
+from cognav.mapping.occupancy import OccupancyMap
 from cognav.reasoning.prompts import STATES, MapView, StateName, as_state
+from cognav.reasoning.side_view import side_view_point
 from cognav.scenes.categories import ALL_CATEGORIES, ROOM_TYPES
 
 log = logging.getLogger(__name__)
@@ -87,6 +89,13 @@ class SearchConfig(Config):
       approached up close (until within ``close_look_m`` of its footprint) before it is
       refuted, rather than refuted at once: the failure analysis found true targets (share
       1.00) refuted for want of a second landmark facing them;
+    * ``side_views`` — a candidate under verification with no unexplored landmark view
+      left, and already looked at up close, is seen from a new side up to this many times
+      before it is refuted: the agent goes to the cheapest free point that sees it from a
+      bearing ``min_view_sep_deg`` away from every viewpoint
+      (:func:`~cognav.reasoning.side_view.side_view_point`) and turns to face it on
+      arrival. The failure analysis found true beds refuted at first sight: the agent stood
+      beside them and no landmark faced them;
     * ``context_once`` — a related object leads Contextual Search until the agent reaches
       (or gives up on) a CS goal at a landmark facing it; then none of its landmarks is a CS
       candidate any more. The failure analysis found agents circling one related object
@@ -139,6 +148,7 @@ class SearchConfig(Config):
     look_tilt: bool = False
     cheap_views: bool = False
     close_look: bool = True
+    side_views: int = Field(default=0, ge=0, le=8)
     look_down_when_lost: bool = False
     context_once: bool = False
     context_fresh: bool = False
@@ -332,6 +342,14 @@ class EpisodeMemory:
     #: The target evidence after the last decision (``react``): whether a candidate is
     #: mapped, and whether it is confirmed.
     evidence_key: tuple[bool, bool] | None = None
+    #: Instance id -> side views tried (``search.side_views``).
+    side_views: dict[int, int] = field(default_factory=dict)
+    #: The side view (world x, y m) chosen by the current decision's transition, if any.
+    side_goal: tuple[float, float] | None = None
+    #: The side view under way (instance id, world x, y m) until reached or given up.
+    side_active: tuple[int, float, float] | None = None
+    #: Instance id -> the side view points (world x, y m) chosen for it so far.
+    side_tried: dict[int, list[tuple[float, float]]] = field(default_factory=dict)
 
 
 def _share(inst: MapInstance, target: str) -> float:
@@ -598,6 +616,14 @@ class EvidenceEngine:
                         "CV",
                         f"verify {target}#{candidate.id} from another view (share {share:.2f})",
                     )
+                side = self._side_view(view, candidate, memory)
+                if side is not None:
+                    memory.side_goal = side
+                    return "CV", (
+                        f"verify {target}#{candidate.id} from another side: no unexplored "
+                        f"view left (share {share:.2f}, {_views(candidate)} views, "
+                        f"best score {candidate.best_score(target):.2f})"
+                    )
                 if cfg.search.close_look and not self._close(view.agent_pose, candidate):
                     return "CV", (
                         f"verify {target}#{candidate.id} up close: no unexplored view left "
@@ -605,7 +631,9 @@ class EvidenceEngine:
                     )
                 memory.refuted.add(candidate.id)
                 return self._search_state(cands), (
-                    f"{target}#{candidate.id} not confirmed and no unexplored view left"
+                    f"{target}#{candidate.id} not confirmed and no unexplored view left "
+                    f"({_views(candidate)} views, {candidate.detection_count} detections, "
+                    f"best score {candidate.best_score(target):.2f})"
                 )
             if near and "CV" not in enabled and cfg.stop_state == "TC":
                 memory.refuted.add(candidate.id)
@@ -622,6 +650,43 @@ class EvidenceEngine:
         if "CS" in self.config.enabled_states and cands.by_state["CS"]:
             return "CS"
         return "BS"
+
+    def _side_view(
+        self, view: MapView, inst: MapInstance, memory: EpisodeMemory
+    ) -> tuple[float, float] | None:
+        """``search.side_views``: the cheapest point that sees ``inst`` from a new side
+        (:func:`side_view_point` on the map's occupancy), or None when the instance used its
+        side views, the view has no occupancy map, or no such point is mapped."""
+        search = self.config.search
+        active = memory.side_active
+        if active is not None and active[0] == inst.id:  # under way: keep it
+            return (active[1], active[2])
+        if memory.side_views.get(inst.id, 0) >= search.side_views:
+            return None
+        occ = getattr(view, "occupancy", None)
+        if not isinstance(occ, OccupancyMap):
+            return None
+        pose = view.agent_pose
+        tried = memory.side_tried.setdefault(inst.id, [])
+        # a new side: away from every viewpoint, every side view tried and the agent
+        seen = np.concatenate(
+            [inst.viewpoints[:, :2], np.array(tried + [(pose.x, pose.y)], dtype=np.float64)]
+        )
+        point = side_view_point(
+            occ.traversable(),
+            occ.obstacle,
+            occ.frame,
+            (float(inst.centroid[0]), float(inst.centroid[1])),
+            inst.footprint_xy(),
+            seen,
+            (pose.x, pose.y),
+            min_sep_rad=math.radians(search.min_view_sep_deg),
+        )
+        if point is not None:
+            memory.side_views[inst.id] = memory.side_views.get(inst.id, 0) + 1
+            memory.side_active = (inst.id, point[0], point[1])
+            tried.append(point)
+        return point
 
     def _close(self, pose: Pose, inst: MapInstance) -> bool:
         """Whether the agent stands within ``search.close_look_m`` of the instance's
@@ -819,6 +884,8 @@ class CognitivePolicy:
             ):
                 self.memory.glimpse = None  # looked closer (or could not): the glimpse is spent
         self.memory.committed = None
+        if decision.state == "CV":
+            self.memory.side_active = None
         if decision.state == "CS" and self.memory.context_goal is not None:
             self.memory.context_done.add(self.memory.context_goal)
             self.memory.context_goal = None
@@ -871,6 +938,7 @@ class CognitivePolicy:
         decision = self._evidence_decision(step, state, ranked, candidate, cands, reason, view)
         if self.config.engine == "llm":
             decision = self._llm_decision(step, view, target, candidate, cands, decision)
+        mem.side_goal = None
         mem.state = decision.state
         mem.verifying = decision.instance if decision.state == "CV" else None
         stop = self.config.stop_state
@@ -922,6 +990,11 @@ class CognitivePolicy:
             lm = ranked[0]
             return Decision(
                 step, state, lm.id, lm.xy, inst_id, False, reason, engine, candidates=cands.ids()
+            )
+        side = self.memory.side_goal
+        if state == "CV" and candidate is not None and side is not None:
+            return Decision(
+                step, state, None, side, candidate.id, False, reason, engine, candidates=cands.ids()
             )
         if state in ("OT", "CV") and candidate is not None:
             return Decision(
