@@ -484,17 +484,23 @@ def test_a_candidate_without_unexplored_views_is_seen_from_a_new_side_before_ref
 
 
 def test_a_side_view_needs_a_clear_line_to_the_candidate() -> None:
-    """A wall across the corridor east of the chair hides it from the east end: the side
-    view is the west end's, or none when the west is too near the old viewpoint."""
+    """A wall across the corridor east of the chair hides it from the east end (and cuts
+    the path there): the side view is then the west end's, or none when the west is too
+    near the old viewpoint."""
     chair = rect_cells(FRAME, 4.8, 5.2, 4.1, 4.5)
     wall = rect_cells(FRAME, 5.6, 5.7, 3.0, 4.6)
     occ = corridor_occupancy(chair | wall)
     foot = np.array([(x, y) for x in (4.825, 5.175) for y in (4.125, 4.475)])
     args = (occ.traversable(), occ.obstacle, FRAME, (5.0, 4.3), foot)
+    no_wall = corridor_occupancy(chair).traversable()
     open_ = side_view_point(
-        occ.traversable(), chair, FRAME, (5.0, 4.3), foot, np.array([[4.0, 3.5]]), (4.9, 3.6)
+        no_wall, chair, FRAME, (5.0, 4.3), foot, np.array([[4.0, 3.5]]), (4.9, 3.6)
     )
     assert open_ is not None and open_[0] > 5.7  # without the wall: the east end
+    near_only = side_view_point(
+        no_wall, chair, FRAME, (5.0, 4.3), foot, np.array([[4.0, 3.5]]), (4.9, 3.6), max_path_m=0.5
+    )
+    assert near_only is None  # every new side is more than 0.5 m of path away
     walled = side_view_point(*args, np.array([[4.0, 3.5]]), (4.9, 3.6))
     assert walled is None or walled[0] < 5.6
     seen_west = side_view_point(*args, np.array([[3.0, 3.5], [4.0, 3.5]]), (4.9, 3.6))

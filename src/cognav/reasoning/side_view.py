@@ -9,7 +9,9 @@ a level camera sees a low object whole, not its top edge), whose bearing from
 the centroid differs by at least ``min_sep_rad`` from every bearing the candidate was seen
 from, that lies ``min_dist_m`` or more from every viewpoint, and from which the straight
 line to the centroid meets the candidate's own cells (or unknown space) before any other
-obstacle. Cost: straight-line metres from the agent.
+obstacle. Cost: the path from the agent (Fast Marching over the traversable cells around
+the two, :func:`skfmm.distance`); points farther than ``max_path_m`` or cut off are not
+offered.
 """
 
 from __future__ import annotations
@@ -19,13 +21,55 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
+import skfmm
+from scipy import ndimage
 
 from cognav.core.frames import GridFrame
 
 BoolArray = npt.NDArray[np.bool_]
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["side_view_point", "line_of_sight"]
+__all__ = ["side_view_point", "line_of_sight", "path_lengths"]
+
+_FOUR = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=np.bool_)
+
+
+def path_lengths(
+    traversable: BoolArray, frame: GridFrame, start_xy: tuple[float, float], reach_m: float
+) -> tuple[FloatArray, tuple[int, int]]:
+    """Path metres from world ``start_xy`` over the ``traversable`` cells (M, M bool)
+    within ``reach_m`` of it (a square window; the cells within 0.25 m of the start count
+    as traversable, so that a start beside an obstacle still reaches out).
+
+    Returns:
+        the (h, w) float64 field of the window (``inf``: not reached) and the window's
+        ``(row, col)`` offset in the grid.
+    """
+    rows, cols = traversable.shape
+    r, c = frame.to_cell(*start_xy)
+    k = int(math.ceil(reach_m / frame.resolution)) + 1
+    r0, r1 = max(r - k, 0), min(r + k + 1, rows)
+    c0, c1 = max(c - k, 0), min(c + k + 1, cols)
+    out = np.full((max(r1 - r0, 0), max(c1 - c0, 0)), np.inf)
+    if not (0 <= r < rows and 0 <= c < cols) or out.size == 0:
+        return out, (r0, c0)
+    nav = traversable[r0:r1, c0:c1].copy()
+    rr, cc = np.ogrid[r0:r1, c0:c1]
+    disk = (rr - r) ** 2 + (cc - c) ** 2 <= (0.25 / frame.resolution) ** 2
+    nav |= disk
+    seed = np.zeros_like(nav)
+    seed[r - r0, c - c0] = True
+    labels, _ = ndimage.label(nav, structure=_FOUR)
+    region = labels == labels[r - r0, c - c0]
+    out[r - r0, c - c0] = 0.0
+    if region.sum() <= 1:
+        return out, (r0, c0)
+    phi = np.ma.MaskedArray(np.where(seed, -1.0, 1.0), mask=~region)
+    dist = skfmm.distance(phi, dx=float(frame.resolution))
+    values = np.ma.filled(dist, np.inf).astype(np.float64)
+    reached = region & ~seed & np.isfinite(values)
+    out[reached] = values[reached] + 0.5 * frame.resolution
+    return out, (r0, c0)
 
 
 def line_of_sight(
@@ -68,6 +112,7 @@ def side_view_point(
     min_sep_rad: float = math.radians(45.0),
     min_dist_m: float = 0.5,
     bearing_step_deg: float = 15.0,
+    max_path_m: float = 4.0,
 ) -> tuple[float, float] | None:
     """The cheapest point (world x, y m) that sees the candidate from a new side, or None.
 
@@ -85,6 +130,7 @@ def side_view_point(
         min_sep_rad: least bearing difference (about the centroid) from every viewpoint.
         min_dist_m: least distance from every viewpoint, m.
         bearing_step_deg: bearings tried, every this many degrees.
+        max_path_m: the longest path to a side view offered, m.
     """
     cx, cy = centroid_xy
     arr = np.asarray(seen_xy, dtype=np.float64)
@@ -96,6 +142,7 @@ def side_view_point(
         ok = (fr >= 0) & (fr < own.shape[0]) & (fc >= 0) & (fc < own.shape[1])
         own[fr[ok], fc[ok]] = True
     rows, cols = traversable.shape
+    field, (wr, wc) = path_lengths(traversable, frame, agent_xy, max_path_m)
     best: tuple[float, float, float] | None = None
     n = max(1, int(round(360.0 / bearing_step_deg)))
     for i in range(n):
@@ -117,7 +164,11 @@ def side_view_point(
                 continue
             if not line_of_sight(obstacle, own, frame, (x, y), (cx, cy)):
                 continue
-            cost = math.hypot(x - agent_xy[0], y - agent_xy[1])
+            fi, fj = r - wr, c - wc
+            inside = 0 <= fi < field.shape[0] and 0 <= fj < field.shape[1]
+            cost = float(field[fi, fj]) if inside else math.inf
+            if cost > max_path_m:
+                continue
             if best is None or cost < best[0]:
                 best = (cost, x, y)
             break  # the nearest radius that works on this bearing
