@@ -477,10 +477,31 @@ def test_a_candidate_without_unexplored_views_is_seen_from_a_new_side_before_ref
     assert again.state == "CV" and again.goal_xy == d.goal_xy
     pol.goal_done(again)  # arrived; the chair was not seen from there
     at = OccupancyView(base.landmarks, base.scene_graph, Pose(gx, gy, 0.0), 0, occ)
-    looks = pol.decide(at, "chair", 30)  # the side view spent: up close, as before
-    assert looks.state == "CV" and looks.goal_is_instance and "up close" in looks.reason
-    last = pol.decide(close, "chair", 40)
+    last = pol.decide(at, "chair", 30)  # the side view spent: refuted, no new close look
     assert last.state != "CV" and iid in pol.memory.refuted
+
+
+def test_a_far_candidate_is_looked_at_up_close_before_it_is_seen_from_a_side() -> None:
+    """With ``side_views``, a candidate without unexplored views that the agent sees from
+    afar is approached up close first (as without), then seen from a new side."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    chair = box_points((4.8, 4.1, 0.0), (5.2, 4.5, 0.9))
+    iid = store.add_points(chair, "chair", 0.9, Pose(4.0, 3.5, 0.0), 0)
+    walked = np.array([[x, 3.5] for x in np.arange(0.5, 9.51, 0.25)], dtype=np.float64)
+    occ = corridor_occupancy(rect_cells(FRAME, 4.8, 5.2, 4.1, 4.5))
+    far = view(store, agent=Pose(4.0, 3.5, 0.0), visited=walked)
+    pol = policy(side_views=1)
+    d = pol.decide(
+        OccupancyView(far.landmarks, far.scene_graph, far.agent_pose, 0, occ), "chair", 10
+    )
+    assert d.state == "CV" and d.goal_is_instance and "up close" in d.reason
+    pol.goal_done(d)
+    near = view(store, agent=Pose(4.9, 3.6, 0.0), visited=walked)
+    d2 = pol.decide(
+        OccupancyView(near.landmarks, near.scene_graph, near.agent_pose, 0, occ), "chair", 20
+    )
+    assert d2.state == "CV" and not d2.goal_is_instance and "another side" in d2.reason
+    assert iid not in pol.memory.refuted
 
 
 def test_a_side_view_needs_a_clear_line_to_the_candidate() -> None:

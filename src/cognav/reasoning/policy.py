@@ -90,9 +90,11 @@ class SearchConfig(Config):
       refuted, rather than refuted at once: the failure analysis found true targets (share
       1.00) refuted for want of a second landmark facing them;
     * ``side_views`` — a candidate under verification with no unexplored landmark view
-      left, and already looked at up close, is seen from a new side up to this many times
-      before it is refuted: the agent goes to the cheapest free point that sees it from a
-      bearing ``min_view_sep_deg`` away from every viewpoint
+      left, once the agent stands up close (after ``close_look``'s approach, or when it
+      first saw it from there), is seen from a new side up to this many times before it is
+      refuted (with no further close look): the agent goes to the point with the shortest
+      path (at most 4 m) that sees it from 1.2-2.5 m at a bearing ``min_view_sep_deg``
+      away from every viewpoint
       (:func:`~cognav.reasoning.side_view.side_view_point`) and turns to face it on
       arrival. The failure analysis found true beds refuted at first sight: the agent stood
       beside them and no landmark faced them;
@@ -616,6 +618,16 @@ class EvidenceEngine:
                         "CV",
                         f"verify {target}#{candidate.id} from another view (share {share:.2f})",
                     )
+                sided = memory.side_views.get(candidate.id, 0) > 0
+                if (
+                    cfg.search.close_look
+                    and not sided
+                    and not self._close(view.agent_pose, candidate)
+                ):
+                    return "CV", (
+                        f"verify {target}#{candidate.id} up close: no unexplored view left "
+                        f"(share {share:.2f})"
+                    )
                 side = self._side_view(view, candidate, memory)
                 if side is not None:
                     memory.side_goal = side
@@ -623,11 +635,6 @@ class EvidenceEngine:
                         f"verify {target}#{candidate.id} from another side: no unexplored "
                         f"view left (share {share:.2f}, {_views(candidate)} views, "
                         f"best score {candidate.best_score(target):.2f})"
-                    )
-                if cfg.search.close_look and not self._close(view.agent_pose, candidate):
-                    return "CV", (
-                        f"verify {target}#{candidate.id} up close: no unexplored view left "
-                        f"(share {share:.2f})"
                     )
                 memory.refuted.add(candidate.id)
                 return self._search_state(cands), (
