@@ -456,7 +456,7 @@ def test_a_candidate_without_unexplored_views_is_seen_from_a_new_side_before_ref
     base = view(store, agent=Pose(4.9, 3.6, 0.0), visited=walked)
     close = OccupancyView(base.landmarks, base.scene_graph, base.agent_pose, 0, occ)
 
-    plain = policy().decide(close, "chair", 10)
+    plain = policy(side_views=0).decide(close, "chair", 10)
     assert plain.state != "CV"  # refuted: no unexplored view, already up close
 
     pol = policy(side_views=1)

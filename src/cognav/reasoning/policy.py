@@ -66,8 +66,9 @@ class SearchConfig(Config):
     """The paper's search refinements of the evidence engine, each behind its own switch
     (all off by default but ``close_look``, on since the sweep of configs/sweep_noisy2.yaml,
     ``context_vs_frontier``, on since configs/ablation_robust.yaml, ``commit``, on since
-    configs/ablation_stop.yaml, and ``glimpse``, on since configs/ablation_glimpse2.yaml:
-    it tied the defaults on SR and gained SPL there and in configs/ablation_glimpse.yaml).
+    configs/ablation_stop.yaml, ``glimpse``, on since configs/ablation_glimpse2.yaml:
+    it tied the defaults on SR and gained SPL there and in configs/ablation_glimpse.yaml,
+    and ``side_views`` 2, since configs/ablation_side_views.yaml: a tie on SR, +0.1 SPL).
 
     * ``beyond`` — Broad Search ranks its frontier landmarks by what lies beyond them
       (:func:`beyond_scores`): the target's commonsense likelihood of the room type γ of the
@@ -150,7 +151,7 @@ class SearchConfig(Config):
     look_tilt: bool = False
     cheap_views: bool = False
     close_look: bool = True
-    side_views: int = Field(default=0, ge=0, le=8)
+    side_views: int = Field(default=2, ge=0, le=8)
     look_down_when_lost: bool = False
     context_once: bool = False
     context_fresh: bool = False
