@@ -501,6 +501,9 @@ def test_ctrl_c_on_two_workers_stops_cleanly_and_resumes(tmp_path: Path) -> None
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         start_new_session=True,
+        # SIGINT as a terminal leaves it, even when the tests run as a shell script's
+        # background job (which inherits SIGINT ignored, and Python keeps it so)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.monotonic() + 300

@@ -514,15 +514,15 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             "sees the token and the images; use --certfile/--keyfile (HTTPS) or an SSH tunnel"
         )
     print(f"serving agent {variant['agent']} on {server.url} (Ctrl-C stops)", flush=True)
-    previous = _stop_on_signals()
+    previous = _stop_on_sigterm()
     try:
         server.serve_forever()
     except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (a service manager's stop)
         print("cognav serve: stopped; open episodes were dropped", file=sys.stderr, flush=True)
     finally:
         server.shutdown()
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return 0
 
 
@@ -530,17 +530,12 @@ def _raise_interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
-def _stop_on_signals() -> dict[int, Any]:
-    """Make SIGTERM and SIGINT stop ``cognav serve`` like Ctrl-C (socket closed, exit 0);
-    returns the previous handlers (none outside the main thread, where Python sets no
-    handlers). SIGINT is set explicitly: a shell starts a background job (``cognav serve
-    &`` in a script) with SIGINT ignored, and Python then leaves it ignored."""
+def _stop_on_sigterm() -> Any:
+    """Make SIGTERM stop ``cognav serve`` like Ctrl-C (socket closed, exit 0); returns the
+    previous handler (None outside the main thread, where Python sets no handlers)."""
     if threading.current_thread() is not threading.main_thread():
-        return {}
-    return {
-        int(signum): signal.signal(signum, _raise_interrupt)
-        for signum in (signal.SIGTERM, signal.SIGINT)
-    }
+        return None
+    return signal.signal(signal.SIGTERM, _raise_interrupt)
 
 
 def _cmd_data_fetch(args: argparse.Namespace) -> int:
