@@ -526,3 +526,40 @@ def test_a_side_view_needs_a_clear_line_to_the_candidate() -> None:
     assert walled is None or walled[0] < 5.6
     seen_west = side_view_point(*args, np.array([[3.0, 3.5], [4.0, 3.5]]), (4.9, 3.6))
     assert seen_west is None or seen_west[0] < 5.6
+
+
+def test_a_target_seen_only_from_above_is_a_lead_the_search_looks_closer_at() -> None:
+    """A toilet mapped only between 0.70 and 0.80 m (its lower part hidden; the toilet's
+    highest bottom is 0.6 m) is no candidate. With ``partial_leads`` Broad Search goes to
+    the landmark nearest it, once; with ``accept_leads`` too, once it has two distinct
+    views it is plausible, hence a candidate."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    top_only = box_points((8.3, 3.3, 0.70), (8.7, 3.7, 0.80))
+    iid = store.add_points(top_only, "toilet", 0.95, Pose(7.0, 3.5, 0.0), 0)
+    assert iid is not None
+    v = view(store)
+    plain = policy(NO_CS).decide(v, "toilet", 10)
+    assert plain.state == "BS" and "glimpse" not in plain.reason
+    assert plain.instance is None
+
+    pol = policy(NO_CS, partial_leads=True)
+    d = pol.decide(v, "toilet", 10)
+    assert d.state == "BS" and "look closer" in d.reason
+    assert side(v, d.landmark) == "east"  # towards the lead, not the nearer west end
+    assert iid in pol.memory.leads_done
+    pol.goal_done(d)
+    again = pol.decide(v, "toilet", 20)
+    assert "look closer" not in again.reason  # a lead is used once
+    assert again.instance is None  # still no candidate without accept_leads
+
+    acc = policy(NO_CS, partial_leads=True, accept_leads=True)
+    acc.decide(v, "toilet", 10)
+    assert iid not in acc.memory.leads_accepted  # one view so far
+    store.add_points(top_only, "toilet", 0.95, Pose(8.5, 2.0, 1.57), 11)  # a second side
+    inst = store.get(iid)
+    assert inst is not None and len(inst.distinct_viewpoints()) >= 2
+    d2 = acc.decide(view(store), "toilet", 20)
+    assert iid in acc.memory.leads_accepted
+    d3 = acc.decide(view(store), "toilet", 30)
+    assert d3.instance == iid and d3.state in ("OT", "CV", "TC")
+    assert d2.state == "BS" or d2.instance == iid

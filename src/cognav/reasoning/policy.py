@@ -131,6 +131,19 @@ class SearchConfig(Config):
       step 54 and the first candidate at step 90 on the episodes both agents solve. The
       landmark joins Broad Search's candidates if it was not one, and the ``llm`` engine's
       landmark prompt marks it (``Weak target detection nearby``);
+    * ``partial_leads`` — an instance labelled with the target whose mapped points end
+      below the category's highest top (``height_limits``) but start above its highest
+      bottom (only its upper part seen: the rest hidden behind a nearer obstacle or below
+      the camera's view) is no candidate, as before, but a *lead*: while no candidate is
+      mapped and no glimpse is pending, it counts as a glimpse at its centroid (with its
+      best score), so that the search goes to look closer; each lead is used once. The
+      failure analysis found a toilet seen only from its top (0.70-0.80 m) with perfect
+      labels, never a candidate and never approached;
+    * ``accept_leads`` — (with ``partial_leads``) a lead, once used, that has
+      ``confirm_views`` distinct views, its top still within the limit, is plausible from
+      then on: its lower part stays hidden from every side it was
+      seen from. In the same episode 19 detections from 6 views never showed the toilet
+      below 0.70 m;
     * ``look_down_when_lost`` — when the agent has nowhere to go (no candidate landmark and
       no frontier at least ``cognav.min_frontier_distance`` away) it tilts the camera down
       one notch while it turns, so that the floor a level camera never sees (within about
@@ -161,6 +174,8 @@ class SearchConfig(Config):
     commit_progress_m: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
     commit_patience: int = Field(default=2, ge=1)
     glimpse: bool = True
+    partial_leads: bool = False
+    accept_leads: bool = False
     glimpse_score: float = Field(default=0.5, ge=0.0, le=1.0)
     glimpse_radius_m: float = Field(default=2.0, gt=0.0, allow_inf_nan=False)
     close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
@@ -345,6 +360,10 @@ class EpisodeMemory:
     #: The target evidence after the last decision (``react``): whether a candidate is
     #: mapped, and whether it is confirmed.
     evidence_key: tuple[bool, bool] | None = None
+    #: Instances already used as leads (``search.partial_leads``).
+    leads_done: set[int] = field(default_factory=set)
+    #: Leads looked at closely and accepted as plausible (``search.accept_leads``).
+    leads_accepted: set[int] = field(default_factory=set)
     #: Instance id -> side views tried (``search.side_views``).
     side_views: dict[int, int] = field(default_factory=dict)
     #: The side view (world x, y m) chosen by the current decision's transition, if any.
@@ -543,13 +562,15 @@ class EvidenceEngine:
             keep = memory.confirming
         if keep is not None and keep not in memory.refuted:
             for inst in instances:
-                if inst.id == keep and (keep == memory.verifying or self.confirmed(inst, target)):
+                if inst.id == keep and (
+                    keep == memory.verifying or self.confirmed(inst, target, memory)
+                ):
                     return inst
         best: tuple[float, int, MapInstance] | None = None
         for inst in instances:
             if inst.id in memory.refuted or inst.label != target:
                 continue
-            if not self.plausible(inst, target):
+            if not self.plausible(inst, target, memory):
                 continue
             share = _share(inst, target)
             if share < self.config.candidate_share:
@@ -559,19 +580,26 @@ class EvidenceEngine:
                 best = key
         return None if best is None else best[2]
 
-    def plausible(self, inst: MapInstance, target: str) -> bool:
+    def plausible(
+        self, inst: MapInstance, target: str, memory: EpisodeMemory | None = None
+    ) -> bool:
         """Whether the instance's mapped points lie at heights a ``target`` can have
-        (``height_limits``; True for an unlisted category)."""
+        (``height_limits``; True for an unlisted category, and for a lead that
+        ``search.accept_leads`` accepted in ``memory``)."""
         limits = self.config.height_limits.get(target)
         if limits is None:
             return True
+        if memory is not None and inst.id in memory.leads_accepted:
+            return float(inst.bbox_max[2]) <= limits[1]
         bottom, top = float(inst.bbox_min[2]), float(inst.bbox_max[2])
         return bottom <= limits[0] and top <= limits[1]
 
-    def confirmed(self, inst: MapInstance, target: str) -> bool:
+    def confirmed(
+        self, inst: MapInstance, target: str, memory: EpisodeMemory | None = None
+    ) -> bool:
         cfg = self.config
         ok = (
-            self.plausible(inst, target)
+            self.plausible(inst, target, memory)
             and _share(inst, target) >= cfg.confirm_share
             and inst.detection_count >= cfg.confirm_detections
         )
@@ -593,7 +621,7 @@ class EvidenceEngine:
         """The next state and a one-line reason."""
         cfg = self.config
         enabled = cfg.enabled_states
-        if candidate is not None and not self.plausible(candidate, target):
+        if candidate is not None and not self.plausible(candidate, target, memory):
             memory.refuted.add(candidate.id)
             bottom, top = float(candidate.bbox_min[2]), float(candidate.bbox_max[2])
             return self._search_state(cands), (
@@ -603,7 +631,7 @@ class EvidenceEngine:
         if candidate is not None:
             share = _share(candidate, target)
             near = self._near(view.agent_pose, candidate)
-            if self.confirmed(candidate, target):
+            if self.confirmed(candidate, target, memory):
                 return cfg.stop_state, (
                     f"{target}#{candidate.id} confirmed: share {share:.2f}, "
                     f"{candidate.detection_count} detections, {_views(candidate)} views"
@@ -909,7 +937,10 @@ class CognitivePolicy:
         instances without copying them."""
         instances = list(view.scene_graph.store)
         cand = self.evidence.candidate(instances, target, self.memory)
-        return (cand is not None, cand is not None and self.evidence.confirmed(cand, target))
+        return (
+            cand is not None,
+            cand is not None and self.evidence.confirmed(cand, target, self.memory),
+        )
 
     def evidence_changed(self, view: MapView, target: str) -> bool:
         """Whether :meth:`evidence_key` differs from what it was after the last decision
@@ -942,6 +973,10 @@ class CognitivePolicy:
         if self.config.search.commit and state in ("BS", "CS"):
             state, ranked, reason = self._keep_goal(state, ranked, cands, reason)
         if self.config.search.glimpse and state in ("BS", "CS") and candidate is None:
+            if self.config.search.partial_leads:
+                self._accept_leads(instances)
+                if mem.glimpse is None:
+                    self._lead_as_glimpse(instances, target)
             state, ranked, reason = self._look_closer(state, ranked, view, reason, cands)
         decision = self._evidence_decision(step, state, ranked, candidate, cands, reason, view)
         if self.config.engine == "llm":
@@ -1104,6 +1139,45 @@ class CognitivePolicy:
     def note_glimpse(self, xy: tuple[float, float], score: float) -> None:
         """``search.glimpse``: remember a weak detection of the target at world ``xy`` (m)."""
         self.memory.glimpse = (float(xy[0]), float(xy[1]), float(score))
+
+    def _accept_leads(self, instances: Sequence[MapInstance]) -> None:
+        """``search.accept_leads``: the leads used so far that have ``confirm_views``
+        distinct views become plausible (``memory.leads_accepted``)."""
+        if not self.config.search.accept_leads:
+            return
+        mem = self.memory
+        for inst in instances:
+            if inst.id in mem.leads_done and _views(inst) >= self.config.confirm_views:
+                mem.leads_accepted.add(inst.id)
+
+    def _lead_as_glimpse(self, instances: Sequence[MapInstance], target: str) -> None:
+        """``search.partial_leads``: make the best unused lead (a target-labelled instance
+        seen only from its upper part: :class:`SearchConfig`) the pending glimpse."""
+        limits = self.config.height_limits.get(target)
+        if limits is None:
+            return
+        mem = self.memory
+        best: tuple[float, int, MapInstance] | None = None
+        for inst in instances:
+            if inst.label != target or inst.id in mem.refuted or inst.id in mem.leads_done:
+                continue
+            bottom, top = float(inst.bbox_min[2]), float(inst.bbox_max[2])
+            if not (bottom > limits[0] and top <= limits[1]):
+                continue
+            share = _share(inst, target)
+            if share < self.config.candidate_share:
+                continue
+            key = (share * math.log1p(inst.detection_count), -inst.id, inst)
+            if best is None or key[:2] > best[:2]:
+                best = key
+        if best is None:
+            return
+        lead = best[2]
+        mem.leads_done.add(lead.id)
+        cx, cy = float(lead.centroid[0]), float(lead.centroid[1])
+        mem.glimpse = (cx, cy, float(lead.best_score(target)))
+        low = float(lead.bbox_min[2])
+        log.info("policy: %s#%d seen only from above %.2f m: a lead", target, lead.id, low)
 
     def _glimpse_landmark(self, view: MapView) -> tuple[int, float] | None:
         """``search.glimpse``: (landmark id, score) of the landmark nearest the latest glimpse
