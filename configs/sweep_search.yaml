@@ -19,3 +19,6 @@ variants:
   - {name: cognav-w0.3, agent: cognav, engine: evidence, policy: {distance_weight: 0.3}}
   - {name: cognav-k5, agent: cognav, engine: evidence, policy: {decide_every: 5}}
   - {name: cognav-k20, agent: cognav, engine: evidence, policy: {decide_every: 20}}
+  # round 2: past the winner of round 1 (0.3), and with the other parameter's runner-up
+  - {name: cognav-w0.5, agent: cognav, engine: evidence, policy: {distance_weight: 0.5}}
+  - {name: cognav-w0.3-k20, agent: cognav, engine: evidence, policy: {distance_weight: 0.3, decide_every: 20}}

@@ -228,6 +228,9 @@ class PolicyConfig(Config):
     been detected that often (1: at once; more ignores objects seen in one frame, the
     detector's clutter);
     ``room_min_probability``: a room type counts as likely for the target at or above it.
+    ``distance_weight``: the cost per metre of path against a landmark's search score
+    (Contextual Search's ranking, and Contextual against Broad Search); 0.3 won the sweep
+    of configs/sweep_search.yaml (0.05, 0.15, 0.3, 0.5).
     ``done_radius``: landmarks within this distance (m) of a goal point the agent reached or
     gave up on (:meth:`CognitivePolicy.goal_done`) are no longer BS, CS, OT or CV candidates.
     ``search``: the search refinements (:class:`SearchConfig`).
@@ -259,7 +262,7 @@ class PolicyConfig(Config):
     relevant_top_k: int = 6
     relevant_min_detections: int = Field(default=1, ge=1)
     room_min_probability: float = 0.25
-    distance_weight: float = 0.15
+    distance_weight: float = 0.3
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
     give_up_after: int = Field(default=2, ge=0)
     keep_confirmed: bool = True
