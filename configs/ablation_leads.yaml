@@ -4,8 +4,8 @@
 # looks closer at; with accept_leads, a lead seen from confirm_views distinct views becomes
 # plausible. The headline's perfect-label failure analysis found a toilet mapped only at
 # 0.70-0.80 m (its lower part hidden from every side) and never approached. Same 50 training
-# episodes as configs/sweep_thresholds.yaml; the defaults row is cognav-side2 of
-# configs/ablation_side_views.yaml.
+# episodes as configs/sweep_thresholds.yaml; the defaults row is cognav-w0.3 of
+# configs/sweep_search.yaml.
 #
 #   cognav eval --config configs/ablation_leads.yaml --workers 2 --out runs/ablation_leads
 name: ablation_leads
@@ -16,5 +16,3 @@ workers: 2
 variants:
   - {name: cognav-leads, agent: cognav, engine: evidence, policy: {search: {partial_leads: true}}}
   - {name: cognav-leads-accept, agent: cognav, engine: evidence, policy: {search: {partial_leads: true, accept_leads: true}}}
-  - {name: cognav-gt-leads-accept, agent: cognav, engine: evidence, detector: {kind: gt}, policy: {search: {partial_leads: true, accept_leads: true}}}
-  - {name: cognav-gt, agent: cognav, engine: evidence, detector: {kind: gt}}

@@ -16,3 +16,6 @@ variants:
   - {name: fbe-d2.0-c10, agent: fbe, min_frontier_distance: 2.0}
   - {name: fbe-d1.0-c5, agent: fbe, min_frontier_cells: 5}
   - {name: fbe-d1.0-c20, agent: fbe, min_frontier_cells: 20}
+  # round 2: past the winner of round 1 (20 cells)
+  - {name: fbe-d1.0-c30, agent: fbe, min_frontier_cells: 30}
+  - {name: fbe-d1.0-c40, agent: fbe, min_frontier_cells: 40}

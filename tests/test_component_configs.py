@@ -309,11 +309,12 @@ def test_defaults_are_the_old_defaults() -> None:
     assert cmap.landmarks == LandmarkConfig() and cmap.landmark_period == 10
     assert cmap.occupancy == occ and cmap.relations == rel
     fbe = FBEConfig()
-    # score_threshold: the winner of configs/sweep_noisy2.yaml (issue 11, detector step E)
+    # score_threshold: the winner of configs/sweep_noisy2.yaml (issue 11, detector step E);
+    # min_frontier_cells: of configs/sweep_fbe_search.yaml (session 10)
     assert (fbe.score_threshold, fbe.min_frontier_distance, fbe.min_frontier_cells) == (
         0.8,
         1.0,
-        10,
+        20,
     )
     assert (fbe.initial_spin, fbe.max_goal_failures) == (True, 3)
     assert fbe.occupancy == occ and fbe.planner == plan

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from cognav.agents.fbe import FBEAgent
+from cognav.agents.fbe import FBEAgent, FBEConfig
 from cognav.core import Action, Camera, EpisodeInfo
 from cognav.eval.episode import run_episode
 from cognav.perception.sim_detector import SimDetector, SimDetectorConfig
@@ -17,7 +17,11 @@ PERFECT = SimDetectorConfig(
 
 
 def _agent(sim: Simulator, config: SimDetectorConfig | None = None) -> FBEAgent:
-    return FBEAgent(SimDetector.from_truth(sim, config=config, seed=0), seed=0)
+    # The tests' small cameras (160x120, 320x240) map fewer cells per frame than the Habitat
+    # 640x480 that min_frontier_cells' default (20) was swept at: their frontiers break into
+    # smaller clusters, so the tests keep the old 10.
+    cfg = FBEConfig(min_frontier_cells=10)
+    return FBEAgent(SimDetector.from_truth(sim, config=config, seed=0), cfg, seed=0)
 
 
 def test_fbe_finds_its_target_in_a_small_generated_house() -> None:

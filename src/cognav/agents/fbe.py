@@ -32,7 +32,8 @@ class FBEConfig(Config):
     configs/sweep_noisy2.yaml: SR 64 % against 60 % at SemExp's own 0.9 and at 0.95);
     ``min_frontier_distance``: frontiers nearer than this (m, >= 0) are skipped (the unseen
     ring around a level camera); ``min_frontier_cells``: smaller frontier clusters are
-    dropped (>= 1); ``initial_spin``: turn a full circle first to map the surroundings;
+    dropped (>= 1; 20 won the sweep of configs/sweep_fbe_search.yaml: SR 60 % against 58 %
+    at 10, 42-54 % at 5, 30 and 40); ``initial_spin``: turn a full circle first to map the surroundings;
     ``max_goal_failures``: unreachable plans before a frontier goal is abandoned (>= 1);
     ``stall_stop_m``: when the planner stalls (``planner.stall_window``) while approaching
     the detection, stop if the agent stands within this distance (m) of its cells, else
@@ -53,7 +54,7 @@ class FBEConfig(Config):
 
     score_threshold: float = Field(default=0.8, ge=0, le=1)
     min_frontier_distance: float = Field(default=1.0, ge=0)
-    min_frontier_cells: int = Field(default=10, ge=1)
+    min_frontier_cells: int = Field(default=20, ge=1)
     initial_spin: bool = True
     max_goal_failures: int = Field(default=3, ge=1)
     stall_stop_m: float = Field(default=0.9, ge=0)
