@@ -33,7 +33,8 @@ class FBEConfig(Config):
     ``min_frontier_distance``: frontiers nearer than this (m, >= 0) are skipped (the unseen
     ring around a level camera); ``min_frontier_cells``: smaller frontier clusters are
     dropped (>= 1; 20 won the sweep of configs/sweep_fbe_search.yaml: SR 60 % against 58 %
-    at 10, 42-54 % at 5, 30 and 40); ``initial_spin``: turn a full circle first to map the surroundings;
+    at 10, 42-54 % at 5, 30 and 40); ``initial_spin``: turn a full circle first to map the
+    surroundings;
     ``max_goal_failures``: unreachable plans before a frontier goal is abandoned (>= 1);
     ``stall_stop_m``: when the planner stalls (``planner.stall_window``) while approaching
     the detection, stop if the agent stands within this distance (m) of its cells, else
