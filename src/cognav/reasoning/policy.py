@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal, Protocol
 
@@ -381,6 +381,27 @@ def _share(inst: MapInstance, target: str) -> float:
     return float(inst.label_share(target))
 
 
+def _best_evidence(
+    instances: Iterable[MapInstance],
+    target: str,
+    min_share: float,
+    accept: Callable[[MapInstance], bool],
+) -> MapInstance | None:
+    """The ``target``-labelled instance with share >= ``min_share`` that ``accept`` takes
+    and that has the most evidence (share x log(1 + detections); ties: the lower id)."""
+    best: tuple[float, int, MapInstance] | None = None
+    for inst in instances:
+        if inst.label != target or not accept(inst):
+            continue
+        share = _share(inst, target)
+        if share < min_share:
+            continue
+        key = (share * math.log1p(inst.detection_count), -inst.id, inst)
+        if best is None or key[:2] > best[:2]:
+            best = key
+    return None if best is None else best[2]
+
+
 def _views(inst: MapInstance) -> int:
     return len(inst.distinct_viewpoints())
 
@@ -569,19 +590,12 @@ class EvidenceEngine:
                     keep == memory.verifying or self.confirmed(inst, target, memory)
                 ):
                     return inst
-        best: tuple[float, int, MapInstance] | None = None
-        for inst in instances:
-            if inst.id in memory.refuted or inst.label != target:
-                continue
-            if not self.plausible(inst, target, memory):
-                continue
-            share = _share(inst, target)
-            if share < self.config.candidate_share:
-                continue
-            key = (share * math.log1p(inst.detection_count), -inst.id, inst)
-            if best is None or key[:2] > best[:2]:
-                best = key
-        return None if best is None else best[2]
+        return _best_evidence(
+            instances,
+            target,
+            self.config.candidate_share,
+            lambda i: i.id not in memory.refuted and self.plausible(i, target, memory),
+        )
 
     def plausible(
         self, inst: MapInstance, target: str, memory: EpisodeMemory | None = None
@@ -1160,22 +1174,16 @@ class CognitivePolicy:
         if limits is None:
             return
         mem = self.memory
-        best: tuple[float, int, MapInstance] | None = None
-        for inst in instances:
-            if inst.label != target or inst.id in mem.refuted or inst.id in mem.leads_done:
-                continue
+        lo, hi = limits
+
+        def usable(inst: MapInstance) -> bool:
             bottom, top = float(inst.bbox_min[2]), float(inst.bbox_max[2])
-            if not (bottom > limits[0] and top <= limits[1]):
-                continue
-            share = _share(inst, target)
-            if share < self.config.candidate_share:
-                continue
-            key = (share * math.log1p(inst.detection_count), -inst.id, inst)
-            if best is None or key[:2] > best[:2]:
-                best = key
-        if best is None:
+            unused = inst.id not in mem.refuted and inst.id not in mem.leads_done
+            return unused and bottom > lo and top <= hi
+
+        lead = _best_evidence(instances, target, self.config.candidate_share, usable)
+        if lead is None:
             return
-        lead = best[2]
         mem.leads_done.add(lead.id)
         cx, cy = float(lead.centroid[0]), float(lead.centroid[1])
         mem.glimpse = (cx, cy, float(lead.best_score(target)))
