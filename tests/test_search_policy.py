@@ -198,6 +198,28 @@ def test_a_candidate_without_unexplored_views_is_looked_at_up_close_before_refut
     assert d2.state != "CV" and iid in pol.memory.refuted
 
 
+def test_a_close_look_the_planner_ended_short_is_not_asked_for_again() -> None:
+    """The close look's goal is reached where the planner stops (its nearest reachable
+    cells), here 1.2 m from the chair, farther than ``close_look_m``: with
+    ``close_look_once`` the next decision goes on (refutes it, no side views) rather than
+    asking for the same close look again; without it, it asks again."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    chair = box_points((4.8, 4.1, 0.0), (5.2, 4.5, 0.9))
+    iid = store.add_points(chair, "chair", 0.9, Pose(4.0, 3.5, 0.0), 0)
+    walked = np.array([[x, 3.5] for x in np.arange(0.5, 9.51, 0.25)], dtype=np.float64)
+    far = view(store, agent=Pose(4.0, 3.5, 0.0), visited=walked)
+    short = view(store, agent=Pose(3.6, 3.5, 0.0), visited=walked)  # 1.2 m off the chair
+    picks = {}
+    for once in (True, False):
+        pol = policy(side_views=0, close_look_once=once)
+        d = pol.decide(far, "chair", 10)
+        assert d.state == "CV" and d.goal_is_instance and "up close" in d.reason
+        pol.goal_done(d)  # the planner reports its stop region reached
+        picks[once] = pol.decide(short, "chair", 11)
+    assert picks[True].state != "CV" and f"chair#{iid}" in picks[True].reason
+    assert picks[False].state == "CV" and "up close" in picks[False].reason
+
+
 def test_the_landmark_prompt_shows_the_search_scores_only_when_given() -> None:
     v = view(rooms={"west": "living_room", "east": "bathroom"})
     ids = [lm.id for lm in graph(v).landmarks() if lm.is_frontier]

@@ -90,6 +90,11 @@ class SearchConfig(Config):
       approached up close (until within ``close_look_m`` of its footprint) before it is
       refuted, rather than refuted at once: the failure analysis found true targets (share
       1.00) refuted for want of a second landmark facing them;
+    * ``close_look_once`` — the close look is done once the planner reports its goal
+      reached, even where that leaves the agent farther than ``close_look_m`` (the stop
+      region is the nearest reachable cells, up to 1.5 m off when furniture is in the
+      way); before, the same close look was asked for again, three times a step, and the
+      agent turned in place (Forkland 0000, steps 292-455);
     * ``side_views`` — a candidate under verification with no unexplored landmark view
       left, once the agent stands up close (after ``close_look``'s approach, or when it
       first saw it from there), is seen from a new side up to this many times before it is
@@ -164,6 +169,7 @@ class SearchConfig(Config):
     look_tilt: bool = False
     cheap_views: bool = False
     close_look: bool = True
+    close_look_once: bool = True
     side_views: int = Field(default=2, ge=0, le=8)
     look_down_when_lost: bool = False
     context_once: bool = False
@@ -375,6 +381,9 @@ class EpisodeMemory:
     side_active: tuple[int, float, float] | None = None
     #: Instance id -> the side view points (world x, y m) chosen for it so far.
     side_tried: dict[int, list[tuple[float, float]]] = field(default_factory=dict)
+    #: Candidates whose close look (``search.close_look``) ended at the planner's stop
+    #: region, within ``close_look_m`` or not (the nearest reachable point): not repeated.
+    close_done: set[int] = field(default_factory=set)
 
 
 def _share(inst: MapInstance, target: str) -> float:
@@ -668,6 +677,7 @@ class EvidenceEngine:
                 if (
                     cfg.search.close_look
                     and not sided
+                    and not (cfg.search.close_look_once and candidate.id in memory.close_done)
                     and not self._close(view.agent_pose, candidate)
                 ):
                     return "CV", (
@@ -939,6 +949,8 @@ class CognitivePolicy:
         self.memory.committed = None
         if decision.state == "CV":
             self.memory.side_active = None
+            if reached and decision.goal_is_instance and inst is not None:
+                self.memory.close_done.add(inst)  # as close as the planner gets it
         if decision.state == "CS" and self.memory.context_goal is not None:
             self.memory.context_done.add(self.memory.context_goal)
             self.memory.context_goal = None
