@@ -57,7 +57,8 @@ class CogNavConfig(Config):
     (``planner.goal_radius`` from the obstacle growth around it); 0 turns it off. A
     success needs the agent within 1 m of the object where it can see it (habitat-lab's view
     points), and the planner's region is often walled off by what stands around the object;
-    ``fbe`` has the same rule (0.75 m by default for both since configs/ablation_stop.yaml);
+    ``fbe`` has the same rule (0.75 m for both since configs/ablation_stop.yaml; CogNav 1.0 m
+    since configs/sweep_stop.yaml, where both agents' values were swept: fbe keeps 0.75 m);
     ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
@@ -75,7 +76,7 @@ class CogNavConfig(Config):
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
     stall_stop_m: float = Field(default=0.9, ge=0)
     hold_fallback: bool = True
-    stop_in_view_m: float = Field(default=0.75, ge=0, allow_inf_nan=False)
+    stop_in_view_m: float = Field(default=1.0, ge=0, allow_inf_nan=False)
 
 
 class CogNavAgent:
