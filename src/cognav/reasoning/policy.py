@@ -229,6 +229,10 @@ class PolicyConfig(Config):
     sweep_thresholds.yaml) at least one detection of the target scored >=
     ``confirm_score``; in CV it is *refuted*
     when its share falls below ``refute_share`` or no unexplored view is left unconfirmed.
+    ``confirm_share`` 0.45 (0.6 before) won configs/sweep_confirm.yaml and
+    configs/sweep_confirm2.yaml, where ``refute_share`` and ``confirm_views`` kept theirs;
+    it lies below ``candidate_share``, which a new candidate needs, and so matters for the
+    instance under verification, kept whatever its share until refuted.
     ``relevant_top_k``: how many categories count as related to the target (by the scorer);
     ``relevant_min_detections``: a related object leads Contextual Search only once it has
     been detected that often (1: at once; more ignores objects seen in one frame, the
@@ -259,7 +263,7 @@ class PolicyConfig(Config):
     decide_every: int = Field(default=10, ge=1)
     react: bool = False
     candidate_share: float = Field(default=0.5, ge=0.0, le=1.0)
-    confirm_share: float = Field(default=0.6, ge=0.0, le=1.0)
+    confirm_share: float = Field(default=0.45, ge=0.0, le=1.0)
     confirm_detections: int = 4
     confirm_views: int = 2
     confirm_score: float = Field(default=0.85, ge=0.0, le=1.0)
