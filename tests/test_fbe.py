@@ -63,3 +63,33 @@ def test_fbe_is_deterministic_for_a_seed() -> None:
     b = run_episode(sim, _agent(sim), ep, "fbe", 0)
     assert a.path == b.path
     assert a.record.success == b.record.success
+
+
+def test_fbe_falls_back_to_small_frontiers_rather_than_turning_in_place() -> None:
+    """With a frontier size that no cluster reaches after the first look-around, fbe without
+    ``fallback_frontiers`` turns in place for the rest of the episode; with it, it goes to
+    the nearest smaller frontier and explores."""
+    scene = generate_house(5)
+    sim = Simulator(scene, SimConfig(camera=Camera(width=160, height=120)))
+    ep = sample_episodes(scene, 1, seed=0)[0]
+    moved = {}
+    for fallback in (False, True):
+        cfg = FBEConfig(min_frontier_cells=100_000, fallback_frontiers=fallback)
+        det = SimDetector.from_truth(
+            sim, config=SimDetectorConfig(p_max=1e-9, false_positive_rate=0.0), seed=0
+        )
+        agent = FBEAgent(det, cfg, seed=0)
+        obs = sim.reset(ep)
+        agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
+        actions = []
+        for _ in range(60):
+            a = agent.act(obs)
+            actions.append(a)
+            obs = sim.step(a)
+        moved[fallback] = sum(
+            p.distance_to(q) for p, q in zip(sim.path, sim.path[1:], strict=False)
+        )
+        if not fallback:
+            assert set(actions) == {Action.TURN_LEFT}  # nothing big enough: it only turns
+    assert moved[False] == 0.0
+    assert moved[True] > 2.0

@@ -44,6 +44,11 @@ class FBEConfig(Config):
     (m) of the approached detection's cells, rather than only in the planner's stop region;
     0 turns it off (CogNav has the same rule; 0.75 m by default for both since
     configs/ablation_stop.yaml);
+    ``fallback_frontiers``: when no frontier cluster of ``min_frontier_cells`` qualifies,
+    go to the nearest smaller one (then to the nearest at any distance) rather than turn
+    in place: with a level camera the floor within about 1.4 m stays unseen, and after the
+    first look-around its frontiers can be all small pieces (session 11 found fbe at 20
+    cells turning in place from step 12 to 500);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields).
 
@@ -60,6 +65,7 @@ class FBEConfig(Config):
     max_goal_failures: int = Field(default=3, ge=1)
     stall_stop_m: float = Field(default=0.9, ge=0)
     stop_in_view_m: float = Field(default=0.75, ge=0, allow_inf_nan=False)
+    fallback_frontiers: bool = False
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
 
@@ -220,20 +226,33 @@ class FBEAgent:
         return Action.TURN_LEFT
 
     def _nearest_frontier(self, obs: Observation) -> tuple[float, float] | None:
+        """The anchor of the nearest frontier cluster of at least ``min_frontier_cells``, at
+        least ``min_frontier_distance`` away and not near a banned goal; with
+        ``fallback_frontiers``, when there is none, the nearest such cluster of any size,
+        then the nearest one at any distance. None when no frontier qualifies."""
         m = self.map
+        cfg = self.config
         mask = frontier_cells(m.explored, m.obstacle, bounds=m.crop_box(1))
-        clusters: list[Frontier] = cluster_frontiers(
-            mask, m.frame, min_size_cells=self.config.min_frontier_cells
-        )
-        best: tuple[float, tuple[float, float]] | None = None
-        for fr in clusters:
-            d = math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y)
-            if d < self.config.min_frontier_distance:
-                continue
-            if any(
-                math.hypot(fr.anchor[0] - bx, fr.anchor[1] - by) < 0.5 for bx, by in self._banned
-            ):
-                continue
-            if best is None or d < best[0]:
-                best = (d, fr.anchor)
-        return None if best is None else best[1]
+        smallest = 1 if cfg.fallback_frontiers else cfg.min_frontier_cells
+        clusters: list[Frontier] = cluster_frontiers(mask, m.frame, min_size_cells=smallest)
+        tiers: list[tuple[int, float]] = [(cfg.min_frontier_cells, cfg.min_frontier_distance)]
+        if cfg.fallback_frontiers:
+            tiers += [(1, cfg.min_frontier_distance), (1, 0.0)]
+        for min_cells, min_dist in tiers:
+            best: tuple[float, tuple[float, float]] | None = None
+            for fr in clusters:
+                if fr.size < min_cells:
+                    continue
+                d = math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y)
+                if d < min_dist:
+                    continue
+                if any(
+                    math.hypot(fr.anchor[0] - bx, fr.anchor[1] - by) < 0.5
+                    for bx, by in self._banned
+                ):
+                    continue
+                if best is None or d < best[0]:
+                    best = (d, fr.anchor)
+            if best is not None:
+                return best[1]
+        return None
