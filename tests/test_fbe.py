@@ -17,10 +17,9 @@ PERFECT = SimDetectorConfig(
 
 
 def _agent(sim: Simulator, config: SimDetectorConfig | None = None) -> FBEAgent:
-    # The tests' small cameras (160x120, 320x240) map fewer cells per frame than the Habitat
-    # 640x480 that min_frontier_cells' default (20) was swept at: their frontiers break into
-    # smaller clusters, so the tests keep the old 10.
-    cfg = FBEConfig(min_frontier_cells=10)
+    # The defaults (10 frontier cells, fallback frontiers on), spelled out for these tests'
+    # small cameras (160x120, 320x240), whose frontiers break into small clusters.
+    cfg = FBEConfig(min_frontier_cells=10, fallback_frontiers=True)
     return FBEAgent(SimDetector.from_truth(sim, config=config, seed=0), cfg, seed=0)
 
 

@@ -33,8 +33,9 @@ class FBEConfig(Config):
     ``min_frontier_distance``: frontiers nearer than this (m, >= 0) are skipped (the unseen
     ring around a level camera); ``min_frontier_cells``: smaller frontier clusters are
     dropped (>= 1; 20 won the sweep of configs/sweep_fbe_search.yaml: SR 60 % against 58 %
-    at 10, 42-54 % at 5, 30 and 40); ``initial_spin``: turn a full circle first to map the
-    surroundings;
+    at 10, 42-54 % at 5, 30 and 40; with ``fallback_frontiers`` 10 won again,
+    configs/sweep_fbe_fallback.yaml: 60.0 / 28.8 against 60.0 / 25.3); ``initial_spin``:
+    turn a full circle first to map the surroundings;
     ``max_goal_failures``: unreachable plans before a frontier goal is abandoned (>= 1);
     ``stall_stop_m``: when the planner stalls (``planner.stall_window``) while approaching
     the detection, stop if the agent stands within this distance (m) of its cells, else
@@ -48,7 +49,8 @@ class FBEConfig(Config):
     go to the nearest smaller one (then to the nearest at any distance) rather than turn
     in place: with a level camera the floor within about 1.4 m stays unseen, and after the
     first look-around its frontiers can be all small pieces (session 11 found fbe at 20
-    cells turning in place from step 12 to 500);
+    cells turning in place from step 12 to 500; on, it gained or tied at every threshold
+    and frontier size of configs/sweep_fbe_fallback.yaml);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields).
 
@@ -60,12 +62,12 @@ class FBEConfig(Config):
 
     score_threshold: float = Field(default=0.8, ge=0, le=1)
     min_frontier_distance: float = Field(default=1.0, ge=0)
-    min_frontier_cells: int = Field(default=20, ge=1)
+    min_frontier_cells: int = Field(default=10, ge=1)
     initial_spin: bool = True
     max_goal_failures: int = Field(default=3, ge=1)
     stall_stop_m: float = Field(default=0.9, ge=0)
     stop_in_view_m: float = Field(default=0.75, ge=0, allow_inf_nan=False)
-    fallback_frontiers: bool = False
+    fallback_frontiers: bool = True
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(default_factory=PlannerConfig)
 
