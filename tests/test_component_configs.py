@@ -310,12 +310,14 @@ def test_defaults_are_the_old_defaults() -> None:
     assert cmap.occupancy == occ and cmap.relations == rel
     fbe = FBEConfig()
     # score_threshold: the winner of configs/sweep_noisy2.yaml (issue 11, detector step E);
-    # min_frontier_cells: of configs/sweep_fbe_search.yaml (session 10)
+    # min_frontier_cells and fallback_frontiers: of configs/sweep_fbe_fallback.yaml (session
+    # 11); stop_in_view_m: fbe kept 0.75 in configs/sweep_stop.yaml, CogNav took 1.0
     assert (fbe.score_threshold, fbe.min_frontier_distance, fbe.min_frontier_cells) == (
         0.8,
         1.0,
-        20,
+        10,
     )
+    assert (fbe.fallback_frontiers, fbe.stop_in_view_m) == (True, 0.75)
     assert (fbe.initial_spin, fbe.max_goal_failures) == (True, 3)
     assert fbe.occupancy == occ and fbe.planner == plan
     agent = CogNavConfig()
@@ -325,6 +327,7 @@ def test_defaults_are_the_old_defaults() -> None:
         1.0,
     )
     assert agent.map == cmap and agent.planner == plan
+    assert agent.stop_in_view_m == 1.0
 
 
 @pytest.mark.parametrize(
