@@ -232,7 +232,8 @@ class PolicyConfig(Config):
     ``confirm_share`` 0.45 (0.6 before) won configs/sweep_confirm.yaml and
     configs/sweep_confirm2.yaml, where ``refute_share`` and ``confirm_views`` kept theirs;
     it lies below ``candidate_share``, which a new candidate needs, and so matters for the
-    instance under verification, kept whatever its share until refuted.
+    instance under verification, kept whatever its share until refuted. ``candidate_share``
+    0.6 (0.5 before) won configs/sweep_candidate.yaml on SPL at the same SR (0.4 tied 0.5).
     ``relevant_top_k``: how many categories count as related to the target (by the scorer);
     ``relevant_min_detections``: a related object leads Contextual Search only once it has
     been detected that often (1: at once; more ignores objects seen in one frame, the
@@ -262,7 +263,7 @@ class PolicyConfig(Config):
     engine: Engine = "evidence"
     decide_every: int = Field(default=10, ge=1)
     react: bool = False
-    candidate_share: float = Field(default=0.5, ge=0.0, le=1.0)
+    candidate_share: float = Field(default=0.6, ge=0.0, le=1.0)
     confirm_share: float = Field(default=0.45, ge=0.0, le=1.0)
     confirm_detections: int = 4
     confirm_views: int = 2
