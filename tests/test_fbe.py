@@ -8,7 +8,7 @@ from cognav.eval.episode import run_episode
 from cognav.perception.sim_detector import SimDetector, SimDetectorConfig
 from cognav.scenes.procedural import generate_house
 from cognav.sim.env import SimConfig, Simulator
-from cognav.sim.episodes import sample_episodes
+from cognav.sim.episodes import Episode, sample_episodes
 
 #: A detector that sees every visible instance with its true label and never hallucinates.
 PERFECT = SimDetectorConfig(
@@ -21,6 +21,25 @@ def _agent(sim: Simulator, config: SimDetectorConfig | None = None) -> FBEAgent:
     # small cameras (160x120, 320x240), whose frontiers break into small clusters.
     cfg = FBEConfig(min_frontier_cells=10, fallback_frontiers=True)
     return FBEAgent(SimDetector.from_truth(sim, config=config, seed=0), cfg, seed=0)
+
+
+#: A detector that never detects anything (and never hallucinates): fbe only explores.
+BLIND = SimDetectorConfig(p_max=1e-9, false_positive_rate=0.0)
+
+
+def _explore(
+    sim: Simulator, agent: FBEAgent, ep: Episode, steps: int
+) -> tuple[list[Action], float]:
+    """Run ``agent`` for ``steps`` steps of ``ep``: its actions and the path length (m)."""
+    obs = sim.reset(ep)
+    agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
+    actions = []
+    for _ in range(steps):
+        a = agent.act(obs)
+        actions.append(a)
+        obs = sim.step(a)
+    moved = sum(p.distance_to(q) for p, q in zip(sim.path, sim.path[1:], strict=False))
+    return actions, moved
 
 
 def test_fbe_finds_its_target_in_a_small_generated_house() -> None:
@@ -38,19 +57,12 @@ def test_fbe_explores_before_it_sees_anything() -> None:
     scene = generate_house(5)
     sim = Simulator(scene, SimConfig(camera=Camera(width=160, height=120)))
     ep = sample_episodes(scene, 1, seed=0)[0]
-    agent = _agent(sim, SimDetectorConfig(p_max=1e-9, false_positive_rate=0.0))
-    obs = sim.reset(ep)
-    agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
-    actions = []
-    for _ in range(60):
-        a = agent.act(obs)
-        actions.append(a)
-        obs = sim.step(a)
+    agent = _agent(sim, BLIND)
+    actions, moved = _explore(sim, agent, ep, 60)
     assert actions[:12] == [Action.TURN_LEFT] * 12  # the initial spin
     assert Action.MOVE_FORWARD in actions[12:]
     assert Action.STOP not in actions  # nothing detected, nothing to stop at
     assert agent.map.explored.sum() > 0 and agent.state == "explore"
-    moved = sum(p.distance_to(q) for p, q in zip(sim.path, sim.path[1:], strict=False))
     assert moved > 2.0
 
 
@@ -74,20 +86,8 @@ def test_fbe_falls_back_to_small_frontiers_rather_than_turning_in_place() -> Non
     moved = {}
     for fallback in (False, True):
         cfg = FBEConfig(min_frontier_cells=100_000, fallback_frontiers=fallback)
-        det = SimDetector.from_truth(
-            sim, config=SimDetectorConfig(p_max=1e-9, false_positive_rate=0.0), seed=0
-        )
-        agent = FBEAgent(det, cfg, seed=0)
-        obs = sim.reset(ep)
-        agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
-        actions = []
-        for _ in range(60):
-            a = agent.act(obs)
-            actions.append(a)
-            obs = sim.step(a)
-        moved[fallback] = sum(
-            p.distance_to(q) for p, q in zip(sim.path, sim.path[1:], strict=False)
-        )
+        agent = FBEAgent(SimDetector.from_truth(sim, config=BLIND, seed=0), cfg, seed=0)
+        actions, moved[fallback] = _explore(sim, agent, ep, 60)
         if not fallback:
             assert set(actions) == {Action.TURN_LEFT}  # nothing big enough: it only turns
     assert moved[False] == 0.0

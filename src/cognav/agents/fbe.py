@@ -43,8 +43,8 @@ class FBEConfig(Config):
     ``stop_in_view_m``: while approaching, stop as soon as a target detection at or above
     ``score_threshold`` is in the current frame and the agent stands within this distance
     (m) of the approached detection's cells, rather than only in the planner's stop region;
-    0 turns it off (CogNav has the same rule; 0.75 m by default for both since
-    configs/ablation_stop.yaml);
+    0 turns it off (CogNav has the same rule; 0.75 m for both since configs/ablation_stop.yaml,
+    and fbe kept it when configs/sweep_stop.yaml swept both agents: CogNav took 1.0 m);
     ``fallback_frontiers``: when no frontier cluster of ``min_frontier_cells`` qualifies,
     go to the nearest smaller one (then to the nearest at any distance) rather than turn
     in place: with a level camera the floor within about 1.4 m stays unseen, and after the
@@ -237,24 +237,18 @@ class FBEAgent:
         mask = frontier_cells(m.explored, m.obstacle, bounds=m.crop_box(1))
         smallest = 1 if cfg.fallback_frontiers else cfg.min_frontier_cells
         clusters: list[Frontier] = cluster_frontiers(mask, m.frame, min_size_cells=smallest)
-        tiers: list[tuple[int, float]] = [(cfg.min_frontier_cells, cfg.min_frontier_distance)]
+        open_ = [
+            (math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y), fr.size, fr.anchor)
+            for fr in clusters
+            if not any(
+                math.hypot(fr.anchor[0] - bx, fr.anchor[1] - by) < 0.5 for bx, by in self._banned
+            )
+        ]
+        tiers = [(cfg.min_frontier_cells, cfg.min_frontier_distance)]
         if cfg.fallback_frontiers:
             tiers += [(1, cfg.min_frontier_distance), (1, 0.0)]
         for min_cells, min_dist in tiers:
-            best: tuple[float, tuple[float, float]] | None = None
-            for fr in clusters:
-                if fr.size < min_cells:
-                    continue
-                d = math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y)
-                if d < min_dist:
-                    continue
-                if any(
-                    math.hypot(fr.anchor[0] - bx, fr.anchor[1] - by) < 0.5
-                    for bx, by in self._banned
-                ):
-                    continue
-                if best is None or d < best[0]:
-                    best = (d, fr.anchor)
-            if best is not None:
-                return best[1]
+            ok = [(d, xy) for d, size, xy in open_ if size >= min_cells and d >= min_dist]
+            if ok:
+                return min(ok, key=lambda t: t[0])[1]
         return None
