@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
@@ -22,7 +23,7 @@ from conftest import T_CHAIR as CHAIR
 from conftest import T_DESK as DESK
 from conftest import T_FAR as FAR  # at the west (frontier) end, 4.8 m from the chair
 from conftest import T_FRAME as FRAME
-from conftest import T_FRONTIER, T_TRAVERSABLE, box_points
+from conftest import T_FRONTIER, T_TRAVERSABLE, box_points, rect_cells
 from conftest import T_NEAR as NEAR  # 1.3 m from the chair
 
 from cognav.core.errors import CognavError
@@ -421,6 +422,52 @@ def test_candidates_leave_out_landmarks_near_done_goals() -> None:
     mem = EpisodeMemory(done=[graph(v).node(fid).xy])
     assert Candidates(graph(v), "chair", [], mem, None, done_radius=0.5).ids()["BS"] == ()
     assert set(Candidates(graph(v), "chair", [], mem, None).ids()["BS"]) == fronts
+
+
+def _two_frontier_graph() -> LandmarkGraph:
+    """The T map with a second frontier closing the stem's south end."""
+    south = np.nonzero(rect_cells(FRAME, 2.5, 3.5, 0.3, 0.45))
+    return build_landmark_graph(
+        T_TRAVERSABLE,
+        FRAME,
+        (3.0, 3.5),
+        {},
+        frontiers=[(1, _FRONTIER_ROWS, _FRONTIER_COLS), (2, south[0], south[1])],
+        visited=np.array([[3.0, 3.5]]),
+        step=0,
+    )
+
+
+def test_failed_goals_are_retried_only_when_no_other_frontier_is_left() -> None:
+    lg = _two_frontier_graph()
+    fronts = {lm.id: lm for lm in lg.landmarks() if lm.is_frontier}
+    west = min(fronts.values(), key=lambda lm: lm.xy[0])
+    south = min(fronts.values(), key=lambda lm: lm.xy[1])
+    assert west.id != south.id
+    # one given-up goal: its landmark waits while the other frontier is a candidate
+    mem = EpisodeMemory(failed=[west.xy])
+    bs = set(Candidates(lg, "chair", [], mem, None, done_radius=0.5).ids()["BS"])
+    assert west.id not in bs and south.id in bs
+    # the other one reached (done): the given-up one is a candidate again
+    mem = EpisodeMemory(failed=[west.xy], done=[south.xy])
+    bs = set(Candidates(lg, "chair", [], mem, None, done_radius=0.5).ids()["BS"])
+    assert west.id in bs and south.id not in bs
+    # both done: none
+    mem = EpisodeMemory(failed=[west.xy], done=[south.xy, west.xy])
+    assert Candidates(lg, "chair", [], mem, None, done_radius=0.5).ids()["BS"] == ()
+
+
+@pytest.mark.parametrize("retry", [False, True])
+def test_a_given_up_goal_is_done_after_give_up_after_tries_with_retry_failed(retry: bool) -> None:
+    p = policy(search={"retry_failed": retry}, give_up_after=2)
+    d = Decision(5, "BS", 1, (1.0, 3.5), None, False, "", "evidence")
+    p.goal_done(d, reached=False)
+    assert p.memory.done == ([] if retry else [(1.0, 3.5)])
+    assert p.memory.failed == ([(1.0, 3.5)] if retry else [])
+    p.goal_done(replace(d, goal_xy=(1.2, 3.5)), reached=False)  # given up near it again
+    assert p.memory.done == ([(1.2, 3.5)] if retry else [(1.0, 3.5), (1.2, 3.5)])
+    p.goal_done(replace(d, goal_xy=(4.0, 3.5)), reached=True)  # a reached goal: done at once
+    assert p.memory.done[-1] == (4.0, 3.5)
 
 
 def test_the_evidence_engine_prefers_the_better_supported_candidate() -> None:

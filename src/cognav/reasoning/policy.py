@@ -153,7 +153,14 @@ class SearchConfig(Config):
       no frontier at least ``cognav.min_frontier_distance`` away) it tilts the camera down
       one notch while it turns, so that the floor a level camera never sees (within about
       1.4 m) is mapped and frontiers appear; it looks up again before it moves on. The
-      failure analysis found agents turning in place for hundreds of steps.
+      failure analysis found agents turning in place for hundreds of steps;
+    * ``retry_failed`` — a search goal the agent gave up without reaching it (the planner
+      stalled or found it unreachable, or ``commit`` saw no progress) keeps landmarks near it
+      out of Broad Search only while another Broad Search candidate is left; when none is,
+      they are candidates again, until the agent has given up near the same point
+      ``give_up_after`` times (a reached goal stays done at once, as before). The failure
+      analysis found a corridor to half of a house given up after one stall in a doorway
+      7 m short of it, and the agent out of candidates for the last 180 steps.
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
     landmark prompt (``Target score``), so that an LLM sees the same evidence.
@@ -172,6 +179,7 @@ class SearchConfig(Config):
     close_look_once: bool = True
     side_views: int = Field(default=2, ge=0, le=8)
     look_down_when_lost: bool = False
+    retry_failed: bool = False
     context_once: bool = False
     context_fresh: bool = False
     context_vs_frontier: bool = True
@@ -355,6 +363,9 @@ class EpisodeMemory:
     scores: dict[int, float] = field(default_factory=dict)
     #: Goal points (world x, y m) the agent reached or gave up on.
     done: list[tuple[float, float]] = field(default_factory=list)
+    #: Goal points (world x, y m) the agent gave up on without reaching them
+    #: (``search.retry_failed``; then they are not in ``done`` until given up repeatedly).
+    failed: list[tuple[float, float]] = field(default_factory=list)
     #: The instance under Candidate Verification (kept until confirmed or refuted).
     verifying: int | None = None
     #: The related instance the current CS goal's landmark faces (``context_once``).
@@ -423,9 +434,10 @@ def _views(inst: MapInstance) -> int:
 class Candidates:
     """The candidate landmark sets of one decision (ids in ``graph``). BS, CS, OT and CV
     leave out landmarks within ``done_radius`` m of the goals in ``memory.done``; TC keeps
-    every landmark facing the candidate. A landmark facing a related object is a CS
-    candidate unless the object is in ``memory.context_done`` and (``fresh_context``) unless
-    it is explored and no frontier."""
+    every landmark facing the candidate. Landmarks near the goals in ``memory.failed`` are
+    left out too, but for Broad Search only while another candidate is left. A landmark
+    facing a related object is a CS candidate unless the object is in
+    ``memory.context_done`` and (``fresh_context``) unless it is explored and no frontier."""
 
     def __init__(
         self,
@@ -451,10 +463,17 @@ class Candidates:
         rooms = set(memory.likely_rooms or ())
         done = memory.done if done_radius > 0 else []
 
+        failed = memory.failed if done_radius > 0 else []
+
+        def clear_of(lm: Landmark, points: Sequence[tuple[float, float]]) -> bool:
+            return all(math.hypot(lm.xy[0] - x, lm.xy[1] - y) > done_radius for x, y in points)
+
         def fresh(lm: Landmark) -> bool:
-            return all(math.hypot(lm.xy[0] - x, lm.xy[1] - y) > done_radius for x, y in done)
+            return clear_of(lm, done) and clear_of(lm, failed)
 
         self.by_state["BS"] = [lm for lm in lms if lm.is_frontier and fresh(lm)]
+        if not self.by_state["BS"] and failed:  # search.retry_failed: try them again
+            self.by_state["BS"] = [lm for lm in lms if lm.is_frontier and clear_of(lm, done)]
         self.by_state["CS"] = [
             lm
             for lm in lms
@@ -943,7 +962,11 @@ class CognitivePolicy:
                 log.info("policy: gave up on instance %d %d times: dropped", inst, n)
                 self.memory.refuted.add(inst)
         if decision.goal_xy is not None and not decision.goal_is_instance:
-            self.memory.done.append((float(decision.goal_xy[0]), float(decision.goal_xy[1])))
+            xy = (float(decision.goal_xy[0]), float(decision.goal_xy[1]))
+            if reached:
+                self.memory.done.append(xy)
+            else:
+                self._gave_up_at(xy)
             g = self.memory.glimpse
             near = self.config.search.glimpse_radius_m
             if (
@@ -959,6 +982,20 @@ class CognitivePolicy:
         if decision.state == "CS" and self.memory.context_goal is not None:
             self.memory.context_done.add(self.memory.context_goal)
             self.memory.context_goal = None
+
+    def _gave_up_at(self, xy: tuple[float, float]) -> None:
+        """Note a goal point (world x, y m) given up without reaching it: done at once, or
+        (``search.retry_failed``) failed, and done once given up ``give_up_after`` times
+        within ``done_radius`` of it."""
+        mem = self.memory
+        if not self.config.search.retry_failed:
+            mem.done.append(xy)
+            return
+        radius = self.config.done_radius
+        before = sum(1 for x, y in mem.failed if math.hypot(xy[0] - x, xy[1] - y) <= radius)
+        mem.failed.append(xy)
+        if before + 1 >= max(self.config.give_up_after, 1):
+            mem.done.append(xy)
 
     @property
     def state(self) -> State:
@@ -1123,7 +1160,7 @@ class CognitivePolicy:
             log.info(
                 "policy: no nearer the %s goal (%.1f, %.1f) in %d decisions", prev, x, y, misses
             )
-            mem.done.append((x, y))
+            self._gave_up_at((x, y))
             mem.committed = None
             return
         mem.committed = (prev, x, y, best, misses)
