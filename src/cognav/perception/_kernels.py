@@ -125,6 +125,7 @@ def structure_anchors(
     cells = np.empty((gh * gw, 3), dtype=np.int64)
     n = 0
     structure = 0
+    inv = np.float32(inv_patch)
     for v in range(gh):
         for u in range(gw):
             d = sub_depth[v, u]
@@ -132,21 +133,28 @@ def structure_anchors(
                 continue
             structure += 1
             i = v * gw + u
-            idx = np.empty(3, dtype=np.int64)
-            for a in range(3):
-                world = rays[i, 0] * axes[0, a] + rays[i, 1] * axes[1, a] + rays[i, 2] * axes[2, a]
-                p = centre[a] + d * world
-                idx[a] = np.int64(np.floor(p * np.float32(inv_patch)))
+            x, y, z = rays[i, 0], rays[i, 1], rays[i, 2]
+            # world point = centre + d * (ray in world axes), cut into cubes (no allocation
+            # per pixel: scalars only)
+            i0 = np.int64(
+                np.floor((centre[0] + d * (x * axes[0, 0] + y * axes[1, 0] + z * axes[2, 0])) * inv)
+            )
+            i1 = np.int64(
+                np.floor((centre[1] + d * (x * axes[0, 1] + y * axes[1, 1] + z * axes[2, 1])) * inv)
+            )
+            i2 = np.int64(
+                np.floor((centre[2] + d * (x * axes[0, 2] + y * axes[1, 2] + z * axes[2, 2])) * inv)
+            )
             key = (
-                (np.uint64(idx[0]) & _LOW21)
-                | ((np.uint64(idx[1]) & _LOW21) << np.uint64(21))
-                | ((np.uint64(idx[2]) & _LOW21) << np.uint64(42))
+                (np.uint64(i0) & _LOW21)
+                | ((np.uint64(i1) & _LOW21) << np.uint64(21))
+                | ((np.uint64(i2) & _LOW21) << np.uint64(42))
             )
             hashed = _mix(_mix(key ^ base) ^ _GOLDEN)
             if (hashed >> np.uint64(11)) < threshold:
                 flat[n] = i
-                cells[n, 0] = idx[0]
-                cells[n, 1] = idx[1]
-                cells[n, 2] = idx[2]
+                cells[n, 0] = i0
+                cells[n, 1] = i1
+                cells[n, 2] = i2
                 n += 1
     return flat[:n], cells[:n], structure

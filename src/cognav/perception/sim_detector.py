@@ -642,7 +642,6 @@ class SimDetector:
         change[1:] = np.any(sorted_cells[1:] != sorted_cells[:-1], axis=1)
         starts = np.flatnonzero(change).tolist()
         ends = [*starts[1:], int(order.size)]
-        free: BoolArray | None = None
         for a, b in zip(starts, ends, strict=True):
             if (b - a) * stride * stride < min_area:
                 continue
@@ -670,10 +669,9 @@ class SimDetector:
             small[rv - r0, ru - c0] = True
             top, left = r0 * stride, c0 * stride
             bottom, right = min(h, r1 * stride), min(w, c1 * stride)
-            if free is None:
-                free = (ids <= 0) & (depth > 0.0)
+            free = (ids[top:bottom, left:right] <= 0) & (depth[top:bottom, left:right] > 0.0)
             block = np.repeat(np.repeat(small, stride, axis=0), stride, axis=1)
-            block = block[: bottom - top, : right - left] & free[top:bottom, left:right]
+            block = block[: bottom - top, : right - left] & free
             if np.count_nonzero(block) < min_area:
                 continue
             mask = np.zeros((h, w), dtype=np.bool_)
