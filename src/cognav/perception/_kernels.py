@@ -47,6 +47,10 @@ def region_stats(
     r1 = np.zeros(n, dtype=np.int64)
     c0 = np.full(n, w, dtype=np.int64)
     c1 = np.zeros(n, dtype=np.int64)
+    # one pass over the frame; the labelled pixels with a depth are kept in scan order
+    lab = np.empty(h * w, dtype=np.int32)
+    val = np.empty(h * w, dtype=np.float32)
+    m = 0
     for r in range(h):
         for c in range(w):
             k = labels[r, c]
@@ -55,28 +59,26 @@ def region_stats(
             count[k] += 1
             if r < r0[k]:
                 r0[k] = r
-            if r + 1 > r1[k]:
-                r1[k] = r + 1
+            r1[k] = r + 1  # rows come in order
             if c < c0[k]:
                 c0[k] = c
             if c + 1 > c1[k]:
                 c1[k] = c + 1
-            if depth[r, c] > 0.0:
+            d = depth[r, c]
+            if d > 0.0:
                 valid[k] += 1
+                lab[m] = k
+                val[m] = d
+                m += 1
     start = np.zeros(n + 1, dtype=np.int64)
     for k in range(n):
         start[k + 1] = start[k] + valid[k]
     fill = start[:-1].copy()
     values = np.empty(start[n], dtype=np.float32)
-    for r in range(h):
-        for c in range(w):
-            k = labels[r, c]
-            if k <= 0 or k > n_labels:
-                continue
-            d = depth[r, c]
-            if d > 0.0:
-                values[fill[k]] = d
-                fill[k] += 1
+    for i in range(m):  # grouped by label (a counting sort)
+        k = lab[i]
+        values[fill[k]] = val[i]
+        fill[k] += 1
     median = np.full(n, np.nan, dtype=np.float64)
     for k in range(1, n):
         if valid[k] > 0:
