@@ -308,6 +308,27 @@ def test_target_confirmation_with_share_detections_and_views() -> None:
     assert "confirmed" in d.reason
 
 
+@pytest.mark.parametrize("reconsider", [False, True])
+def test_a_refuted_instance_is_reconsidered_once_new_evidence_confirms_it(
+    reconsider: bool,
+) -> None:
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=1)  # thin evidence: one detection, one view
+    p = policy(reconsider_refuted=reconsider)
+    p.memory.refuted.add(chair)  # refuted then, e.g. for want of an unexplored view
+    assert p.decide(w.view(NEAR), "chair", 0).state in ("BS", "CS")
+    w.see(CHAIR, "chair", FAR, n=2)
+    w.see(CHAIR, "chair", NEAR, n=2)  # now 5 detections from two viewpoints
+    d = p.decide(w.view(NEAR), "chair", 10)
+    if reconsider:
+        assert d.state == "TC" and d.instance == chair, d.reason
+        assert chair in p.memory.reinstated and chair not in p.memory.refuted
+        p.memory.refuted.add(chair)  # refuted again: not reconsidered a second time
+        assert p.decide(w.view(NEAR), "chair", 20).state in ("BS", "CS")
+    else:
+        assert d.state in ("BS", "CS") and chair in p.memory.refuted
+
+
 def test_many_detections_from_one_viewpoint_do_not_confirm() -> None:
     w = World()
     w.see(CHAIR, "chair", FAR, n=6)

@@ -259,6 +259,12 @@ class PolicyConfig(Config):
     could not reach for hundreds of steps). ``keep_confirmed``: Target Confirmation keeps
     the instance it is approaching while it stays confirmed, rather than switching to
     another confirmed instance with a higher score.
+    ``reconsider_refuted``: a refuted instance whose evidence has since grown to what
+    confirms a candidate (share, detections, views, score, plausible height) is a candidate
+    again (no longer refuted), once per instance: a refutation for want of a view or of a second detection is
+    made on thin evidence, which later views can overturn. The failure analysis found a
+    true plant refuted with 2 detections from 1 view that later had 11 detections from 4
+    views at a share of 0.91, and was never approached again.
     ``height_limits``: category -> (highest bottom, highest top) in metres above the floor
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
     instance whose mapped points start or end higher is no candidate (a hallucination on an
@@ -285,6 +291,7 @@ class PolicyConfig(Config):
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
     give_up_after: int = Field(default=2, ge=0)
     keep_confirmed: bool = True
+    reconsider_refuted: bool = False
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
@@ -353,6 +360,8 @@ class EpisodeMemory:
 
     state: State = "BS"
     refuted: set[int] = field(default_factory=set)
+    #: Refuted instances made candidates again (``reconsider_refuted``; once each).
+    reinstated: set[int] = field(default_factory=set)
     approached: set[int] = field(default_factory=set)
     history: list[str] = field(default_factory=list)
     relevant: tuple[str, ...] | None = None
@@ -983,6 +992,18 @@ class CognitivePolicy:
             self.memory.context_done.add(self.memory.context_goal)
             self.memory.context_goal = None
 
+    def _reconsider(self, instances: Sequence[MapInstance], target: str) -> None:
+        """``reconsider_refuted``: un-refute (once each) the refuted instances that the
+        confirmation rule would confirm now."""
+        mem = self.memory
+        for inst in instances:
+            if inst.id not in mem.refuted or inst.id in mem.reinstated:
+                continue
+            if inst.label == target and self.evidence.confirmed(inst, target, mem):
+                log.info("policy: %s#%d refuted before, confirmed by new evidence", target, inst.id)
+                mem.refuted.discard(inst.id)
+                mem.reinstated.add(inst.id)
+
     def _gave_up_at(self, xy: tuple[float, float]) -> None:
         """Note a goal point (world x, y m) given up without reaching it: done at once, or
         (``search.retry_failed``) failed, and done once given up ``give_up_after`` times
@@ -1026,6 +1047,8 @@ class CognitivePolicy:
         self._track_commitment(view)
         instances = view.instances()
         radius = self.config.done_radius
+        if self.config.reconsider_refuted:
+            self._reconsider(instances, target)
         candidate = self.evidence.candidate(instances, target, mem)
         k = self.config.relevant_min_detections
         fresh = self.config.search.context_fresh
