@@ -479,8 +479,8 @@ def test_failed_goals_are_retried_only_when_no_other_frontier_is_left() -> None:
 
 
 @pytest.mark.parametrize("retry", [False, True])
-def test_a_given_up_goal_is_done_after_give_up_after_tries_with_retry_failed(retry: bool) -> None:
-    p = policy(search={"retry_failed": retry}, give_up_after=2)
+def test_a_given_up_goal_is_done_after_retry_limit_tries_with_retry_failed(retry: bool) -> None:
+    p = policy(search={"retry_failed": retry, "retry_limit": 2})
     d = Decision(5, "BS", 1, (1.0, 3.5), None, False, "", "evidence")
     p.goal_done(d, reached=False)
     assert p.memory.done == ([] if retry else [(1.0, 3.5)])

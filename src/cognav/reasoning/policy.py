@@ -87,7 +87,8 @@ class SearchConfig(Config):
       view that sees the candidate at least ``min_view_sep_deg`` away from every viewpoint
       it was seen from, the most novel view only when none is that different;
     * ``close_look`` — a candidate under verification with no unexplored view left is
-      approached up close (until within ``close_look_m`` of its footprint) before it is
+      approached up close (until within ``close_look_m`` of its footprint; 0.5 m, 0.75 m
+      before, won configs/sweep_rest12.yaml and configs/sweep_rest12b.yaml) before it is
       refuted, rather than refuted at once: the failure analysis found true targets (share
       1.00) refuted for want of a second landmark facing them;
     * ``close_look_once`` — the close look is done once the planner reports its goal
@@ -158,7 +159,7 @@ class SearchConfig(Config):
       stalled or found it unreachable, or ``commit`` saw no progress) keeps landmarks near it
       out of Broad Search only while another Broad Search candidate is left; when none is,
       they are candidates again, until the agent has given up near the same point
-      ``give_up_after`` times (a reached goal stays done at once, as before). The failure
+      ``retry_limit`` times (a reached goal stays done at once, as before). The failure
       analysis found a corridor to half of a house given up after one stall in a doorway
       7 m short of it, and the agent out of candidates for the last 180 steps.
 
@@ -180,6 +181,7 @@ class SearchConfig(Config):
     side_views: int = Field(default=2, ge=0, le=8)
     look_down_when_lost: bool = False
     retry_failed: bool = False
+    retry_limit: int = Field(default=2, ge=1)
     context_once: bool = False
     context_fresh: bool = False
     context_vs_frontier: bool = True
@@ -192,7 +194,7 @@ class SearchConfig(Config):
     accept_leads: bool = False
     glimpse_score: float = Field(default=0.5, ge=0.0, le=1.0)
     glimpse_radius_m: float = Field(default=2.0, gt=0.0, allow_inf_nan=False)
-    close_look_m: float = Field(default=0.75, gt=0.0, allow_inf_nan=False)
+    close_look_m: float = Field(default=0.5, gt=0.0, allow_inf_nan=False)
     room_weight: float = Field(default=1.0, ge=0.0, allow_inf_nan=False)
     object_weight: float = Field(default=0.5, ge=0.0, allow_inf_nan=False)
     object_radius_m: float = Field(default=2.5, gt=0.0, allow_inf_nan=False)
@@ -256,13 +258,15 @@ class PolicyConfig(Config):
     ``give_up_after``: an instance the agent approached (OT, CV, TC) and gave up on that
     many times (the planner stalled short of it or could not reach it) is dropped as if
     refuted (0: never; the failure analysis found agents re-approaching an instance they
-    could not reach for hundreds of steps). ``keep_confirmed``: Target Confirmation keeps
+    could not reach for hundreds of steps; 1, 2 before, won configs/sweep_rest12.yaml and
+    configs/sweep_rest12b.yaml). ``keep_confirmed``: Target Confirmation keeps
     the instance it is approaching while it stays confirmed, rather than switching to
     another confirmed instance with a higher score.
     ``reconsider_refuted``: a refuted instance whose evidence has since grown to what
-    confirms a candidate (share, detections, views, score, plausible height) is a candidate
-    again (no longer refuted), once per instance: a refutation for want of a view or of a second detection is
-    made on thin evidence, which later views can overturn. The failure analysis found a
+    confirms a candidate (share, detections, views, score, plausible height) is no longer
+    refuted, once per instance: a refutation for want of a view or of a second detection
+    is made on thin evidence, which later views can overturn (off: it lost an episode on
+    configs/ablation_reconsider.yaml). The failure analysis found a
     true plant refuted with 2 detections from 1 view that later had 11 detections from 4
     views at a share of 0.91, and was never approached again.
     ``height_limits``: category -> (highest bottom, highest top) in metres above the floor
@@ -289,7 +293,7 @@ class PolicyConfig(Config):
     room_min_probability: float = 0.25
     distance_weight: float = 0.3
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
-    give_up_after: int = Field(default=2, ge=0)
+    give_up_after: int = Field(default=1, ge=0)
     keep_confirmed: bool = True
     reconsider_refuted: bool = False
     search: SearchConfig = Field(default_factory=SearchConfig)
@@ -1006,7 +1010,7 @@ class CognitivePolicy:
 
     def _gave_up_at(self, xy: tuple[float, float]) -> None:
         """Note a goal point (world x, y m) given up without reaching it: done at once, or
-        (``search.retry_failed``) failed, and done once given up ``give_up_after`` times
+        (``search.retry_failed``) failed, and done once given up ``search.retry_limit`` times
         within ``done_radius`` of it."""
         mem = self.memory
         if not self.config.search.retry_failed:
@@ -1015,7 +1019,7 @@ class CognitivePolicy:
         radius = self.config.done_radius
         before = sum(1 for x, y in mem.failed if math.hypot(xy[0] - x, xy[1] - y) <= radius)
         mem.failed.append(xy)
-        if before + 1 >= max(self.config.give_up_after, 1):
+        if before + 1 >= self.config.search.retry_limit:
             mem.done.append(xy)
 
     @property
