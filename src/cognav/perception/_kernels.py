@@ -86,6 +86,21 @@ def region_stats(
     return count, r0, r1, c0, c1, median
 
 
+@_njit
+def id_max(ids: IntArray) -> int:
+    """The largest value of an integer (H, W) buffer, in one pass (0 for an empty one)."""
+    h, w = ids.shape
+    best = 0
+    first = True
+    for r in range(h):
+        for c in range(w):
+            v = ids[r, c]
+            if first or v > best:
+                best = v
+                first = False
+    return int(best)
+
+
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)

@@ -77,7 +77,7 @@ from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.errors import CognavError, UnknownCategoryError
 from cognav.core.geometry import camera_axes, camera_centre, camera_rays
 from cognav.core.types import BoolArray, Camera, Detection, FloatArray, IntArray, Observation
-from cognav.perception._kernels import region_stats, structure_anchors
+from cognav.perception._kernels import id_max, region_stats, structure_anchors
 from cognav.perception.base import InstanceTruth
 from cognav.scenes.categories import ALL_CATEGORIES, GOAL_CATEGORIES, canonical_category
 
@@ -338,20 +338,21 @@ _MAX_DIRECT_ID = 1 << 16
 
 def _regions(ids: IntArray, depth: FloatArray) -> tuple[IntArray, list[_Region]]:
     """The frame's instance regions (ids > 0), ordered by instance id, and the label buffer
-    they refer to (int32 (H, W), 0 where there is no instance)."""
-    positive = ids > 0
-    if not positive.any():
+    they refer to (int32 (H, W), <= 0 where there is no instance)."""
+    n_labels = int(id_max(ids))
+    if n_labels <= 0:
         return np.zeros(ids.shape, dtype=np.int32), []
     lut: npt.NDArray[np.int64] | None = None
-    if int(ids.max()) <= _MAX_DIRECT_ID:
-        labels = ids if int(ids.min()) >= 0 else np.where(positive, ids, 0)
-        labels = np.ascontiguousarray(labels, dtype=np.int32)
+    if n_labels <= _MAX_DIRECT_ID:
+        # ids <= 0 count as no instance in region_stats and never equal a region's label
+        labels = np.ascontiguousarray(ids, dtype=np.int32)
     else:
+        positive = ids > 0
         uniq, inverse = np.unique(ids[positive], return_inverse=True)
         labels = np.zeros(ids.shape, dtype=np.int32)
         labels[positive] = (inverse + 1).astype(np.int32)
         lut = uniq.astype(np.int64)
-    n_labels = int(labels.max())
+        n_labels = int(labels.max())
     count, r0, r1, c0, c1, median = region_stats(labels, depth, n_labels)
     out: list[_Region] = []
     for label in np.flatnonzero(count).tolist():
