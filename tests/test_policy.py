@@ -445,18 +445,42 @@ def test_candidates_leave_out_landmarks_near_done_goals() -> None:
     assert set(Candidates(graph(v), "chair", [], mem, None).ids()["BS"]) == fronts
 
 
-def _two_frontier_graph() -> LandmarkGraph:
+def _two_frontier_graph(
+    agent: tuple[float, float] = (3.0, 3.5), visited: Sequence[tuple[float, float]] = ()
+) -> LandmarkGraph:
     """The T map with a second frontier closing the stem's south end."""
     south = np.nonzero(rect_cells(FRAME, 2.5, 3.5, 0.3, 0.45))
     return build_landmark_graph(
         T_TRAVERSABLE,
         FRAME,
-        (3.0, 3.5),
+        agent,
         {},
         frontiers=[(1, _FRONTIER_ROWS, _FRONTIER_COLS), (2, south[0], south[1])],
-        visited=np.array([[3.0, 3.5]]),
+        visited=np.array([agent, *visited], dtype=np.float64),
         step=0,
     )
+
+
+@pytest.mark.parametrize("nearest", [False, True])
+def test_nearest_frontier_ranks_broad_search_by_path_alone(nearest: bool) -> None:
+    # the agent stands on the stem near its south end, which it has walked: the south
+    # frontier's landmark is near and explored, the west one far and unexplored
+    probe = _two_frontier_graph()
+    south_xy = min((lm for lm in probe.landmarks() if lm.is_frontier), key=lambda lm: lm.xy[1]).xy
+    pose = Pose(3.0, 1.6, 0.0)
+    lg = _two_frontier_graph((pose.x, pose.y), visited=[south_xy])
+    fronts = [lm for lm in lg.landmarks() if lm.is_frontier]
+    south = min(fronts, key=lambda lm: lm.xy[1])
+    west = min(fronts, key=lambda lm: lm.xy[0])
+    assert south.explored and not west.explored
+    assert lg.distance_from_agent(south.id) < lg.distance_from_agent(west.id)
+    cfg = PolicyConfig(search={"nearest_frontier": nearest})  # type: ignore[arg-type]
+    eng = EvidenceEngine(cfg, PriorScorer())
+    mem = EpisodeMemory()
+    view = View(lg, SceneGraph(World().store), pose, 0)
+    cands = Candidates(lg, "chair", [], mem, None)
+    ranked = eng.rank("BS", cands, view, "chair", None, mem)
+    assert ranked[0].id == (south.id if nearest else west.id)
 
 
 def test_failed_goals_are_retried_only_when_no_other_frontier_is_left() -> None:

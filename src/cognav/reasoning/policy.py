@@ -163,6 +163,11 @@ class SearchConfig(Config):
       analysis found a corridor to half of a house given up after one stall in a doorway
       7 m short of it, and the agent out of candidates for the last 180 steps.
 
+    * ``nearest_frontier`` — Broad Search goes to the frontier landmark with the shortest
+      path, explored (ε) or not, as nearest-frontier exploration does; by default the
+      unexplored ones come first, however far. With perfect labels Broad Search alone found
+      3 targets fewer than ``fbe`` on the 50 training episodes.
+
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
     landmark prompt (``Target score``), so that an LLM sees the same evidence.
 
@@ -181,6 +186,7 @@ class SearchConfig(Config):
     side_views: int = Field(default=2, ge=0, le=8)
     look_down_when_lost: bool = False
     retry_failed: bool = False
+    nearest_frontier: bool = False
     retry_limit: int = Field(default=2, ge=1)
     context_once: bool = False
     context_fresh: bool = False
@@ -883,6 +889,8 @@ class EvidenceEngine:
                     return beyond.get(lm.id, 0.0) - w * dist.get(lm.id, math.inf)
 
                 return sorted(pool, key=lambda lm: (lm.explored, -value(lm), lm.id))
+            if search.nearest_frontier:
+                return sorted(pool, key=lambda lm: (dist.get(lm.id, math.inf), lm.id))
             return sorted(pool, key=lambda lm: (lm.explored, dist.get(lm.id, math.inf), lm.id))
         if state == "CS":
             by_id = {i.id: i for i in view.instances()}
