@@ -23,6 +23,7 @@ from cognav.mapping.occupancy import OccupancyConfig
 from cognav.mapping.scene_graph import RelationConfig
 from cognav.perception.sim_detector import DEFAULT_CONFUSIONS, SimDetectorConfig
 from cognav.planning.fmm_planner import PlannerConfig
+from cognav.reasoning.policy import PolicyConfig
 from cognav.scenes.categories import ALL_CATEGORIES
 
 CONFIGS: list[type[Config]] = [
@@ -95,6 +96,11 @@ def _raises(cls: type[Config], message: str, **kwargs: Any) -> ConfigError:
         (PlannerConfig, {"recovery_turns": 0}, "planner.recovery_turns: must be >= 1 (got 0)"),
         (PlannerConfig, {"goal_radius": float("nan")}, "planner.goal_radius: must be > 0"),
         (SimDetectorConfig, {"p_max": 1.5}, "detector.p_max: must be <= 1 (got 1.5)"),
+        (PolicyConfig, {"verify_radius": -1.0}, "policy.verify_radius: must be >= 0 (got -1.0)"),
+        (PolicyConfig, {"confirm_detections": -2}, "policy.confirm_detections: must be >= 0"),
+        (PolicyConfig, {"room_min_probability": 1.5}, "policy.room_min_probability: must be <="),
+        (PolicyConfig, {"distance_weight": float("inf")}, "policy.distance_weight: must be a"),
+        (PolicyConfig, {"search": {"retry_limit": 0}}, "policy.search.retry_limit: must be >= 1"),
         (
             SimDetectorConfig,
             {"false_positive_rate": -0.1},

@@ -289,15 +289,15 @@ class PolicyConfig(Config):
     react: bool = False
     candidate_share: float = Field(default=0.6, ge=0.0, le=1.0)
     confirm_share: float = Field(default=0.45, ge=0.0, le=1.0)
-    confirm_detections: int = 4
-    confirm_views: int = 2
+    confirm_detections: int = Field(default=4, ge=0)
+    confirm_views: int = Field(default=2, ge=0)
     confirm_score: float = Field(default=0.85, ge=0.0, le=1.0)
     refute_share: float = Field(default=0.4, ge=0.0, le=1.0)
-    verify_radius: float = 2.0
-    relevant_top_k: int = 6
+    verify_radius: float = Field(default=2.0, ge=0.0, allow_inf_nan=False)
+    relevant_top_k: int = Field(default=6, ge=0)
     relevant_min_detections: int = Field(default=1, ge=1)
-    room_min_probability: float = 0.25
-    distance_weight: float = 0.3
+    room_min_probability: float = Field(default=0.25, ge=0.0, le=1.0)
+    distance_weight: float = Field(default=0.3, ge=0.0, allow_inf_nan=False)
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
     give_up_after: int = Field(default=1, ge=0)
     keep_confirmed: bool = True
