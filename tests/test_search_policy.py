@@ -220,6 +220,30 @@ def test_a_close_look_the_planner_ended_short_is_not_asked_for_again() -> None:
     assert picks[False].state == "CV" and "up close" in picks[False].reason
 
 
+@pytest.mark.parametrize("patience", [0, 2])
+def test_a_close_look_that_gets_no_nearer_ends_with_close_look_patience(patience: int) -> None:
+    """The close look's approach makes no progress (the agent stays 0.8 m from the chair,
+    beyond ``close_look_m``, decision after decision, the planner neither arriving nor
+    stalling): with ``close_look_patience`` 2 the third decision finds it over and refutes
+    the chair (no side views); with 0 the close look goes on."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    chair = box_points((4.8, 4.1, 0.0), (5.2, 4.5, 0.9))
+    iid = store.add_points(chair, "chair", 0.9, Pose(4.0, 3.5, 0.0), 0)
+    walked = np.array([[x, 3.5] for x in np.arange(0.5, 9.51, 0.25)], dtype=np.float64)
+    near = view(store, agent=Pose(4.0, 3.5, 0.0), visited=walked)
+    pol = policy(side_views=0, close_look_patience=patience)
+    states = []
+    for step in (10, 20, 30, 40):
+        d = pol.decide(near, "chair", step)
+        states.append((d.state, d.instance if d.goal_is_instance else None))
+    looking = ("CV", iid)
+    if patience == 0:
+        assert states == [looking] * 4
+    else:
+        assert states[:2] == [looking] * 2 and looking not in states[2:]
+        assert iid in pol.memory.close_done and iid in pol.memory.refuted
+
+
 def test_the_landmark_prompt_shows_the_search_scores_only_when_given() -> None:
     v = view(rooms={"west": "living_room", "east": "bathroom"})
     ids = [lm.id for lm in graph(v).landmarks() if lm.is_frontier]

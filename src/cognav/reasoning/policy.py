@@ -168,6 +168,13 @@ class SearchConfig(Config):
       unexplored ones come first, however far. With perfect labels Broad Search alone found
       3 targets fewer than ``fbe`` on the 50 training episodes.
 
+    * ``close_look_patience`` — (with ``close_look_once``; 0: off) a close look that got
+      no ``commit_progress_m`` nearer the candidate's footprint (straight line) in this
+      many decisions in a row is over, as if the planner had reported it reached: the next
+      decision sees the candidate from a side or refutes it. The failure analysis found
+      close looks at one plant going on for 60-130 steps each (Forkland 0000, 341 steps
+      in Candidate Verification).
+
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
     landmark prompt (``Target score``), so that an LLM sees the same evidence.
 
@@ -187,6 +194,7 @@ class SearchConfig(Config):
     look_down_when_lost: bool = False
     retry_failed: bool = False
     nearest_frontier: bool = False
+    close_look_patience: int = Field(default=0, ge=0)
     retry_limit: int = Field(default=2, ge=1)
     context_once: bool = False
     context_fresh: bool = False
@@ -419,6 +427,9 @@ class EpisodeMemory:
     #: Candidates whose close look (``search.close_look``) ended at the planner's stop
     #: region, within ``close_look_m`` or not (the nearest reachable point): not repeated.
     close_done: set[int] = field(default_factory=set)
+    #: The close look under way (``search.close_look_patience``): instance id, the nearest
+    #: the agent got to its footprint (m), decisions since it last got nearer.
+    close_track: tuple[int, float, int] | None = None
 
 
 def _share(inst: MapInstance, target: str) -> float:
@@ -444,6 +455,15 @@ def _best_evidence(
         if best is None or key[:2] > best[:2]:
             best = key
     return None if best is None else best[2]
+
+
+def _footprint_distance(pose: Pose, inst: MapInstance) -> float:
+    """Straight-line distance (m) from the agent to the instance's nearest occupied column
+    (to its centroid when it has none)."""
+    xy = inst.footprint_xy()
+    if len(xy) == 0:
+        return math.hypot(float(inst.centroid[0]) - pose.x, float(inst.centroid[1]) - pose.y)
+    return float(np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y).min())
 
 
 def _views(inst: MapInstance) -> int:
@@ -1004,6 +1024,48 @@ class CognitivePolicy:
             self.memory.context_done.add(self.memory.context_goal)
             self.memory.context_goal = None
 
+    def _track_close_look(self, instances: Sequence[MapInstance], pose: Pose) -> None:
+        """``search.close_look_patience``, before a decision: end the close look under way
+        (``memory.close_done``) after that many decisions without getting
+        ``commit_progress_m`` nearer its instance."""
+        mem, search = self.memory, self.config.search
+        track = mem.close_track
+        if search.close_look_patience == 0 or track is None:
+            return
+        iid, best, misses = track
+        inst = next((i for i in instances if i.id == iid), None)
+        if inst is None or iid in mem.close_done:
+            mem.close_track = None
+            return
+        now = _footprint_distance(pose, inst)
+        if now <= best - search.commit_progress_m:
+            mem.close_track = (iid, now, 0)
+            return
+        misses += 1
+        if misses >= search.close_look_patience:
+            log.info("policy: close look at #%d no nearer in %d decisions: over", iid, misses)
+            mem.close_done.add(iid)
+            mem.close_track = None
+            return
+        mem.close_track = (iid, best, misses)
+
+    def _close_look_after(
+        self, decision: Decision, instances: Sequence[MapInstance], pose: Pose
+    ) -> tuple[int, float, int] | None:
+        """The close look to track after ``decision``: the one under way if the decision
+        goes on with it, a fresh one for a new close look (a CV decision that goes to the
+        instance itself), else None."""
+        if self.config.search.close_look_patience == 0:
+            return None
+        iid = decision.instance
+        if decision.state != "CV" or not decision.goal_is_instance or iid is None:
+            return None
+        old = self.memory.close_track
+        if old is not None and old[0] == iid:
+            return old
+        inst = next((i for i in instances if i.id == iid), None)
+        return None if inst is None else (iid, _footprint_distance(pose, inst), 0)
+
     def _reconsider(self, instances: Sequence[MapInstance], target: str) -> None:
         """``reconsider_refuted``: un-refute (once each) the refuted instances that the
         confirmation rule would confirm now."""
@@ -1061,6 +1123,7 @@ class CognitivePolicy:
         radius = self.config.done_radius
         if self.config.reconsider_refuted:
             self._reconsider(instances, target)
+        self._track_close_look(instances, view.agent_pose)
         candidate = self.evidence.candidate(instances, target, mem)
         k = self.config.relevant_min_detections
         fresh = self.config.search.context_fresh
@@ -1098,6 +1161,7 @@ class CognitivePolicy:
         if decision.instance is not None:
             mem.approached.add(decision.instance)
         mem.committed = self._commitment_after(decision, view)
+        mem.close_track = self._close_look_after(decision, instances, view.agent_pose)
         if self.config.react:
             mem.evidence_key = self.evidence_key(view, target)
         where = (
