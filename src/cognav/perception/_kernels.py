@@ -90,14 +90,13 @@ def region_stats(
 def id_max(ids: IntArray) -> int:
     """The largest value of an integer (H, W) buffer, in one pass (0 for an empty one)."""
     h, w = ids.shape
-    best = 0
-    first = True
+    if h == 0 or w == 0:
+        return 0
+    best = ids[0, 0]
     for r in range(h):
         for c in range(w):
-            v = ids[r, c]
-            if first or v > best:
-                best = v
-                first = False
+            if ids[r, c] > best:
+                best = ids[r, c]
     return int(best)
 
 

@@ -161,13 +161,11 @@ class SearchConfig(Config):
       they are candidates again, until the agent has given up near the same point
       ``retry_limit`` times (a reached goal stays done at once, as before). The failure
       analysis found a corridor to half of a house given up after one stall in a doorway
-      7 m short of it, and the agent out of candidates for the last 180 steps.
-
+      7 m short of it, and the agent out of candidates for the last 180 steps;
     * ``nearest_frontier`` — Broad Search goes to the frontier landmark with the shortest
       path, explored (ε) or not, as nearest-frontier exploration does; by default the
       unexplored ones come first, however far. With perfect labels Broad Search alone found
-      3 targets fewer than ``fbe`` on the 50 training episodes.
-
+      3 targets fewer than ``fbe`` on the 50 training episodes;
     * ``close_look_patience`` — (with ``close_look_once``; 0: off) a close look that got
       no ``commit_progress_m`` nearer the candidate's footprint (straight line) in this
       many decisions in a row is over, as if the planner had reported it reached: the next
@@ -817,11 +815,9 @@ class EvidenceEngine:
     def _close(self, pose: Pose, inst: MapInstance) -> bool:
         """Whether the agent stands within ``search.close_look_m`` of the instance's
         footprint (its nearest occupied column)."""
-        xy = inst.footprint_xy()
-        if len(xy) == 0:
+        if len(inst.columns()) == 0:  # cached, unlike the world coordinates
             return self._near(pose, inst)
-        d = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y)
-        return float(d.min()) <= self.config.search.close_look_m
+        return _footprint_distance(pose, inst) <= self.config.search.close_look_m
 
     def _near(self, pose: Pose, inst: MapInstance) -> bool:
         cx, cy = float(inst.centroid[0]), float(inst.centroid[1])
