@@ -59,6 +59,12 @@ class CogNavConfig(Config):
     points), and the planner's region is often walled off by what stands around the object;
     ``fbe`` has the same rule (0.75 m for both since configs/ablation_stop.yaml; CogNav 1.0 m
     since configs/sweep_stop.yaml, where both agents' values were swept: fbe keeps 0.75 m);
+    ``face_frontier_m``: on arrival at a Broad or Contextual Search goal, turn towards the
+    nearest frontier cluster whose anchor lies within this distance (m) of the agent, at
+    most half a turn, before the next decision; 0 turns it off. The failure analysis found
+    a bathroom's doorway 0.5 m from a reached Contextual Search goal never looked through:
+    the agent had arrived facing the related objects, and landmarks near a reached goal are
+    no candidates any more (Beechwood 0002, toilet);
     ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
@@ -77,6 +83,7 @@ class CogNavConfig(Config):
     stall_stop_m: float = Field(default=0.9, ge=0)
     hold_fallback: bool = True
     stop_in_view_m: float = Field(default=1.0, ge=0, allow_inf_nan=False)
+    face_frontier_m: float = Field(default=0.0, ge=0, allow_inf_nan=False)
 
 
 class CogNavAgent:
@@ -107,6 +114,7 @@ class CogNavAgent:
         self._spin_left = 0
         self._tilt_left = 0
         self._lost_tilt = 0
+        self._face_turns = 0
         self._fallback: tuple[float, float] | None = None
         self._banned: list[tuple[float, float]] = []
         self._started = False
@@ -144,6 +152,7 @@ class CogNavAgent:
         search = self.policy.config.search
         self._tilt_left = search.tilt_targets.get(self._target, 0) if search.look_tilt else 0
         self._lost_tilt = 0
+        self._face_turns = 0
         self._fallback = None
         self._banned = []
         self._started = False
@@ -210,9 +219,12 @@ class CogNavAgent:
             if res.reached:
                 if stop_goal and decision.goal_is_instance:
                     return Action.STOP
-                turn = self._face_candidate(obs.pose, decision)
+                turn = self._face_candidate(obs.pose, decision) or self._face_frontier(
+                    obs.pose, decision
+                )
                 if turn is not None:
                     return turn
+                self._face_turns = 0
                 self._drop_fallback(fallback)
                 self.policy.goal_done(decision)  # so that it is not chosen again at once
                 self._decide(step)
@@ -320,6 +332,32 @@ class CogNavAgent:
         err = wrap_angle(bearing - pose.yaw)
         if abs(err) <= math.radians(self.config.planner.turn_angle) / 2.0:
             return None
+        return Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT
+
+    def _face_frontier(self, pose: Pose, decision: Decision) -> Action | None:
+        """``face_frontier_m``: on arrival at a BS or CS point goal, the turn towards the
+        nearest frontier cluster anchored within ``face_frontier_m`` while it lies more than
+        half a turn off the heading, at most half a full turn in all; None once faced,
+        without such a frontier, or for any other decision."""
+        limit = self.config.face_frontier_m
+        if limit <= 0.0 or decision.state not in ("BS", "CS") or decision.goal_is_instance:
+            return None
+        turn = math.radians(self.config.planner.turn_angle)
+        if self._face_turns >= round(math.pi / turn):
+            return None
+        near = [
+            (math.hypot(f.anchor[0] - pose.x, f.anchor[1] - pose.y), f.id, f)
+            for f in self.map.frontiers()
+        ]
+        near = [t for t in near if t[0] <= limit]
+        if not near:
+            return None
+        f = min(near, key=lambda t: (t[0], t[1]))[2]
+        bearing = math.atan2(f.centroid[1] - pose.y, f.centroid[0] - pose.x)
+        err = wrap_angle(bearing - pose.yaw)
+        if abs(err) <= turn / 2.0:
+            return None
+        self._face_turns += 1
         return Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT
 
     def _near_instance(self, pose: Pose, instance: int | None) -> bool:
