@@ -92,3 +92,21 @@ def test_fbe_falls_back_to_small_frontiers_rather_than_turning_in_place() -> Non
             assert set(actions) == {Action.TURN_LEFT}  # nothing big enough: it only turns
     assert moved[False] == 0.0
     assert moved[True] > 2.0
+
+
+def test_fbe_plans_with_no_safety_margin_unless_told() -> None:
+    """configs/sweep_margin.yaml's winner: fbe's planner grows obstacles by the agent radius
+    alone, also when a mapping sets other planner fields; CogNav keeps its margin."""
+    from cognav.agents.specs import spec_from_mapping
+
+    assert FBEConfig().planner.safety_margin == 0.0
+    assert FBEConfig.model_validate({"planner": {"stall_window": 10}}).planner.safety_margin == 0.0
+    assert (
+        FBEConfig.model_validate({"planner": {"safety_margin": 0.05}}).planner.safety_margin == 0.05
+    )
+    fbe = spec_from_mapping({"agent": "fbe", "planner": {"goal_clearance": False}})
+    assert fbe.planner.safety_margin == 0.0  # type: ignore[attr-defined]
+    assert spec_from_mapping({"agent": "cognav"}).planner.safety_margin == 0.05  # type: ignore[attr-defined]
+    sim = Simulator(generate_house(3, n_rooms=3), SimConfig(camera=Camera(width=160, height=120)))
+    agent = FBEAgent(SimDetector.from_truth(sim, config=PERFECT, seed=0), seed=0)
+    assert agent.planner.config.safety_margin == 0.0

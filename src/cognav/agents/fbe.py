@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import math
 import zlib
-from collections.abc import Sequence
-from typing import ClassVar
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from cognav.core.config import Config
 from cognav.core.geometry import backproject
@@ -24,6 +24,9 @@ from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells
 from cognav.mapping.occupancy import OccupancyConfig, OccupancyMap
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
+
+#: fbe's planner ``safety_margin`` (m): the winner of configs/sweep_margin.yaml.
+FBE_SAFETY_MARGIN = 0.0
 
 
 class FBEConfig(Config):
@@ -52,7 +55,10 @@ class FBEConfig(Config):
     cells turning in place from step 12 to 500; on, it gained or tied at every threshold
     and frontier size of configs/sweep_fbe_fallback.yaml);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
-    fields).
+    fields). fbe's planner keeps no ``safety_margin`` beyond the agent radius by default
+    (:data:`FBE_SAFETY_MARGIN`, also when a mapping sets other planner fields): 0 won the
+    sweep of both agents' margins in configs/sweep_margin.yaml (fbe 62.0 / 28.5 against
+    60.0 / 28.8 at 0.05 and 54.0 / 25.6 at 0.1; CogNav keeps 0.05).
 
     Raises:
         ConfigError: naming the field (``fbe.<field>``, nested ones with their dotted path).
@@ -69,7 +75,17 @@ class FBEConfig(Config):
     stop_in_view_m: float = Field(default=0.75, ge=0, allow_inf_nan=False)
     fallback_frontiers: bool = True
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
-    planner: PlannerConfig = Field(default_factory=PlannerConfig)
+    planner: PlannerConfig = Field(
+        default_factory=lambda: PlannerConfig(safety_margin=FBE_SAFETY_MARGIN)
+    )
+
+    @field_validator("planner", mode="before")
+    @classmethod
+    def _fbe_margin(cls, v: Any) -> Any:
+        """A planner mapping without ``safety_margin`` gets fbe's default one."""
+        if isinstance(v, Mapping) and "safety_margin" not in v:
+            return {**v, "safety_margin": FBE_SAFETY_MARGIN}
+        return v
 
 
 class FBEAgent:
