@@ -65,6 +65,12 @@ class CogNavConfig(Config):
     a bathroom's doorway 0.5 m from a reached Contextual Search goal never looked through:
     the agent had arrived facing the related objects, and landmarks near a reached goal are
     no candidates any more (Beechwood 0002, toilet);
+    ``face_confirmed``: in the stop state, an agent within ``stop_in_view_m`` of the
+    confirmed instance's mapped cells that does not detect it in the current frame first
+    turns towards it, once per spot (again once it stands 0.5 m from where it turned), so
+    that ``stop_in_view_m`` can stop it there, rather than follow the planner round the
+    furniture to its stop region. The failure analysis found agents 0.9 m from a confirmed
+    plant led away on a detour, timing out;
     ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
@@ -84,6 +90,7 @@ class CogNavConfig(Config):
     hold_fallback: bool = True
     stop_in_view_m: float = Field(default=1.0, ge=0, allow_inf_nan=False)
     face_frontier_m: float = Field(default=0.0, ge=0, allow_inf_nan=False)
+    face_confirmed: bool = False
 
 
 class CogNavAgent:
@@ -115,6 +122,7 @@ class CogNavAgent:
         self._tilt_left = 0
         self._lost_tilt = 0
         self._face_turns = 0
+        self._confirm_face: tuple[int, float, float, int] | None = None
         self._fallback: tuple[float, float] | None = None
         self._banned: list[tuple[float, float]] = []
         self._started = False
@@ -153,6 +161,7 @@ class CogNavAgent:
         self._tilt_left = search.tilt_targets.get(self._target, 0) if search.look_tilt else 0
         self._lost_tilt = 0
         self._face_turns = 0
+        self._confirm_face = None
         self._fallback = None
         self._banned = []
         self._started = False
@@ -215,6 +224,10 @@ class CogNavAgent:
             stop_goal = decision.state == self.policy.config.stop_state
             if stop_goal and decision.goal_is_instance and self._in_view_and_near(obs, decision):
                 return Action.STOP
+            if stop_goal and decision.goal_is_instance:
+                turn = self._face_confirmed(obs.pose, decision)
+                if turn is not None:
+                    return turn
             res = self._plan(obs, goal)
             if res.reached:
                 if stop_goal and decision.goal_is_instance:
@@ -358,6 +371,38 @@ class CogNavAgent:
         if abs(err) <= turn / 2.0:
             return None
         self._face_turns += 1
+        return Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT
+
+    def _face_confirmed(self, pose: Pose, decision: Decision) -> Action | None:
+        """``face_confirmed``: the turn towards the stop state's instance while the agent
+        stands within ``stop_in_view_m`` of its cells and it lies more than half a turn off
+        the heading; None when farther, once faced or after a full turn at this spot (until
+        it stands 0.5 m from there), or off.
+        (Called only when the instance is not detected in this frame near enough to stop.)"""
+        limit = self.config.stop_in_view_m
+        iid = decision.instance
+        if not self.config.face_confirmed or limit <= 0.0 or iid is None:
+            return None
+        inst = self.map.instance(iid)
+        cells = self.map.instance_footprint(iid)
+        if inst is None or cells is None or len(cells[0]) == 0:
+            return None
+        near = distance_to_cells(cells[0], cells[1], self.map.frame, pose.x, pose.y)
+        if near > limit:
+            return None
+        turn = math.radians(self.config.planner.turn_angle)
+        spot = self._confirm_face
+        if spot is None or spot[0] != iid or math.hypot(pose.x - spot[1], pose.y - spot[2]) > 0.5:
+            spot = (iid, pose.x, pose.y, 0)
+        if spot[3] >= round(2 * math.pi / turn):
+            self._confirm_face = spot
+            return None
+        bearing = math.atan2(float(inst.centroid[1]) - pose.y, float(inst.centroid[0]) - pose.x)
+        err = wrap_angle(bearing - pose.yaw)
+        if abs(err) <= turn / 2.0:  # faced: not again at this spot (no back-and-forth)
+            self._confirm_face = (iid, spot[1], spot[2], round(2 * math.pi / turn))
+            return None
+        self._confirm_face = (iid, spot[1], spot[2], spot[3] + 1)
         return Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT
 
     def _near_instance(self, pose: Pose, instance: int | None) -> bool:
