@@ -70,7 +70,10 @@ class CogNavConfig(Config):
     turns towards it, once per spot (again once it stands 0.5 m from where it turned), so
     that ``stop_in_view_m`` can stop it there, rather than follow the planner round the
     furniture to its stop region. The failure analysis found agents 0.9 m from a confirmed
-    plant led away on a detour, timing out;
+    plant led away on a detour, timing out. On by default since
+    configs/ablation_face_confirmed.yaml: on the training houses the same successes, +0.6
+    points of SPL with the noisy detector (74.0 / 36.1 against 74.0 / 35.5), the same with
+    perfect labels;
     ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
@@ -90,7 +93,7 @@ class CogNavConfig(Config):
     hold_fallback: bool = True
     stop_in_view_m: float = Field(default=1.0, ge=0, allow_inf_nan=False)
     face_frontier_m: float = Field(default=0.0, ge=0, allow_inf_nan=False)
-    face_confirmed: bool = False
+    face_confirmed: bool = True
 
 
 class CogNavAgent:
