@@ -325,7 +325,8 @@ def test_defaults_are_the_old_defaults() -> None:
     )
     assert (fbe.fallback_frontiers, fbe.stop_in_view_m) == (True, 0.75)
     assert (fbe.initial_spin, fbe.max_goal_failures) == (True, 3)
-    assert fbe.occupancy == occ and fbe.planner == plan
+    # safety_margin: fbe's is 0, the winner of configs/sweep_margin.yaml (session 13)
+    assert fbe.occupancy == occ and fbe.planner == plan.model_copy(update={"safety_margin": 0.0})
     agent = CogNavConfig()
     assert (agent.initial_spin, agent.max_unreachable, agent.min_frontier_distance) == (
         True,
@@ -334,6 +335,8 @@ def test_defaults_are_the_old_defaults() -> None:
     )
     assert agent.map == cmap and agent.planner == plan
     assert agent.stop_in_view_m == 1.0
+    # face_confirmed: on since configs/ablation_face_confirmed.yaml (session 13)
+    assert (agent.face_confirmed, agent.face_frontier_m) == (True, 0.0)
 
 
 @pytest.mark.parametrize(
