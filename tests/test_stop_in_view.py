@@ -99,7 +99,11 @@ def test_cognav_stops_near_a_confirmed_target_in_view(
     monkeypatch: pytest.MonkeyPatch, limit: float, ahead_m: float, seen_now: bool, stops: bool
 ) -> None:
     sim = _sim()
-    spec = spec_from_mapping({"agent": "cognav", "initial_spin": False, "stop_in_view_m": limit})
+    # face_confirmed off: this is the stop rule alone (tests/test_face_confirmed.py has the
+    # turn towards a target not in view)
+    spec = spec_from_mapping(
+        {"agent": "cognav", "initial_spin": False, "stop_in_view_m": limit, "face_confirmed": False}
+    )
     agent = spec.build(BuildContext(0, sim))
     assert isinstance(agent, CogNavAgent)
     obs, target = _start(sim, agent)
