@@ -240,7 +240,6 @@ class CogNavAgent:
                 )
                 if turn is not None:
                     return turn
-                self._face_turns = 0
                 self._drop_fallback(fallback)
                 self.policy.goal_done(decision)  # so that it is not chosen again at once
                 self._decide(step)
@@ -287,6 +286,7 @@ class CogNavAgent:
         decision = self.policy.decide(self.map, self._target, step)
         self.timings["reasoning"] += time.perf_counter() - t0
         self._decision = decision
+        self._face_turns = 0  # face_frontier_m: each decision's arrival has its own half turn
         self._last_decision_step = step
         self.decisions.append(decision)
 
