@@ -515,6 +515,28 @@ def test_a_given_up_goal_is_done_after_retry_limit_tries_with_retry_failed(retry
     assert p.memory.done[-1] == (4.0, 3.5)
 
 
+@pytest.mark.parametrize("on", [False, True])
+def test_a_reached_context_goal_keeps_its_frontiers_with_frontiers_after_context(
+    on: bool,
+) -> None:
+    """``search.frontiers_after_context``: a Contextual Search goal reached at the west
+    frontier keeps that frontier's landmarks Broad Search candidates (off: they are done);
+    a Broad Search goal reached there makes them done either way."""
+    w = World()
+    v = w.view(Pose(3.0, 3.5, 0.0))
+    west = [lm for lm in graph(v).landmarks() if lm.is_frontier]
+    assert west
+    x, y = west[0].xy
+    p = policy(search={"frontiers_after_context": on})
+    p.goal_done(Decision(5, "CS", west[0].id, (x, y), None, False, "", "evidence"))
+    d = p.decide(w.view(Pose(3.0, 3.5, 0.0)), "chair", 6)
+    assert (west[0].id in d.candidates["BS"]) is on
+    assert p.memory.context_reached == ([(x, y)] if on else [])
+    p.goal_done(Decision(7, "BS", west[0].id, (x, y), None, False, "", "evidence"))
+    d = p.decide(w.view(Pose(3.0, 3.5, 0.0)), "chair", 8)
+    assert west[0].id not in d.candidates["BS"]
+
+
 def test_the_evidence_engine_prefers_the_better_supported_candidate() -> None:
     w = World()
     weak = w.see(DESK, "chair", FAR, n=1)

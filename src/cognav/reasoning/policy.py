@@ -171,7 +171,12 @@ class SearchConfig(Config):
       many decisions in a row is over, as if the planner had reported it reached: the next
       decision sees the candidate from a side or refutes it. The failure analysis found
       close looks at one plant going on for 60-130 steps each (Forkland 0000, 341 steps
-      in Candidate Verification).
+      in Candidate Verification);
+    * ``frontiers_after_context`` — a Contextual Search goal the agent reached keeps landmarks
+      near it out of Contextual Search, Observe Target and Verification, as before, but not
+      out of Broad Search: a frontier beside a related object the agent went to look at is
+      still a frontier. The failure analysis found a bathroom's doorway 0.5 m from a reached
+      CS goal never chosen again (Beechwood 0002, toilet).
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
     landmark prompt (``Target score``), so that an LLM sees the same evidence.
@@ -193,6 +198,7 @@ class SearchConfig(Config):
     retry_failed: bool = False
     nearest_frontier: bool = False
     close_look_patience: int = Field(default=0, ge=0)
+    frontiers_after_context: bool = False
     retry_limit: int = Field(default=2, ge=1)
     context_once: bool = False
     context_fresh: bool = False
@@ -391,6 +397,10 @@ class EpisodeMemory:
     #: Goal points (world x, y m) the agent gave up on without reaching them
     #: (``search.retry_failed``; then they are not in ``done`` until given up repeatedly).
     failed: list[tuple[float, float]] = field(default_factory=list)
+    #: Contextual Search goal points (world x, y m) the agent reached
+    #: (``search.frontiers_after_context``; then they are not in ``done``): no CS, OT or CV
+    #: candidates near them, but Broad Search frontiers still are.
+    context_reached: list[tuple[float, float]] = field(default_factory=list)
     #: The instance under Candidate Verification (kept until confirmed or refuted).
     verifying: int | None = None
     #: The related instance the current CS goal's landmark faces (``context_once``).
@@ -470,7 +480,8 @@ def _views(inst: MapInstance) -> int:
 
 class Candidates:
     """The candidate landmark sets of one decision (ids in ``graph``). BS, CS, OT and CV
-    leave out landmarks within ``done_radius`` m of the goals in ``memory.done``; TC keeps
+    leave out landmarks within ``done_radius`` m of the goals in ``memory.done`` (CS, OT and
+    CV also of those in ``memory.context_reached``); TC keeps
     every landmark facing the candidate. Landmarks near the goals in ``memory.failed`` are
     left out too, but for Broad Search only while another candidate is left. A landmark
     facing a related object is a CS candidate unless the object is in
@@ -505,10 +516,15 @@ class Candidates:
         def clear_of(lm: Landmark, points: Sequence[tuple[float, float]]) -> bool:
             return all(math.hypot(lm.xy[0] - x, lm.xy[1] - y) > done_radius for x, y in points)
 
-        def fresh(lm: Landmark) -> bool:
+        reached_cs = memory.context_reached if done_radius > 0 else []
+
+        def fresh_bs(lm: Landmark) -> bool:
             return clear_of(lm, done) and clear_of(lm, failed)
 
-        self.by_state["BS"] = [lm for lm in lms if lm.is_frontier and fresh(lm)]
+        def fresh(lm: Landmark) -> bool:
+            return fresh_bs(lm) and clear_of(lm, reached_cs)
+
+        self.by_state["BS"] = [lm for lm in lms if lm.is_frontier and fresh_bs(lm)]
         if not self.by_state["BS"] and failed:  # search.retry_failed: try them again
             self.by_state["BS"] = [lm for lm in lms if lm.is_frontier and clear_of(lm, done)]
         self.by_state["CS"] = [
@@ -1000,7 +1016,9 @@ class CognitivePolicy:
                 self.memory.refuted.add(inst)
         if decision.goal_xy is not None and not decision.goal_is_instance:
             xy = (float(decision.goal_xy[0]), float(decision.goal_xy[1]))
-            if reached:
+            if reached and decision.state == "CS" and self.config.search.frontiers_after_context:
+                self.memory.context_reached.append(xy)
+            elif reached:
                 self.memory.done.append(xy)
             else:
                 self._gave_up_at(xy)
@@ -1355,7 +1373,10 @@ class CognitivePolicy:
         fresh = [
             lm
             for lm in graph.landmarks()
-            if all(math.hypot(lm.xy[0] - x, lm.xy[1] - y) > radius for x, y in self.memory.done)
+            if all(
+                math.hypot(lm.xy[0] - x, lm.xy[1] - y) > radius
+                for x, y in (*self.memory.done, *self.memory.context_reached)
+            )
         ]
         return _nearest_landmark(fresh, gx, gy, self.config.search.glimpse_radius_m)
 
