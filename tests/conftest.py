@@ -106,3 +106,49 @@ def no_proxy(monkeypatch: pytest.MonkeyPatch) -> None:
     ``OPENAI_API_KEY`` / ``OPENAI_BASE_URL`` from the user's environment."""
     for name in _PROXY_AND_OPENAI_ENV:
         monkeypatch.delenv(name, raising=False)
+
+
+class AlwaysDetects:
+    """A detector with one confident detection of ``label`` in the middle of every frame
+    (160x120 cameras: rows 45-75, columns 70-90)."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+
+    def reset(self, *args: object, **kwargs: object) -> None:
+        return None
+
+    def detect(self, obs: object) -> list[object]:
+        from cognav.core.types import Detection
+
+        depth = obs.depth  # type: ignore[attr-defined]
+        mask = np.zeros(depth.shape, dtype=np.bool_)
+        mask[45:75, 70:90] = True
+        return [Detection(mask, self.label, 0.95)]
+
+
+def agent_seeing_target(**fields: object) -> tuple[object, int]:
+    """A CogNav agent (``initial_spin`` off, plus ``fields``) on generated house 3 after
+    three steps of :class:`AlwaysDetects` seeing the episode's target at a 160x120 camera;
+    the agent and the id of the instance it mapped."""
+    from cognav.agents.cognav_agent import CogNavAgent
+    from cognav.agents.specs import BuildContext, spec_from_mapping
+    from cognav.core.types import Camera, EpisodeInfo
+    from cognav.scenes.procedural import generate_house
+    from cognav.sim.env import SimConfig, Simulator
+    from cognav.sim.episodes import sample_episodes
+
+    sim = Simulator(generate_house(3, n_rooms=3), SimConfig(camera=Camera(width=160, height=120)))
+    agent = spec_from_mapping({"agent": "cognav", "initial_spin": False, **fields}).build(
+        BuildContext(0, sim)
+    )
+    assert isinstance(agent, CogNavAgent)
+    ep = sample_episodes(sim.scene, 1, seed=0)[0]
+    obs = sim.reset(ep)
+    agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
+    agent.detector = AlwaysDetects(ep.object_category)  # type: ignore[assignment]
+    for _ in range(3):
+        obs = sim.step(agent.act(obs))
+    found = agent.map.instances_of(ep.object_category)
+    assert found
+    return agent, found[0].id

@@ -4,51 +4,19 @@ point goal it turns to face the candidate before it decides again."""
 from __future__ import annotations
 
 import math
-from typing import Any
 
-import numpy as np
+from conftest import agent_seeing_target
 
 from cognav.agents.cognav_agent import CogNavAgent
-from cognav.agents.specs import BuildContext, spec_from_mapping
-from cognav.core.types import Action, Camera, Detection, EpisodeInfo, Observation, Pose
+from cognav.core.types import Action, Pose
 from cognav.reasoning.policy import Decision
-from cognav.scenes.procedural import generate_house
-from cognav.sim.env import SimConfig, Simulator
-from cognav.sim.episodes import sample_episodes
-
-
-class _Always:
-    """One confident detection of ``label`` in the middle of every frame."""
-
-    def __init__(self, label: str) -> None:
-        self.label = label
-
-    def reset(self, *args: Any, **kwargs: Any) -> None:
-        return None
-
-    def detect(self, obs: Observation) -> list[Detection]:
-        mask = np.zeros(obs.depth.shape, dtype=np.bool_)
-        mask[45:75, 70:90] = True
-        return [Detection(mask, self.label, 0.95)]
 
 
 def _agent(side_views: int) -> tuple[CogNavAgent, int]:
     """An agent after three steps of seeing the target; the id of the mapped instance."""
-    sim = Simulator(generate_house(3, n_rooms=3), SimConfig(camera=Camera(width=160, height=120)))
-    spec = spec_from_mapping(
-        {"agent": "cognav", "initial_spin": False, "policy": {"search": {"side_views": side_views}}}
-    )
-    agent = spec.build(BuildContext(0, sim))
+    agent, iid = agent_seeing_target(policy={"search": {"side_views": side_views}})
     assert isinstance(agent, CogNavAgent)
-    ep = sample_episodes(sim.scene, 1, seed=0)[0]
-    obs = sim.reset(ep)
-    agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
-    agent.detector = _Always(ep.object_category)  # type: ignore[assignment]
-    for _ in range(3):
-        obs = sim.step(agent.act(obs))
-    found = agent.map.instances_of(ep.object_category)
-    assert found
-    return agent, found[0].id
+    return agent, iid
 
 
 def _cv(instance: int, state: str = "CV", on_instance: bool = False) -> Decision:
