@@ -537,6 +537,45 @@ def test_a_reached_context_goal_keeps_its_frontiers_with_frontiers_after_context
     assert west[0].id not in d.candidates["BS"]
 
 
+@pytest.mark.parametrize("on", [False, True])
+def test_an_unvisited_frontier_near_a_reached_goal_stays_with_unvisited_frontiers(
+    on: bool,
+) -> None:
+    """``search.unvisited_frontiers``: a Broad Search goal reached 0.5 m from the west
+    frontier's landmark leaves that landmark a Broad Search candidate while the agent has
+    not been within ε of it (off: it is done with the goal); once the agent has been there
+    it is done either way."""
+    w = World()
+    start = Pose(3.0, 3.5, 0.0)
+    west = [lm for lm in graph(w.view(start)).landmarks() if lm.is_frontier]
+    assert west and not west[0].explored
+    x, y = west[0].xy
+    p = policy(search={"unvisited_frontiers": on})
+    p.goal_done(Decision(5, "BS", None, (x + 0.5, y), None, False, "", "evidence"))
+    d = p.decide(w.view(start), "chair", 6)
+    assert (west[0].id in d.candidates["BS"]) is on
+    assert west[0].id not in d.candidates["CS"]
+    been = w.view(start, visited=[(3.0, 3.5), (x, y)])
+    assert next(lm for lm in graph(been).landmarks() if lm.id == west[0].id).explored
+    d = p.decide(been, "chair", 8)
+    assert west[0].id not in d.candidates["BS"]
+
+
+def test_a_reached_goals_own_landmark_stays_done_with_unvisited_frontiers() -> None:
+    """With ``search.unvisited_frontiers`` a goal reached at a frontier landmark (within
+    ``unvisited_own_m``) still makes that landmark done, visited or not (the planner may
+    report a goal reached from up to 1.5 m off); with ``unvisited_own_m`` 0 it comes back."""
+    w = World()
+    start = Pose(3.0, 3.5, 0.0)
+    west = [lm for lm in graph(w.view(start)).landmarks() if lm.is_frontier]
+    x, y = west[0].xy
+    for own_m, back in ((0.3, False), (0.0, True)):
+        p = policy(search={"unvisited_frontiers": True, "unvisited_own_m": own_m})
+        p.goal_done(Decision(5, "BS", west[0].id, (x + 0.1, y), None, False, "", "evidence"))
+        d = p.decide(w.view(start), "chair", 6)
+        assert (west[0].id in d.candidates["BS"]) is back
+
+
 def test_the_evidence_engine_prefers_the_better_supported_candidate() -> None:
     w = World()
     weak = w.see(DESK, "chair", FAR, n=1)

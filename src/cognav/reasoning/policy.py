@@ -177,6 +177,17 @@ class SearchConfig(Config):
       out of Broad Search: a frontier beside a related object the agent went to look at is
       still a frontier. The failure analysis found a bathroom's doorway 0.5 m from a reached
       CS goal never chosen again (Beechwood 0002, toilet).
+    * ``unvisited_frontiers`` — a goal the agent reached keeps the frontier landmarks near
+      it out of Broad Search only once the agent has passed within ε of them
+      (``explored``): a frontier landmark it has not yet been to stays a candidate however
+      near a reached goal it lies, as a frontier does for nearest-frontier exploration. The
+      failure analysis found the doorway of a corridor to the bathrooms 0.6 m from a
+      reached Broad Search goal left out of every later decision (Lakeville 0002, toilet,
+      perfect labels: never in view, while fbe saw it at step 165). A frontier landmark
+      within ``unvisited_own_m`` of a reached goal is that goal's own landmark (rebuilt
+      since) and stays done: a goal the planner reached from afar (its stop region falls
+      back to the nearest reachable cells) would otherwise be chosen again and again
+      (0: no such rule).
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
     landmark prompt (``Target score``), so that an LLM sees the same evidence.
@@ -199,6 +210,8 @@ class SearchConfig(Config):
     nearest_frontier: bool = False
     close_look_patience: int = Field(default=0, ge=0)
     frontiers_after_context: bool = False
+    unvisited_frontiers: bool = False
+    unvisited_own_m: float = Field(default=0.3, ge=0.0, allow_inf_nan=False)
     retry_limit: int = Field(default=2, ge=1)
     context_once: bool = False
     context_fresh: bool = False
@@ -485,7 +498,10 @@ class Candidates:
     every landmark facing the candidate. Landmarks near the goals in ``memory.failed`` are
     left out too, but for Broad Search only while another candidate is left. A landmark
     facing a related object is a CS candidate unless the object is in
-    ``memory.context_done`` and (``fresh_context``) unless it is explored and no frontier."""
+    ``memory.context_done`` and (``fresh_context``) unless it is explored and no frontier.
+    With ``spare_unvisited`` (``search.unvisited_frontiers``), a frontier landmark that is
+    not ``explored`` stays a Broad Search candidate near the goals in ``memory.done``, unless
+    it lies within ``own_m`` m of one (that goal's own landmark, rebuilt)."""
 
     def __init__(
         self,
@@ -497,6 +513,8 @@ class Candidates:
         done_radius: float = 0.0,
         min_detections: int = 1,
         fresh_context: bool = False,
+        spare_unvisited: bool = False,
+        own_m: float = 0.3,
     ) -> None:
         self.graph = graph
         self.by_state: dict[str, list[Landmark]] = {s: [] for s in STATES}
@@ -518,11 +536,17 @@ class Candidates:
 
         reached_cs = memory.context_reached if done_radius > 0 else []
 
+        def own_goal(lm: Landmark) -> bool:  # the reached goal's own landmark, rebuilt
+            return own_m > 0 and any(
+                math.hypot(lm.xy[0] - x, lm.xy[1] - y) <= own_m for x, y in done
+            )
+
         def fresh_bs(lm: Landmark) -> bool:
-            return clear_of(lm, done) and clear_of(lm, failed)
+            spared = spare_unvisited and not lm.explored and not own_goal(lm)
+            return (spared or clear_of(lm, done)) and clear_of(lm, failed)
 
         def fresh(lm: Landmark) -> bool:
-            return fresh_bs(lm) and clear_of(lm, reached_cs)
+            return clear_of(lm, done) and clear_of(lm, failed) and clear_of(lm, reached_cs)
 
         self.by_state["BS"] = [lm for lm in lms if lm.is_frontier and fresh_bs(lm)]
         if not self.by_state["BS"] and failed:  # search.retry_failed: try them again
@@ -1141,7 +1165,11 @@ class CognitivePolicy:
         candidate = self.evidence.candidate(instances, target, mem)
         k = self.config.relevant_min_detections
         fresh = self.config.search.context_fresh
-        cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k, fresh)
+        spare = self.config.search.unvisited_frontiers
+        own = self.config.search.unvisited_own_m
+        cands = Candidates(
+            view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own
+        )
         state, reason = self.evidence.next_state(view, target, mem, candidate, cands)
         if state == "CS" and self.config.search.context_vs_frontier:
             ok, why = self.evidence.context_beats_frontier(cands, view, target, mem)
@@ -1151,7 +1179,9 @@ class CognitivePolicy:
         if candidate is not None and candidate.id in mem.refuted:
             mem.verifying = None
             candidate = self.evidence.candidate(instances, target, mem)
-            cands = Candidates(view.landmarks, target, instances, mem, candidate, radius, k, fresh)
+            cands = Candidates(
+                view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own
+            )
         ranked = self.evidence.rank(state, cands, view, target, candidate, mem)
         if self.config.search.commit and state in ("BS", "CS"):
             state, ranked, reason = self._keep_goal(state, ranked, cands, reason)
