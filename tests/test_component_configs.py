@@ -337,6 +337,8 @@ def test_defaults_are_the_old_defaults() -> None:
     assert agent.stop_in_view_m == 1.0
     # face_confirmed: on since configs/ablation_face_confirmed.yaml (session 13)
     assert (agent.face_confirmed, agent.face_frontier_m) == (True, 0.0)
+    # frontier_goals: on since configs/ablation_frontier_goals.yaml (session 14)
+    assert agent.frontier_goals is True
 
 
 @pytest.mark.parametrize(

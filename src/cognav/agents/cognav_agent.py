@@ -74,6 +74,16 @@ class CogNavConfig(Config):
     configs/ablation_face_confirmed.yaml: on the training houses the same successes, +0.6
     points of SPL with the noisy detector (74.0 / 36.1 against 74.0 / 35.5), the same with
     perfect labels;
+    ``frontier_goals``: a Broad Search decision's landmark is still what the policy chose
+    and notes as done, but the planner heads for the anchor of the frontier cluster the
+    landmark maps to (a cell on the frontier itself, as ``fbe``'s goals are) rather than
+    for the landmark's skeleton node, so that the agent arrives at the edge of the unknown
+    facing into it. The failure analysis found CogNav reaching skeleton nodes beside the
+    doorways of bathrooms and turning away (Klickitat 0001, Lakeville 0002, toilets, perfect
+    labels), where ``fbe`` walked into them. On by default since
+    configs/ablation_frontier_goals.yaml: on 200 training episodes 66.0 / 28.6 against
+    64.0 / 27.9 with the noisy detector (+7 −3 episodes), the same SR with perfect labels
+    (80.5, SPL 38.6 against 39.2);
     ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
@@ -94,6 +104,7 @@ class CogNavConfig(Config):
     stop_in_view_m: float = Field(default=1.0, ge=0, allow_inf_nan=False)
     face_frontier_m: float = Field(default=0.0, ge=0, allow_inf_nan=False)
     face_confirmed: bool = True
+    frontier_goals: bool = True
 
 
 class CogNavAgent:
@@ -127,6 +138,7 @@ class CogNavAgent:
         self._face_turns = 0
         self._confirm_face: tuple[int, float, float, int] | None = None
         self._fallback: tuple[float, float] | None = None
+        self._frontier_goal: tuple[float, float] | None = None
         self._banned: list[tuple[float, float]] = []
         self._started = False
         self.decisions: list[Decision] = []
@@ -166,6 +178,7 @@ class CogNavAgent:
         self._face_turns = 0
         self._confirm_face = None
         self._fallback = None
+        self._frontier_goal = None
         self._banned = []
         self._started = False
         self.decisions = []
@@ -286,6 +299,7 @@ class CogNavAgent:
         decision = self.policy.decide(self.map, self._target, step)
         self.timings["reasoning"] += time.perf_counter() - t0
         self._decision = decision
+        self._frontier_goal = self._frontier_anchor(decision)
         self._face_turns = 0  # face_frontier_m: each decision's arrival has its own half turn
         self._last_decision_step = step
         self.decisions.append(decision)
@@ -416,7 +430,30 @@ class CogNavAgent:
         near = distance_to_cells(cells[0], cells[1], self.map.frame, pose.x, pose.y)
         return near <= self.config.stall_stop_m
 
+    def _frontier_anchor(self, d: Decision) -> tuple[float, float] | None:
+        """``frontier_goals``: the anchor (world x, y in m) of the frontier cluster that a
+        Broad Search decision's landmark maps to in the graph it was chosen on; None for
+        other decisions, a landmark without a frontier, or when off."""
+        graph = self.map.landmarks
+        if (
+            not self.config.frontier_goals
+            or d.state != "BS"
+            or d.goal_is_instance
+            or d.landmark is None
+            or graph is None
+            or d.landmark not in graph
+        ):
+            return None
+        fid = graph.node(d.landmark).frontier_id
+        clusters = self.map.landmark_frontiers()
+        if fid is None or not 0 <= fid < len(clusters):
+            return None
+        ax, ay = clusters[fid].anchor
+        return (float(ax), float(ay))
+
     def _goal(self, d: Decision) -> tuple[float, float] | BoolArray | None:
+        if d is self._decision and self._frontier_goal is not None:
+            return self._frontier_goal
         if d.goal_is_instance and d.instance is not None:
             cells = self.map.instance_footprint(d.instance)
             if cells is not None and len(cells[0]):
@@ -481,12 +518,15 @@ class CogNavAgent:
     @property
     def goal_waypoint(self) -> tuple[float, float] | None:
         """The world ``(x, y)`` the planner is currently heading for, read-only: the decided
-        point, the centroid of the approached instance's mapped cells, or the fallback
-        frontier when the decision has no goal; None before the first decision (the initial
-        look-around) or when nothing is mapped to go to."""
+        point (``frontier_goals``: its frontier's anchor), the centroid of the approached
+        instance's mapped cells, or the fallback frontier when the decision has no goal; None
+        before the first decision (the initial look-around) or when nothing is mapped to go
+        to."""
         d = self._decision
         if d is None:
             return None
+        if self._frontier_goal is not None:
+            return self._frontier_goal
         if d.goal_is_instance and d.instance is not None:
             cells = self.map.instance_footprint(d.instance)
             if cells is not None and len(cells[0]):
