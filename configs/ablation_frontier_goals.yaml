@@ -17,5 +17,6 @@ save_traces: false
 variants:
   - {name: cognav-off, agent: cognav, engine: evidence, frontier_goals: false}
   - {name: cognav-on, agent: cognav, engine: evidence, frontier_goals: true}
+  - {name: cognav-on-nearest, agent: cognav, engine: evidence, frontier_goals: true, policy: {search: {nearest_frontier: true}}}
   - {name: cognav-gt-off, agent: cognav, engine: evidence, detector: {kind: gt}, frontier_goals: false}
   - {name: cognav-gt-on, agent: cognav, engine: evidence, detector: {kind: gt}, frontier_goals: true}
