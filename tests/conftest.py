@@ -152,3 +152,24 @@ def agent_seeing_target(**fields: object) -> tuple[object, int]:
     found = agent.map.instances_of(ep.object_category)
     assert found
     return agent, found[0].id
+
+
+def agent_after_steps(steps: int, **fields: object) -> object:
+    """A CogNav agent (with ``fields``) on generated house 3 at a 160x120 camera, ``steps``
+    steps into the first sampled episode with its own simulated detector."""
+    from cognav.agents.cognav_agent import CogNavAgent
+    from cognav.agents.specs import BuildContext, spec_from_mapping
+    from cognav.core.types import Camera, EpisodeInfo
+    from cognav.scenes.procedural import generate_house
+    from cognav.sim.env import SimConfig, Simulator
+    from cognav.sim.episodes import sample_episodes
+
+    sim = Simulator(generate_house(3, n_rooms=3), SimConfig(camera=Camera(width=160, height=120)))
+    agent = spec_from_mapping({"agent": "cognav", **fields}).build(BuildContext(0, sim))
+    assert isinstance(agent, CogNavAgent)
+    ep = sample_episodes(sim.scene, 1, seed=0)[0]
+    obs = sim.reset(ep)
+    agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
+    for _ in range(steps):
+        obs = sim.step(agent.act(obs))
+    return agent

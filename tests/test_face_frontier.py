@@ -6,26 +6,17 @@ from __future__ import annotations
 
 import math
 
+from conftest import agent_after_steps
+
 from cognav.agents.cognav_agent import CogNavAgent
-from cognav.agents.specs import BuildContext, spec_from_mapping
-from cognav.core.types import Action, Camera, EpisodeInfo, Pose
+from cognav.core.types import Action, Pose
 from cognav.reasoning.policy import Decision
-from cognav.scenes.procedural import generate_house
-from cognav.sim.env import SimConfig, Simulator
-from cognav.sim.episodes import sample_episodes
 
 
 def _agent(face_frontier_m: float) -> CogNavAgent:
     """An agent after its first look-around, with frontiers mapped."""
-    sim = Simulator(generate_house(3, n_rooms=3), SimConfig(camera=Camera(width=160, height=120)))
-    spec = spec_from_mapping({"agent": "cognav", "face_frontier_m": face_frontier_m})
-    agent = spec.build(BuildContext(0, sim))
+    agent = agent_after_steps(12, face_frontier_m=face_frontier_m)
     assert isinstance(agent, CogNavAgent)
-    ep = sample_episodes(sim.scene, 1, seed=0)[0]
-    obs = sim.reset(ep)
-    agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
-    for _ in range(12):
-        obs = sim.step(agent.act(obs))
     assert agent.map.frontiers()
     return agent
 

@@ -8,27 +8,16 @@ import math
 from dataclasses import replace
 
 import pytest
+from conftest import agent_after_steps
 
 from cognav.agents.cognav_agent import CogNavAgent
-from cognav.agents.specs import BuildContext, spec_from_mapping
-from cognav.core.types import Camera, EpisodeInfo
 from cognav.reasoning.policy import Decision
-from cognav.scenes.procedural import generate_house
-from cognav.sim.env import SimConfig, Simulator
-from cognav.sim.episodes import sample_episodes
 
 
 def _agent(on: bool) -> CogNavAgent:
     """An agent 14 steps into an episode (the look-around done, a first decision taken)."""
-    sim = Simulator(generate_house(3, n_rooms=3), SimConfig(camera=Camera(width=160, height=120)))
-    spec = spec_from_mapping({"agent": "cognav", "frontier_goals": on})
-    agent = spec.build(BuildContext(0, sim))
+    agent = agent_after_steps(14, frontier_goals=on)
     assert isinstance(agent, CogNavAgent)
-    ep = sample_episodes(sim.scene, 1, seed=0)[0]
-    obs = sim.reset(ep)
-    agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
-    for _ in range(14):
-        obs = sim.step(agent.act(obs))
     return agent
 
 
