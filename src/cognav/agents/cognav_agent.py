@@ -84,6 +84,12 @@ class CogNavConfig(Config):
     configs/ablation_frontier_goals.yaml: on 200 training episodes 66.0 / 28.6 against
     64.0 / 27.9 with the noisy detector (+7 −3 episodes), the same SR with perfect labels
     (80.5, SPL 38.6 against 39.2);
+    ``lift_bans``: with ``hold_fallback``, when every frontier lies near a banned goal the
+    bans are lifted and the nearest frontier is chosen again, rather than turning in place
+    for the rest of the episode: a goal banned as unreachable or stalled from one spot is
+    often reachable from another, or once more of the map is known. The failure analysis
+    found CogNav turning in place for 400 steps beside reachable frontiers, all banned
+    (Woodbine 0000, Benevolence 0001);
     ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
@@ -105,6 +111,7 @@ class CogNavConfig(Config):
     face_frontier_m: float = Field(default=0.0, ge=0, allow_inf_nan=False)
     face_confirmed: bool = True
     frontier_goals: bool = True
+    lift_bans: bool = True
 
 
 class CogNavAgent:
@@ -490,13 +497,18 @@ class CogNavAgent:
         """Fallback goal when the decision has none: the nearest frontier at least
         ``min_frontier_distance`` away (the unseen ring around a level camera is skipped);
         with ``hold_fallback`` none near a banned goal, and the nearest one at any distance
-        when none is that far."""
+        when none is that far; with ``lift_bans`` too, when every frontier is near a banned
+        goal, the bans are cleared and the nearest frontier is chosen among all."""
         hold = self.config.hold_fallback
+        frontiers = self.map.frontiers()
+        if hold and self.config.lift_bans and self._banned and frontiers:
+            if all(self._near_banned(fr.anchor) for fr in frontiers):
+                self._banned = []
         best: tuple[float, tuple[float, float]] | None = None
         near: tuple[float, tuple[float, float]] | None = None
-        for fr in self.map.frontiers():
+        for fr in frontiers:
             ax, ay = fr.anchor
-            if hold and any(math.hypot(ax - bx, ay - by) < 0.5 for bx, by in self._banned):
+            if hold and self._near_banned(fr.anchor):
                 continue
             d = math.hypot(ax - pose.x, ay - pose.y)
             if d >= self.config.min_frontier_distance and (best is None or d < best[0]):
@@ -506,6 +518,10 @@ class CogNavAgent:
         if best is None and hold:
             best = near
         return None if best is None else best[1]
+
+    def _near_banned(self, xy: tuple[float, float]) -> bool:
+        """Whether ``xy`` lies within 0.5 m of a banned fallback goal."""
+        return any(math.hypot(xy[0] - bx, xy[1] - by) < 0.5 for bx, by in self._banned)
 
     def _plan(self, obs: Observation, goal: tuple[float, float] | BoolArray) -> PlanResult:
         t0 = time.perf_counter()

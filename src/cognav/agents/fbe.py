@@ -54,6 +54,9 @@ class FBEConfig(Config):
     first look-around its frontiers can be all small pieces (session 11 found fbe at 20
     cells turning in place from step 12 to 500; on, it gained or tied at every threshold
     and frontier size of configs/sweep_fbe_fallback.yaml);
+    ``lift_bans``: when every frontier lies near a banned goal, the bans are lifted and the
+    nearest frontier is chosen again, rather than turning in place for the rest of the
+    episode (CogNav has the same rule, ``cognav.lift_bans``);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields). fbe's planner keeps no ``safety_margin`` beyond the agent radius by default
     (:data:`FBE_SAFETY_MARGIN`, also when a mapping sets other planner fields): 0 won the
@@ -74,6 +77,7 @@ class FBEConfig(Config):
     stall_stop_m: float = Field(default=0.9, ge=0)
     stop_in_view_m: float = Field(default=0.75, ge=0, allow_inf_nan=False)
     fallback_frontiers: bool = True
+    lift_bans: bool = True
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(
         default_factory=lambda: PlannerConfig(safety_margin=FBE_SAFETY_MARGIN)
@@ -247,18 +251,19 @@ class FBEAgent:
         """The anchor of the nearest frontier cluster of at least ``min_frontier_cells``, at
         least ``min_frontier_distance`` away and not near a banned goal; with
         ``fallback_frontiers``, when there is none, the nearest such cluster of any size,
-        then the nearest one at any distance. None when no frontier qualifies."""
+        then the nearest one at any distance; with ``lift_bans``, when every cluster is near
+        a banned goal, the bans are cleared first. None when no frontier qualifies."""
         m = self.map
         cfg = self.config
         mask = frontier_cells(m.explored, m.obstacle, bounds=m.crop_box(1))
         smallest = 1 if cfg.fallback_frontiers else cfg.min_frontier_cells
         clusters: list[Frontier] = cluster_frontiers(mask, m.frame, min_size_cells=smallest)
+        if cfg.lift_bans and clusters and all(self._near_banned(fr.anchor) for fr in clusters):
+            self._banned = []
         open_ = [
             (math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y), fr.size, fr.anchor)
             for fr in clusters
-            if not any(
-                math.hypot(fr.anchor[0] - bx, fr.anchor[1] - by) < 0.5 for bx, by in self._banned
-            )
+            if not self._near_banned(fr.anchor)
         ]
         tiers = [(cfg.min_frontier_cells, cfg.min_frontier_distance)]
         if cfg.fallback_frontiers:
@@ -268,3 +273,7 @@ class FBEAgent:
             if ok:
                 return min(ok, key=lambda t: t[0])[1]
         return None
+
+    def _near_banned(self, xy: tuple[float, float]) -> bool:
+        """Whether ``xy`` lies within 0.5 m of a banned frontier goal."""
+        return any(math.hypot(xy[0] - bx, xy[1] - by) < 0.5 for bx, by in self._banned)

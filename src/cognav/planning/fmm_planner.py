@@ -28,7 +28,8 @@ actions (``move_forward``, ``turn_left``, ``turn_right`` or ``stop``):
    (``unknown`` beyond it is open space anyway); if it still cannot, the obstacles are grown
    by only half the radius ("squeeze" through a gap narrowed by map noise); then collision
    marks within ``forget_radius`` of the agent are forgotten (they may wall it in) and both
-   are tried again. If that fails too, the goal is flagged unreachable.
+   are tried again; then (``forget_all``) every mark. If that fails too, the goal is flagged
+   unreachable.
 4. **Action.** ``stop`` once the agent's cell is in the stop region or next to it, or
    within one step of it where no straight step in any heading gets closer (a stop region
    squeezed against an obstacle cannot always be entered in 0.25 m steps). Otherwise the field is
@@ -572,7 +573,10 @@ class PlannerConfig(Config):
     the first recovery manoeuvre; ``max_goal_offset``: how far from a blocked goal the
     nearest traversable cells may lie to serve as its stop region; ``safety_margin``: extra
     obstacle growth beyond the agent radius (keeps paths off walls); ``forget_radius``: when
-    no path exists, collision marks this close to the agent are dropped and planning retried.
+    no path exists, collision marks this close to the agent are dropped and planning retried;
+    ``forget_all``: when there is still none, every collision mark is dropped and planning
+    retried once more (the failure analysis found marks 3 m away closing the only doorway
+    out of a room, and the agent turning in place for 350 steps, Benevolence 0001).
     ``stall_window`` / ``stall_distance``: when the agent has stayed within
     ``stall_distance`` of one spot over the last ``stall_window`` calls (recoveries
     included), the result says ``stalled``: the planner cannot get it any closer, and the
@@ -623,6 +627,7 @@ class PlannerConfig(Config):
     max_goal_offset: float = Field(default=1.5, gt=0)
     safety_margin: float = Field(default=0.05, ge=0)
     forget_radius: float = Field(default=1.0, ge=0)
+    forget_all: bool = True
     stall_window: int = Field(default=30, ge=0)
     stall_distance: float = Field(default=0.3, gt=0)
     progress_window: int = Field(default=60, ge=0)
@@ -1029,13 +1034,27 @@ class FMMPlanner:
             fld = self._solve(obstacle, explored, agent, goal, window, radius, frame)
             if fld is not None and np.isfinite(fld.dist[ar - window[0], ac - window[2]]):
                 return fld
-        # Collision marks can wall the agent in: forget those near it and try once more.
-        if self._forget_collisions(agent, frame):
+        # Collision marks can wall the agent in: forget those near it and try once more;
+        # with ``forget_all``, then forget every mark (one can close the only doorway).
+        forgets = [lambda: self._forget_collisions(agent, frame)]
+        if cfg.forget_all:
+            forgets.append(self._forget_all_collisions)
+        for forget in forgets:
+            if not forget():
+                continue
             for window, radius in ((wide, rad), (wide, squeeze)):
                 fld = self._solve(obstacle, explored, agent, goal, window, radius, frame)
                 if fld is not None and np.isfinite(fld.dist[ar - window[0], ac - window[2]]):
                     return fld
         return None
+
+    def _forget_all_collisions(self) -> bool:
+        """Clear every collision mark; whether there were any."""
+        cmap = self._collision_map()
+        if not cmap.any():
+            return False
+        cmap[...] = False
+        return True
 
     def _forget_collisions(self, agent: tuple[int, int], frame: GridFrame) -> bool:
         """Clear collision marks within ``forget_radius`` of the agent; whether any were."""
