@@ -501,9 +501,9 @@ class CogNavAgent:
         goal, the bans are cleared and the nearest frontier is chosen among all."""
         hold = self.config.hold_fallback
         frontiers = self.map.frontiers()
-        if hold and self.config.lift_bans and self._banned and frontiers:
-            if all(self._near_banned(fr.anchor) for fr in frontiers):
-                self._banned = []
+        lift = hold and self.config.lift_bans and bool(self._banned) and bool(frontiers)
+        if lift and all(self._near_banned(fr.anchor) for fr in frontiers):
+            self._banned = []
         best: tuple[float, tuple[float, float]] | None = None
         near: tuple[float, tuple[float, float]] | None = None
         for fr in frontiers:

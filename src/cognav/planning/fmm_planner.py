@@ -1036,7 +1036,7 @@ class FMMPlanner:
                 return fld
         # Collision marks can wall the agent in: forget those near it and try once more;
         # with ``forget_all``, then forget every mark (one can close the only doorway).
-        forgets = [lambda: self._forget_collisions(agent, frame)]
+        forgets: list[Callable[[], bool]] = [lambda: self._forget_collisions(agent, frame)]
         if cfg.forget_all:
             forgets.append(self._forget_all_collisions)
         for forget in forgets:
