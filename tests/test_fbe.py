@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from cognav.agents.fbe import FBEAgent, FBEConfig
 from cognav.core import Action, Camera, EpisodeInfo
 from cognav.eval.episode import run_episode
@@ -110,3 +112,35 @@ def test_fbe_plans_with_no_safety_margin_unless_told() -> None:
     sim = Simulator(generate_house(3, n_rooms=3), SimConfig(camera=Camera(width=160, height=120)))
     agent = FBEAgent(SimDetector.from_truth(sim, config=PERFECT, seed=0), seed=0)
     assert agent.planner.config.safety_margin == 0.0
+
+
+def test_fbe_lifts_its_bans_when_every_frontier_is_banned() -> None:
+    """After the look-around every frontier goal is banned (as if each had been given up):
+    without ``lift_bans`` fbe turns in place from then on; with it the bans are cleared
+    and it explores again."""
+    scene = generate_house(5)
+    sim = Simulator(scene, SimConfig(camera=Camera(width=160, height=120)))
+    ep = sample_episodes(scene, 1, seed=0)[0]
+    moved = {}
+    for lift in (False, True):
+        agent = FBEAgent(
+            SimDetector.from_truth(sim, config=BLIND, seed=0), FBEConfig(lift_bans=lift), seed=0
+        )
+        obs = sim.reset(ep)
+        agent.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
+        for _ in range(12):  # the initial spin maps the surroundings
+            obs = sim.step(agent.act(obs))
+        rows = [agent.map.frame.to_world(r, c) for r, c in np.argwhere(agent.map.explored)]
+        agent._banned = [(float(x), float(y)) for x, y in rows[::7]]  # near every frontier
+        start = len(sim.path)
+        actions = []
+        for _ in range(40):
+            a = agent.act(obs)
+            actions.append(a)
+            obs = sim.step(a)
+        path = sim.path[start - 1 :]
+        moved[lift] = sum(p.distance_to(q) for p, q in zip(path, path[1:], strict=False))
+        if not lift:
+            assert set(actions) == {Action.TURN_LEFT}
+    assert moved[False] == 0.0
+    assert moved[True] > 1.0

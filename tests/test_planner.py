@@ -305,3 +305,35 @@ def test_goal_clearance_leaves_point_goals_alone() -> None:
     a, ra = drive(FMMPlanner(PlannerConfig(goal_clearance=False)), nav, ~floor, (3.0, 0.0))
     b, rb = drive(FMMPlanner(PlannerConfig(goal_clearance=True)), nav, ~floor, (3.0, 0.0))
     assert (a.x, a.y, len(ra)) == (b.x, b.y, len(rb))
+
+
+def _room_with_marked_doorway(planner: FMMPlanner) -> tuple[BoolArray, tuple[float, float]]:
+    """A closed 4 m room whose one doorway (0.8 m, 3 m east of the agent) the planner's
+    collision marks close, beyond ``forget_radius``; the goal lies outside, past the door."""
+    obstacle = empty()
+    rect(obstacle, -1.0, 3.2, -2.0, 2.0)
+    rect(obstacle, -0.9, 3.0, -1.9, 1.9, value=False)  # the room's inside
+    rect(obstacle, 3.0, 3.2, -0.4, 0.4, value=False)  # the doorway in its east wall
+    goal = (4.0, 0.0)
+    planner.plan(obstacle, ~obstacle, START, goal, FRAME)  # sets up the collision map
+    marks = planner.collision_map
+    assert marks is not None
+    r0, c0 = FRAME.to_cell(3.0, -0.4)
+    r1, c1 = FRAME.to_cell(3.2, 0.4)
+    marks[r0:r1, c0:c1] = True  # marks left by earlier bumps close the door
+    return obstacle, goal
+
+
+@pytest.mark.parametrize("forget_all", [True, False])
+def test_forget_all_drops_far_collision_marks_that_close_the_only_way(forget_all: bool) -> None:
+    planner = FMMPlanner(PlannerConfig(forget_all=forget_all))
+    obstacle, goal = _room_with_marked_doorway(planner)
+    res = planner.plan(obstacle, ~obstacle, START, goal, FRAME)
+    marks = planner.collision_map
+    assert marks is not None
+    if forget_all:
+        assert not res.unreachable and res.distance_m < 6.0
+        assert not marks.any()
+    else:
+        assert res.unreachable
+        assert marks.any()  # the far marks stay (only those within forget_radius go)

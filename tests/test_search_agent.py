@@ -140,3 +140,21 @@ def test_a_frontier_nearer_than_the_minimum_is_a_fallback_only_when_nothing_else
     assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == ((0.5, 0.0) if hold else None)
     monkeypatch.setattr(agent.map, "frontiers", lambda: [_Frontier(0.5, 0.0), _Frontier(3, 0)])
     assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == (3, 0)
+
+
+@pytest.mark.parametrize("lift", [False, True])
+def test_bans_are_lifted_when_every_frontier_is_banned(
+    lift: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Both frontiers lie near banned goals (given up from an earlier spot): without
+    ``lift_bans`` the agent has no fallback goal (it turns in place for the rest of the
+    episode); with it the bans are cleared and the nearest frontier is the goal. A frontier
+    that is not banned is chosen without lifting anything."""
+    agent, _, _ = _setup({}, lift_bans=lift)
+    monkeypatch.setattr(agent.map, "frontiers", lambda: [_Frontier(3.0, 0.0), _Frontier(0, 2.0)])
+    agent._banned = [(3.1, 0.0), (0.0, 2.2)]
+    assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == ((0, 2.0) if lift else None)
+    assert agent._banned == ([] if lift else [(3.1, 0.0), (0.0, 2.2)])
+    agent._banned = [(3.1, 0.0)]
+    assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == (0, 2.0)
+    assert agent._banned == [(3.1, 0.0)]
