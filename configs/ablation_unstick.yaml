@@ -21,8 +21,6 @@ variants:
   - {name: fbe-on, agent: fbe}
   - {name: cognav-off, agent: cognav, engine: evidence, lift_bans: false, planner: {forget_all: false}}
   - {name: cognav-on, agent: cognav, engine: evidence}
-  - {name: cognav-forget-only, agent: cognav, engine: evidence, lift_bans: false}
-  - {name: cognav-lift-only, agent: cognav, engine: evidence, planner: {forget_all: false}}
   - {name: fbe-gt-off, agent: fbe, detector: {kind: gt}, lift_bans: false, planner: {forget_all: false}}
   - {name: fbe-gt-on, agent: fbe, detector: {kind: gt}}
   - {name: cognav-gt-off, agent: cognav, engine: evidence, detector: {kind: gt}, lift_bans: false, planner: {forget_all: false}}

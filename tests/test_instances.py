@@ -522,3 +522,44 @@ def test_voxel_set_matches_unique_keys() -> None:
             voxel_set(bad)
     with pytest.raises(ValueError):
         voxel_set(np.zeros((1, 3)), 0.0)
+
+
+def test_merge_same_label_joins_ambiguous_parts_of_one_label_only() -> None:
+    """Without a judge, two disjoint parts 0.15 m apart stay two instances; with
+    ``merge_same_label`` the second joins the first when the labels are the same, and a
+    part with another (agreeing) label, or one far away, stays apart. A judge's own answer
+    still decides; only its "no opinion" falls back to the label rule."""
+    pose = Pose(0.0, 0.0, 0.0)
+    front = box_points((0.0, 0.0, 0.1), (0.05, 0.45, 0.9), bottom=False)
+    back = box_points((0.2, 0.0, 0.1), (0.25, 0.45, 0.9), bottom=False)
+    far = box_points((3.0, 0.0, 0.1), (3.45, 0.45, 0.9), bottom=False)
+    on = InstanceConfig(merge_same_label=True, similar_labels={("chair", "sofa"): 0.5})
+    store = InstanceStore(on)
+    assert store.add_points(front, "chair", 0.9, pose, 0) == 1
+    assert store.add_points(far, "chair", 0.9, pose, 1) == 2
+    assert store.add_points(back, "chair", 0.9, pose, 2) == 1
+    assert store.ids == [1, 2] and store[1].detection_count == 2
+    other = InstanceStore(on)
+    other.add_points(front, "chair", 0.9, pose, 0)
+    assert other.add_points(back, "sofa", 0.9, pose, 1) == 2  # agreeing, not the same label
+    judged = InstanceStore(on, judge=RecordingJudge(False))
+    judged.add_points(front, "chair", 0.9, pose, 0)
+    assert judged.add_points(back, "chair", 0.9, pose, 1) == 2  # the judge said no
+    unsure = InstanceStore(on, judge=RecordingJudge(None))
+    unsure.add_points(front, "chair", 0.9, pose, 0)
+    assert unsure.add_points(back, "chair", 0.9, pose, 1) == 1
+
+
+def test_merge_same_label_also_joins_grown_instances() -> None:
+    """The periodic merge asks the same rule: two chair parts mapped apart (the flag off
+    while they were added) are joined by ``merge_overlapping`` once it is on."""
+    pose = Pose(0.0, 0.0, 0.0)
+    front = box_points((0.0, 0.0, 0.1), (0.05, 0.45, 0.9), bottom=False)
+    back = box_points((0.2, 0.0, 0.1), (0.25, 0.45, 0.9), bottom=False)
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    store.add_points(front, "chair", 0.9, pose, 0)
+    store.add_points(back, "chair", 0.9, pose, 1)
+    assert store.merge_overlapping() == []
+    store.config = InstanceConfig(merge_every=0, merge_same_label=True)
+    assert store.merge_overlapping() == [(1, 2)]
+    assert store.ids == [1]

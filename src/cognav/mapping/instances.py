@@ -39,7 +39,8 @@ pair needs, or whose box lies within ``ambiguous_gap_m`` (0.2 m) of an instance 
 agreeing label (two disjoint parts of one object, e.g. a chair's front and back seen from
 opposite sides, which no overlap measure can join), is *ambiguous*: a
 :class:`SameInstanceJudge` (the reasoning layer's VLM, via the scene graph's refiner)
-decides if one is set, otherwise it becomes a new instance. Merging
+decides if one is set; otherwise (or when it has no opinion) it becomes a new instance, or
+with ``merge_same_label`` it joins an ambiguous instance of the same winning label. Merging
 unions the voxels (at most ``max_voxels`` per instance: the bottom-k of a fixed hash of the
 keys, so the kept set does not depend on the order of merges), adds the label votes and
 appends the :class:`Sighting`. Instances that grew into each other are merged by
@@ -749,6 +750,12 @@ class InstanceConfig(Config):
     E, SR 72 % against 56-60 % for the other rows; 0.7 won configs/sweep_cognav.yaml before
     it).
 
+    ``merge_same_label``: an ambiguous pair (see the module docstring) with no judge, or
+    one the judge has no opinion on, is merged when both winning labels are the same,
+    rather than kept apart: the failure analysis found a toilet mapped as two instances
+    0.25 m apart, one from a far sighting and one from up close, neither with the views to
+    be confirmed (Shelbyville 0002, training set).
+
     ``similar_labels`` maps label pairs to their agreement in [0, 1]: from Python with
     ``(a, b)`` tuple keys, from YAML with ``"a|b"`` string keys (stored as tuples).
 
@@ -783,6 +790,7 @@ class InstanceConfig(Config):
     max_voxels: int = Field(default=12000, ge=1)
     #: Run :meth:`InstanceStore.merge_overlapping` every this many integrations (0 = never).
     merge_every: int = Field(default=5, ge=0)
+    merge_same_label: bool = False
 
     _pairs = field_validator("similar_labels", mode="before")(_label_pairs)
 
@@ -1027,7 +1035,8 @@ class InstanceStore:
         """Voxels by which boxes are grown when looking for match candidates."""
         cfg = self.config
         gap_vox = int(math.ceil(cfg.ambiguous_gap_m / cfg.voxel_size - 1e-9))
-        return max(cfg.overlap_dilation, gap_vox if self.judge is not None else 0)
+        asks = self.judge is not None or cfg.merge_same_label
+        return max(cfg.overlap_dilation, gap_vox if asks else 0)
 
     def _box_gap(self, lo: Int64Array, hi: Int64Array, inst: MapInstance) -> float:
         """Euclidean gap in metres between an index box and an instance's box (0 if they
@@ -1078,9 +1087,9 @@ class InstanceStore:
             self._add_to(target, cand)
             return target.id
         new = self._new_instance(cand)
-        if self.judge is not None:
+        if self.judge is not None or cfg.merge_same_label:
             for _ov, inst in sorted(ambiguous, key=lambda t: (-t[0], t[1].id)):
-                if self.judge.same_instance(inst, new) is True:
+                if self._same(inst, new):
                     self._add_to(inst, cand)
                     return inst.id
         self._instances[new.id] = new
@@ -1151,6 +1160,14 @@ class InstanceStore:
             return None
         return False
 
+    def _same(self, a: MapInstance, b: MapInstance) -> bool:
+        """An ambiguous pair's verdict: the judge's, and where there is none (no judge, or
+        no opinion) with ``merge_same_label``, whether their winning labels are the same."""
+        answer = None if self.judge is None else self.judge.same_instance(a, b)
+        if answer is None and self.config.merge_same_label:
+            return a.label == b.label
+        return answer is True
+
     def merge_overlapping(self, ids: Sequence[int] | None = None) -> list[tuple[int, int]]:
         """Merge instances that grew into each other; return the ``(kept, removed)`` pairs.
 
@@ -1170,10 +1187,10 @@ class InstanceStore:
                 if other.id == inst.id:
                     continue
                 decision = self.should_merge(inst, other)
-                if decision is None and self.judge is not None:
+                if decision is None and (self.judge is not None or self.config.merge_same_label):
                     key = (min(inst.id, other.id), max(inst.id, other.id))
                     if key not in self._judged:
-                        self._judged[key] = self.judge.same_instance(inst, other) is True
+                        self._judged[key] = self._same(inst, other)
                     decision = self._judged[key]
                 if decision:
                     keep, drop = (inst, other) if inst.id < other.id else (other, inst)
