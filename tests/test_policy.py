@@ -708,3 +708,31 @@ def test_target_confirmation_keeps_its_instance_with_keep_confirmed(keep: bool) 
     assert second != first
     d = p.decide(w.view(NEAR), "chair", 10)
     assert d.state == "TC" and d.instance == (first if keep else second)
+
+
+@pytest.mark.parametrize("retry_m", [0.0, 2.0])
+def test_a_confirmed_instance_given_up_is_retried_once_when_the_agent_is_near_it(
+    retry_m: float,
+) -> None:
+    """A confirmed chair dropped after a failed approach (``give_up_after``): from 4.8 m
+    away it stays dropped; from 1.3 m, ``retry_given_up_m`` 2 makes it the stop state's goal
+    again, once; an instance refuted for its evidence (never given up) is not retried."""
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    w.see(CHAIR, "chair", NEAR, n=2)
+    p = policy(retry_given_up_m=retry_m)
+    p.memory.refuted.add(chair)
+    p.memory.given_up[chair] = 1
+    assert p.decide(w.view(FAR), "chair", 0).state in ("BS", "CS")
+    d = p.decide(w.view(NEAR), "chair", 10)
+    if retry_m > 0:
+        assert d.state == "TC" and d.instance == chair, d.reason
+        assert chair in p.memory.reinstated and chair not in p.memory.refuted
+        p.memory.refuted.add(chair)  # given up again: not retried a second time
+        p.memory.given_up[chair] = 1
+        assert p.decide(w.view(NEAR), "chair", 20).state in ("BS", "CS")
+    else:
+        assert d.state in ("BS", "CS") and chair in p.memory.refuted
+    refuted = policy(retry_given_up_m=2.0)
+    refuted.memory.refuted.add(chair)  # refuted for its evidence, not given up
+    assert refuted.decide(w.view(NEAR), "chair", 0).state in ("BS", "CS")

@@ -300,6 +300,13 @@ class PolicyConfig(Config):
     configs/ablation_reconsider.yaml). The failure analysis found a
     true plant refuted with 2 detections from 1 view that later had 11 detections from 4
     views at a share of 0.91, and was never approached again.
+    ``retry_given_up_m``: an instance dropped after ``give_up_after`` failed approaches
+    (not refuted for its evidence) that the confirmation rule confirms becomes a candidate
+    again, once, when the agent stands within this distance (m, straight line to its mapped
+    footprint) of it, e.g. its search led it there by another way; 0 turns it off. The
+    failure analysis found a confirmed toilet given up when the route to it kept changing,
+    and the agent 0.4 m from it with it in view 200 steps later, searching on (Stockman
+    0004, perfect labels).
     ``height_limits``: category -> (highest bottom, highest top) in metres above the floor
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
     instance whose mapped points start or end higher is no candidate (a hallucination on an
@@ -327,6 +334,7 @@ class PolicyConfig(Config):
     give_up_after: int = Field(default=1, ge=0)
     keep_confirmed: bool = True
     reconsider_refuted: bool = False
+    retry_given_up_m: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
@@ -1116,6 +1124,24 @@ class CognitivePolicy:
                 mem.refuted.discard(inst.id)
                 mem.reinstated.add(inst.id)
 
+    def _retry_given_up(self, instances: Sequence[MapInstance], target: str, pose: Pose) -> None:
+        """``retry_given_up_m``: un-drop (once each) the instances dropped for failed
+        approaches that the confirmation rule confirms and the agent now stands near."""
+        mem = self.memory
+        limit = self.config.give_up_after
+        for inst in instances:
+            if inst.id not in mem.refuted or inst.id in mem.reinstated or limit == 0:
+                continue
+            if mem.given_up.get(inst.id, 0) < limit or inst.label != target:
+                continue
+            if _footprint_distance(pose, inst) > self.config.retry_given_up_m:
+                continue
+            if self.evidence.confirmed(inst, target, mem):
+                log.info("policy: %s#%d given up before, near it again: retried", target, inst.id)
+                mem.refuted.discard(inst.id)
+                mem.reinstated.add(inst.id)
+                mem.given_up[inst.id] = 0
+
     def _gave_up_at(self, xy: tuple[float, float]) -> None:
         """Note a goal point (world x, y m) given up without reaching it: done at once, or
         (``search.retry_failed``) failed, and done once given up ``search.retry_limit`` times
@@ -1161,6 +1187,8 @@ class CognitivePolicy:
         radius = self.config.done_radius
         if self.config.reconsider_refuted:
             self._reconsider(instances, target)
+        if self.config.retry_given_up_m > 0.0:
+            self._retry_given_up(instances, target, view.agent_pose)
         self._track_close_look(instances, view.agent_pose)
         candidate = self.evidence.candidate(instances, target, mem)
         k = self.config.relevant_min_detections
