@@ -479,3 +479,28 @@ def test_landmark_period_falls_back_to_the_landmark_config() -> None:
     assert CognitiveMapConfig(landmarks=LandmarkConfig(rebuild_every=7)).landmark_period == 7
     cfg = CognitiveMapConfig(landmark_every=3, landmarks=LandmarkConfig(rebuild_every=7))
     assert cfg.landmark_period == 3
+
+
+@pytest.mark.parametrize("clearance", [None, 0.09])
+def test_the_landmark_graph_is_built_with_its_own_clearance(
+    clearance: float | None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``landmark_clearance_m``: the graph's traversable cells keep that distance from every
+    obstacle (default: the occupancy map's agent radius), so that a smaller value keeps more
+    cells, and gaps too narrow for the default, in the graph."""
+    import cognav.mapping.cognitive_map as cm
+
+    seen: list[np.ndarray] = []
+    real = cm.build_landmark_graph
+
+    def spy(traversable: np.ndarray, *args: object, **kwargs: object) -> object:
+        seen.append(traversable.copy())
+        return real(traversable, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(cm, "build_landmark_graph", spy)
+    out = run_script(CognitiveMap(CognitiveMapConfig(landmark_clearance_m=clearance)), SCRIPT[:14])
+    occ = out.cmap.occupancy
+    out.cmap.rebuild_landmarks()
+    np.testing.assert_array_equal(seen[-1], occ.traversable(clearance))
+    if clearance is not None:
+        assert seen[-1].sum() > occ.traversable().sum()

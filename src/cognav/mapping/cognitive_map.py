@@ -108,6 +108,12 @@ class CognitiveMapConfig(Config):
     ``None``: no split). ``room_radius_m``: objects within this distance (m, finite, > 0) of
     a landmark type its room. ``wall_hint_radius_m``: obstacle cells within this distance
     (m, finite, >= 0) of a high, thin instance make it "hang on" the wall.
+    ``landmark_clearance_m``: the landmark graph is built on the explored cells farther
+    than this (m, finite, >= 0) from every obstacle; ``None``: the occupancy map's
+    ``obstacle_dilation`` (the agent radius, 0.18 m). A corridor narrower than twice that
+    plus the skeleton's opening breaks the graph, and the frontiers beyond it are no Broad
+    Search candidates (no path), although the planner squeezes through at half the radius
+    (Tolstoy 0002, Woodbine 0000).
 
     Raises:
         ConfigError: naming the field (``cognitive_map.<field>``, nested configs with their
@@ -126,6 +132,7 @@ class CognitiveMapConfig(Config):
     frontier_max_cells: Annotated[int, Field(ge=1)] | None = None
     room_radius_m: float = Field(default=2.5, gt=0, allow_inf_nan=False)
     wall_hint_radius_m: float = Field(default=0.2, ge=0, allow_inf_nan=False)
+    landmark_clearance_m: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = None
 
     @property
     def landmark_period(self) -> int:
@@ -362,6 +369,7 @@ class CognitiveMap:
 
     def _build_landmarks(self) -> LandmarkGraph:
         occ = self._occupancy
+        cfg = self.config
         pose = self._require()
         step = max(self._step, 0)
         t0 = time.perf_counter()
@@ -371,7 +379,7 @@ class CognitiveMap:
         vr, vc = np.nonzero(occ.visited[r0:r1, c0:c1])
         vx, vy = occ.frame.cells_to_world(vr + r0, vc + c0)
         graph = build_landmark_graph(
-            occ.traversable(),
+            occ.traversable(cfg.landmark_clearance_m),
             occ.frame,
             (pose.x, pose.y),
             instance_cells={i: (fp.rows, fp.cols) for i, fp in self._footprints.items()},
