@@ -295,6 +295,8 @@ def test_defaults_are_the_old_defaults() -> None:
     assert (plan.goal_radius, plan.lookahead, plan.unknown_traversable) == (0.25, 0.5, True)
     assert (plan.stuck_window, plan.max_consecutive_collisions, plan.recovery_turns) == (8, 3, 3)
     assert (plan.safety_margin, plan.forget_radius, plan.max_goal_offset) == (0.05, 1.0, 1.5)
+    # forget_all: on since configs/ablation_unstick.yaml (session 15)
+    assert plan.forget_all is True
     det = SimDetectorConfig()
     # false_positive_rate: the calibration's (docs/perception.md, issue 10)
     assert (det.p_max, det.area_scale_px, det.false_positive_rate) == (0.97, 1500.0, 0.20)
@@ -339,6 +341,12 @@ def test_defaults_are_the_old_defaults() -> None:
     assert (agent.face_confirmed, agent.face_frontier_m) == (True, 0.0)
     # frontier_goals: on since configs/ablation_frontier_goals.yaml (session 14)
     assert agent.frontier_goals is True
+    # lift_bans (both agents): on since configs/ablation_unstick.yaml (session 15)
+    assert agent.lift_bans is True and fbe.lift_bans is True
+    # retry_given_up_m: 2 m since configs/ablation_verify15.yaml (session 15);
+    # merge_same_label measured there and left off
+    assert PolicyConfig().retry_given_up_m == 2.0
+    assert cmap.instances.merge_same_label is False and cmap.landmark_clearance_m is None
 
 
 @pytest.mark.parametrize(

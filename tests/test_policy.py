@@ -673,11 +673,12 @@ def test_confirm_score_needs_one_detection_that_scored_high_enough() -> None:
 def test_an_instance_given_up_often_enough_is_dropped(after: int) -> None:
     """A confirmed chair the agent cannot reach (the planner stalls short of it): with
     ``give_up_after`` 2 the second give-up drops it; with 0 it is approached forever. A goal
-    reached, not given up, does not count."""
+    reached, not given up, does not count. (The agent decides from 1.3 m, so
+    ``retry_given_up_m`` is off here: it would try the dropped chair again at once.)"""
     w = World()
     chair = w.see(CHAIR, "chair", FAR, n=2)
     w.see(CHAIR, "chair", NEAR, n=2)
-    p = policy(give_up_after=after)
+    p = policy(give_up_after=after, retry_given_up_m=0.0)
     d = p.decide(w.view(NEAR), "chair", 0)
     assert d.state == "TC" and d.instance == chair
     p.goal_done(d)  # reached: no count

@@ -306,7 +306,9 @@ class PolicyConfig(Config):
     footprint) of it, e.g. its search led it there by another way; 0 turns it off. The
     failure analysis found a confirmed toilet given up when the route to it kept changing,
     and the agent 0.4 m from it with it in view 200 steps later, searching on (Stockman
-    0004, perfect labels).
+    0004, perfect labels). 2 m (the ``verify_radius``) since configs/ablation_verify15.yaml:
+    on 200 training episodes +1 −0 with the noisy detector (66.5 / 28.8 against 66.0 /
+    28.6) and +4 −0 with perfect labels (82.5 / 39.2 against 80.5 / 38.6).
     ``height_limits``: category -> (highest bottom, highest top) in metres above the floor
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
     instance whose mapped points start or end higher is no candidate (a hallucination on an
@@ -334,7 +336,7 @@ class PolicyConfig(Config):
     give_up_after: int = Field(default=1, ge=0)
     keep_confirmed: bool = True
     reconsider_refuted: bool = False
-    retry_given_up_m: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
+    retry_given_up_m: float = Field(default=2.0, ge=0.0, allow_inf_nan=False)
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
