@@ -14,6 +14,7 @@ episodes: sample:8
 seed: 1
 workers: 2
 save_traces: false
+# The cognav rows set policy.retry_given_up_m to 0, as they ran (before it became 2 m).
 variants:
-  - {name: cognav-clear0.09, agent: cognav, engine: evidence, map: {landmark_clearance_m: 0.09}}
-  - {name: cognav-gt-clear0.09, agent: cognav, engine: evidence, detector: {kind: gt}, map: {landmark_clearance_m: 0.09}}
+  - {name: cognav-clear0.09, agent: cognav, engine: evidence, map: {landmark_clearance_m: 0.09}, policy: {retry_given_up_m: 0.0}}
+  - {name: cognav-gt-clear0.09, agent: cognav, engine: evidence, detector: {kind: gt}, map: {landmark_clearance_m: 0.09}, policy: {retry_given_up_m: 0.0}}

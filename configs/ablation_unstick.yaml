@@ -16,12 +16,13 @@ episodes: sample:8
 seed: 1
 workers: 2
 save_traces: false
+# The cognav rows set policy.retry_given_up_m to 0, as they ran (before it became 2 m).
 variants:
   - {name: fbe-off, agent: fbe, lift_bans: false, planner: {forget_all: false}}
   - {name: fbe-on, agent: fbe}
-  - {name: cognav-off, agent: cognav, engine: evidence, lift_bans: false, planner: {forget_all: false}}
-  - {name: cognav-on, agent: cognav, engine: evidence}
+  - {name: cognav-off, agent: cognav, engine: evidence, lift_bans: false, planner: {forget_all: false}, policy: {retry_given_up_m: 0.0}}
+  - {name: cognav-on, agent: cognav, engine: evidence, policy: {retry_given_up_m: 0.0}}
   - {name: fbe-gt-off, agent: fbe, detector: {kind: gt}, lift_bans: false, planner: {forget_all: false}}
   - {name: fbe-gt-on, agent: fbe, detector: {kind: gt}}
-  - {name: cognav-gt-off, agent: cognav, engine: evidence, detector: {kind: gt}, lift_bans: false, planner: {forget_all: false}}
-  - {name: cognav-gt-on, agent: cognav, engine: evidence, detector: {kind: gt}}
+  - {name: cognav-gt-off, agent: cognav, engine: evidence, detector: {kind: gt}, lift_bans: false, planner: {forget_all: false}, policy: {retry_given_up_m: 0.0}}
+  - {name: cognav-gt-on, agent: cognav, engine: evidence, detector: {kind: gt}, policy: {retry_given_up_m: 0.0}}

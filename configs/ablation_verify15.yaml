@@ -25,8 +25,9 @@ episodes: sample:8
 seed: 1
 workers: 2
 save_traces: false
+# The cognav rows set policy.retry_given_up_m to 0, as they ran (before it became 2 m).
 variants:
-  - {name: cognav-merge, agent: cognav, engine: evidence, map: {instances: {merge_same_label: true}}}
-  - {name: cognav-gt-merge, agent: cognav, engine: evidence, detector: {kind: gt}, map: {instances: {merge_same_label: true}}}
+  - {name: cognav-merge, agent: cognav, engine: evidence, map: {instances: {merge_same_label: true}}, policy: {retry_given_up_m: 0.0}}
+  - {name: cognav-gt-merge, agent: cognav, engine: evidence, detector: {kind: gt}, map: {instances: {merge_same_label: true}}, policy: {retry_given_up_m: 0.0}}
   - {name: cognav-retry, agent: cognav, engine: evidence, policy: {retry_given_up_m: 2.0}}
   - {name: cognav-gt-retry, agent: cognav, engine: evidence, detector: {kind: gt}, policy: {retry_given_up_m: 2.0}}
