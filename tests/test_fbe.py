@@ -117,7 +117,7 @@ def test_fbe_plans_with_no_safety_margin_unless_told() -> None:
 def test_fbe_lifts_its_bans_when_every_frontier_is_banned() -> None:
     """After the look-around every frontier goal is banned (as if each had been given up):
     without ``lift_bans`` fbe turns in place from then on; with it the bans are cleared
-    and it explores again."""
+    and it explores again. Bans of goals reached are never lifted."""
     scene = generate_house(5)
     sim = Simulator(scene, SimConfig(camera=Camera(width=160, height=120)))
     ep = sample_episodes(scene, 1, seed=0)[0]
@@ -132,6 +132,7 @@ def test_fbe_lifts_its_bans_when_every_frontier_is_banned() -> None:
             obs = sim.step(agent.act(obs))
         rows = [agent.map.frame.to_world(r, c) for r, c in np.argwhere(agent.map.explored)]
         agent._banned = [(float(x), float(y)) for x, y in rows[::7]]  # near every frontier
+        agent._given_up = list(agent._banned)  # as if each had been given up
         start = len(sim.path)
         actions = []
         for _ in range(40):
@@ -144,3 +145,11 @@ def test_fbe_lifts_its_bans_when_every_frontier_is_banned() -> None:
             assert set(actions) == {Action.TURN_LEFT}
     assert moved[False] == 0.0
     assert moved[True] > 1.0
+    reached = FBEAgent(SimDetector.from_truth(sim, config=BLIND, seed=0), FBEConfig(), seed=0)
+    obs = sim.reset(ep)
+    reached.reset(EpisodeInfo(ep.episode_id, ep.scene_id, ep.object_category))
+    for _ in range(12):
+        obs = sim.step(reached.act(obs))
+    rows = [reached.map.frame.to_world(r, c) for r, c in np.argwhere(reached.map.explored)]
+    reached._banned = [(float(x), float(y)) for x, y in rows[::7]]  # all reached, none given up
+    assert {reached.act(obs) for _ in range(5)} == {Action.TURN_LEFT}

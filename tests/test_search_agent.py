@@ -146,15 +146,23 @@ def test_a_frontier_nearer_than_the_minimum_is_a_fallback_only_when_nothing_else
 def test_bans_are_lifted_when_every_frontier_is_banned(
     lift: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Both frontiers lie near banned goals (given up from an earlier spot): without
+    """Both frontiers lie near banned goals given up from an earlier spot: without
     ``lift_bans`` the agent has no fallback goal (it turns in place for the rest of the
-    episode); with it the bans are cleared and the nearest frontier is the goal. A frontier
+    episode); with it those bans are cleared and the nearest frontier is the goal. A goal
+    reached stays banned (choosing it again would reach it again at once), and a frontier
     that is not banned is chosen without lifting anything."""
     agent, _, _ = _setup({}, lift_bans=lift)
     monkeypatch.setattr(agent.map, "frontiers", lambda: [_Frontier(3.0, 0.0), _Frontier(0, 2.0)])
     agent._banned = [(3.1, 0.0), (0.0, 2.2)]
+    agent._given_up = [(3.1, 0.0), (0.0, 2.2)]
     assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == ((0, 2.0) if lift else None)
     assert agent._banned == ([] if lift else [(3.1, 0.0), (0.0, 2.2)])
-    agent._banned = [(3.1, 0.0)]
+    agent._banned = [(3.1, 0.0), (0.0, 2.2)]
+    agent._given_up = [(3.1, 0.0)]  # the second was reached
+    assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == ((3.0, 0.0) if lift else None)
+    assert agent._banned == ([(0.0, 2.2)] if lift else [(3.1, 0.0), (0.0, 2.2)])
+    agent._banned, agent._given_up = [(3.1, 0.0), (0.0, 2.2)], []  # both reached
+    assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) is None
+    agent._banned = agent._given_up = [(3.1, 0.0)]
     assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == (0, 2.0)
     assert agent._banned == [(3.1, 0.0)]

@@ -85,11 +85,12 @@ class CogNavConfig(Config):
     64.0 / 27.9 with the noisy detector (+7 −3 episodes), the same SR with perfect labels
     (80.5, SPL 38.6 against 39.2);
     ``lift_bans``: with ``hold_fallback``, when every frontier lies near a banned goal the
-    bans are lifted and the nearest frontier is chosen again, rather than turning in place
-    for the rest of the episode: a goal banned as unreachable or stalled from one spot is
-    often reachable from another, or once more of the map is known. The failure analysis
-    found CogNav turning in place for 400 steps beside reachable frontiers, all banned
-    (Woodbine 0000, Benevolence 0001);
+    bans of goals given up (unreachable or stalled, not reached) are lifted and the nearest
+    frontier is chosen again, rather than turning in place for the rest of the episode: a
+    goal given up from one spot is often reachable from another, or once more of the map is
+    known (a goal reached stays banned: choosing it again would reach it again at once).
+    The failure analysis found CogNav turning in place for 400 steps beside reachable
+    frontiers, all banned (Woodbine 0000, Benevolence 0001);
     ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
@@ -147,6 +148,7 @@ class CogNavAgent:
         self._fallback: tuple[float, float] | None = None
         self._frontier_goal: tuple[float, float] | None = None
         self._banned: list[tuple[float, float]] = []
+        self._given_up: list[tuple[float, float]] = []  # the banned goals given up
         self._started = False
         self.decisions: list[Decision] = []
         self.states: list[str] = []
@@ -187,6 +189,7 @@ class CogNavAgent:
         self._fallback = None
         self._frontier_goal = None
         self._banned = []
+        self._given_up = []
         self._started = False
         self.decisions = []
         self.states = []
@@ -267,7 +270,7 @@ class CogNavAgent:
             if res.stalled:  # the planner cannot get closer: settle or choose again
                 if stop_goal and self._near_instance(obs.pose, decision.instance):
                     return Action.STOP
-                self._drop_fallback(fallback)
+                self._drop_fallback(fallback, reached=False)
                 self.policy.goal_done(decision, reached=False)
                 self._decide(step)
                 continue
@@ -275,7 +278,7 @@ class CogNavAgent:
                 self._unreachable += 1
                 if self._unreachable >= self.config.max_unreachable:
                     self._unreachable = 0
-                    self._drop_fallback(fallback)
+                    self._drop_fallback(fallback, reached=False)
                     self.policy.goal_done(decision, reached=False)
                     self._decide(step)
                     continue
@@ -292,10 +295,13 @@ class CogNavAgent:
             self._fallback = self._nearest_frontier(obs.pose)
         return self._fallback
 
-    def _drop_fallback(self, used: bool) -> None:
-        """Ban the held fallback goal after it was reached or given up (``hold_fallback``)."""
+    def _drop_fallback(self, used: bool, reached: bool = True) -> None:
+        """Ban the held fallback goal after it was reached or (``reached`` False) given up
+        (``hold_fallback``); only bans of goals given up can be lifted (``lift_bans``)."""
         if used and self._fallback is not None:
             self._banned.append(self._fallback)
+            if not reached:
+                self._given_up.append(self._fallback)
             self._fallback = None
 
     def _decide(self, step: int) -> None:
@@ -498,12 +504,13 @@ class CogNavAgent:
         ``min_frontier_distance`` away (the unseen ring around a level camera is skipped);
         with ``hold_fallback`` none near a banned goal, and the nearest one at any distance
         when none is that far; with ``lift_bans`` too, when every frontier is near a banned
-        goal, the bans are cleared and the nearest frontier is chosen among all."""
+        goal, the bans of goals given up (not of goals reached) are cleared first."""
         hold = self.config.hold_fallback
         frontiers = self.map.frontiers()
-        lift = hold and self.config.lift_bans and bool(self._banned) and bool(frontiers)
+        lift = hold and self.config.lift_bans and bool(self._given_up) and bool(frontiers)
         if lift and all(self._near_banned(fr.anchor) for fr in frontiers):
-            self._banned = []
+            self._banned = [b for b in self._banned if b not in self._given_up]
+            self._given_up = []
         best: tuple[float, tuple[float, float]] | None = None
         near: tuple[float, tuple[float, float]] | None = None
         for fr in frontiers:

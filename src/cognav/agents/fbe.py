@@ -54,9 +54,10 @@ class FBEConfig(Config):
     first look-around its frontiers can be all small pieces (session 11 found fbe at 20
     cells turning in place from step 12 to 500; on, it gained or tied at every threshold
     and frontier size of configs/sweep_fbe_fallback.yaml);
-    ``lift_bans``: when every frontier lies near a banned goal, the bans are lifted and the
-    nearest frontier is chosen again, rather than turning in place for the rest of the
-    episode (CogNav has the same rule, ``cognav.lift_bans``);
+    ``lift_bans``: when every frontier lies near a banned goal, the bans of goals given up
+    (stalled or unreachable, not reached) are lifted and the nearest frontier is chosen
+    again, rather than turning in place for the rest of the episode (CogNav has the same
+    rule, ``cognav.lift_bans``);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields). fbe's planner keeps no ``safety_margin`` beyond the agent radius by default
     (:data:`FBE_SAFETY_MARGIN`, also when a mapping sets other planner fields): 0 won the
@@ -105,6 +106,7 @@ class FBEAgent:
         self._goal_cells: np.ndarray | None = None  # (M, M) bool: the detected target
         self._frontier_goal: tuple[float, float] | None = None
         self._banned: list[tuple[float, float]] = []
+        self._given_up: list[tuple[float, float]] = []  # the banned goals given up
         self._failures = 0
         self._spin_left = 0
         self._started = False
@@ -129,6 +131,7 @@ class FBEAgent:
         self._goal_cells = None
         self._frontier_goal = None
         self._banned = []
+        self._given_up = []
         self._failures = 0
         self._spin_left = (
             round(360 / self.config.planner.turn_angle) if self.config.initial_spin else 0
@@ -236,12 +239,15 @@ class FBEAgent:
             res = self._plan(obs, self._frontier_goal)
             if res.reached or res.stalled:
                 self._banned.append(self._frontier_goal)
+                if not res.reached:
+                    self._given_up.append(self._frontier_goal)
                 self._frontier_goal = None
                 continue
             if res.unreachable:
                 self._failures += 1
                 if self._failures >= self.config.max_goal_failures:
                     self._banned.append(self._frontier_goal)
+                    self._given_up.append(self._frontier_goal)
                     self._frontier_goal = None
                     continue
             return res.action
@@ -252,14 +258,17 @@ class FBEAgent:
         least ``min_frontier_distance`` away and not near a banned goal; with
         ``fallback_frontiers``, when there is none, the nearest such cluster of any size,
         then the nearest one at any distance; with ``lift_bans``, when every cluster is near
-        a banned goal, the bans are cleared first. None when no frontier qualifies."""
+        a banned goal, the bans of goals given up (stalled or unreachable, not reached) are
+        cleared first. None when no frontier qualifies."""
         m = self.map
         cfg = self.config
         mask = frontier_cells(m.explored, m.obstacle, bounds=m.crop_box(1))
         smallest = 1 if cfg.fallback_frontiers else cfg.min_frontier_cells
         clusters: list[Frontier] = cluster_frontiers(mask, m.frame, min_size_cells=smallest)
-        if cfg.lift_bans and clusters and all(self._near_banned(fr.anchor) for fr in clusters):
-            self._banned = []
+        lift = cfg.lift_bans and bool(self._given_up) and bool(clusters)
+        if lift and all(self._near_banned(fr.anchor) for fr in clusters):
+            self._banned = [b for b in self._banned if b not in self._given_up]
+            self._given_up = []
         open_ = [
             (math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y), fr.size, fr.anchor)
             for fr in clusters
