@@ -3,8 +3,10 @@
 #   are dropped, every collision mark is dropped and planning retried (Benevolence 0001:
 #   marks 3 m away closed the only doorway out; CogNav turned in place for 350 steps).
 # - cognav.lift_bans / fbe.lift_bans (on): when every frontier lies near a banned goal, the
-#   bans are lifted rather than turning in place (Woodbine 0000: all frontiers reachable,
-#   all banned, 400 steps in place).
+#   bans of goals given up (stalled or unreachable; not of goals reached) are lifted rather
+#   than turning in place (Woodbine 0000: all frontiers reachable, all banned, 400 steps in
+#   place). Run at commit dbf3960, which lifted every ban; the "on" rows again at 497013c
+#   (only the given-up bans): the same results, episode for episode.
 # The failure analysis of the headline (runs/gibson_main14) found both, in 3 of CogNav's 4
 # "stuck" episodes. 200 training episodes (8 per house, seed 1), as the other session-14/15
 # ablations; the "-off" rows turn both rules off.
