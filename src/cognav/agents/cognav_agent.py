@@ -32,6 +32,7 @@ from cognav.core.types import (
     wrap_angle,
 )
 from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
+from cognav.mapping.frontiers import near_banned
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
 from cognav.reasoning.policy import CognitivePolicy, Decision
@@ -508,14 +509,14 @@ class CogNavAgent:
         hold = self.config.hold_fallback
         frontiers = self.map.frontiers()
         lift = hold and self.config.lift_bans and bool(self._given_up) and bool(frontiers)
-        if lift and all(self._near_banned(fr.anchor) for fr in frontiers):
+        if lift and all(near_banned(fr.anchor, self._banned) for fr in frontiers):
             self._banned = [b for b in self._banned if b not in self._given_up]
             self._given_up = []
         best: tuple[float, tuple[float, float]] | None = None
         near: tuple[float, tuple[float, float]] | None = None
         for fr in frontiers:
             ax, ay = fr.anchor
-            if hold and self._near_banned(fr.anchor):
+            if hold and near_banned(fr.anchor, self._banned):
                 continue
             d = math.hypot(ax - pose.x, ay - pose.y)
             if d >= self.config.min_frontier_distance and (best is None or d < best[0]):
@@ -525,10 +526,6 @@ class CogNavAgent:
         if best is None and hold:
             best = near
         return None if best is None else best[1]
-
-    def _near_banned(self, xy: tuple[float, float]) -> bool:
-        """Whether ``xy`` lies within 0.5 m of a banned fallback goal."""
-        return any(math.hypot(xy[0] - bx, xy[1] - by) < 0.5 for bx, by in self._banned)
 
     def _plan(self, obs: Observation, goal: tuple[float, float] | BoolArray) -> PlanResult:
         t0 = time.perf_counter()

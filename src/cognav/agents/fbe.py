@@ -20,7 +20,7 @@ from pydantic import Field, field_validator
 from cognav.core.config import Config
 from cognav.core.geometry import backproject
 from cognav.core.types import Action, ByteArray, Detection, EpisodeInfo, Observation, Pose
-from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells
+from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells, near_banned
 from cognav.mapping.occupancy import OccupancyConfig, OccupancyMap
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
@@ -266,13 +266,13 @@ class FBEAgent:
         smallest = 1 if cfg.fallback_frontiers else cfg.min_frontier_cells
         clusters: list[Frontier] = cluster_frontiers(mask, m.frame, min_size_cells=smallest)
         lift = cfg.lift_bans and bool(self._given_up) and bool(clusters)
-        if lift and all(self._near_banned(fr.anchor) for fr in clusters):
+        if lift and all(near_banned(fr.anchor, self._banned) for fr in clusters):
             self._banned = [b for b in self._banned if b not in self._given_up]
             self._given_up = []
         open_ = [
             (math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y), fr.size, fr.anchor)
             for fr in clusters
-            if not self._near_banned(fr.anchor)
+            if not near_banned(fr.anchor, self._banned)
         ]
         tiers = [(cfg.min_frontier_cells, cfg.min_frontier_distance)]
         if cfg.fallback_frontiers:
@@ -282,7 +282,3 @@ class FBEAgent:
             if ok:
                 return min(ok, key=lambda t: t[0])[1]
         return None
-
-    def _near_banned(self, xy: tuple[float, float]) -> bool:
-        """Whether ``xy`` lies within 0.5 m of a banned frontier goal."""
-        return any(math.hypot(xy[0] - bx, xy[1] - by) < 0.5 for bx, by in self._banned)

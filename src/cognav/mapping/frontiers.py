@@ -8,7 +8,7 @@ small ones and optionally splits long ones into pieces of bounded size.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar, cast
 
@@ -20,11 +20,26 @@ from scipy import ndimage
 from cognav.core.frames import GridFrame
 from cognav.core.types import BoolArray
 
-__all__ = ["Frontier", "cluster_frontiers", "find_frontiers", "frontier_cells"]
+__all__ = [
+    "BAN_RADIUS_M",
+    "Frontier",
+    "cluster_frontiers",
+    "find_frontiers",
+    "frontier_cells",
+    "near_banned",
+]
 
 Bounds = tuple[int, int, int, int]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
+
+#: A frontier goal within this distance (m) of a banned goal is skipped (both agents).
+BAN_RADIUS_M = 0.5
+
+
+def near_banned(xy: Sequence[float], banned: Sequence[tuple[float, float]]) -> bool:
+    """Whether world point ``xy`` (m) lies within :data:`BAN_RADIUS_M` of a banned goal."""
+    return any(math.hypot(xy[0] - bx, xy[1] - by) < BAN_RADIUS_M for bx, by in banned)
 
 
 def _jit(fn: _F) -> _F:
