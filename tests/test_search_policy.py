@@ -20,6 +20,7 @@ from cognav.mapping.occupancy import OccupancyConfig, OccupancyMap
 from cognav.mapping.scene_graph import SceneGraph
 from cognav.reasoning.commonsense import PriorScorer
 from cognav.reasoning.policy import (
+    DEFAULT_HEIGHT_LIMITS,
     Candidates,
     CognitivePolicy,
     PolicyConfig,
@@ -574,13 +575,38 @@ def test_a_side_view_needs_a_clear_line_to_the_candidate() -> None:
     assert seen_west is None or seen_west[0] < 5.6
 
 
-def test_a_target_seen_only_from_above_is_a_lead_the_search_looks_closer_at() -> None:
-    """A toilet mapped only between 0.70 and 0.80 m (its lower part hidden; the toilet's
-    highest bottom is 0.6 m) is no candidate. With ``partial_leads`` Broad Search goes to
-    the landmark nearest it, once; with ``accept_leads`` too, once it has two distinct
-    views it is plausible, hence a candidate."""
+def test_a_toilet_seen_only_above_a_cabinet_is_a_candidate() -> None:
+    """A toilet whose base a 0.65 m cabinet hides maps at 0.65-0.80 m: below the highest
+    top of low furniture (0.9 m), so it is a candidate and approached; with the old 0.6 m
+    bottom it was none. One mapped at 1.00-1.10 m is still none."""
     store = InstanceStore(InstanceConfig(merge_every=0))
-    top_only = box_points((8.3, 3.3, 0.70), (8.7, 3.7, 0.80))
+    iid = store.add_points(
+        box_points((8.3, 3.3, 0.65), (8.7, 3.7, 0.80)), "toilet", 0.95, Pose(7.0, 3.5, 0.0), 0
+    )
+    assert iid is not None
+    v = view(store)
+    d = policy(NO_CS).decide(v, "toilet", 10)
+    assert d.instance == iid and d.state in ("OT", "CV", "TC")
+    old = dict(DEFAULT_HEIGHT_LIMITS, toilet=(0.6, 1.4))
+    cfg = PolicyConfig(enabled_states=NO_CS, height_limits=old)
+    before = CognitivePolicy(cfg, scorer=PriorScorer()).decide(v, "toilet", 10)
+    assert before.instance is None and before.state == "BS"
+
+    high = InstanceStore(InstanceConfig(merge_every=0))
+    high.add_points(
+        box_points((8.3, 3.3, 1.00), (8.7, 3.7, 1.10)), "toilet", 0.95, Pose(7.0, 3.5, 0.0), 0
+    )
+    assert policy(NO_CS).decide(view(high), "toilet", 10).instance is None
+
+
+def test_a_target_seen_only_from_above_is_a_lead_the_search_looks_closer_at() -> None:
+    """A toilet mapped only between 1.00 and 1.10 m (its lower part hidden by something
+    higher than low furniture; the toilet's highest bottom is 0.9 m) is no candidate. With
+    ``partial_leads`` Broad Search goes to the landmark nearest it, once; with
+    ``accept_leads`` too, once it has two distinct views it is plausible, hence a
+    candidate."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    top_only = box_points((8.3, 3.3, 1.00), (8.7, 3.7, 1.10))
     iid = store.add_points(top_only, "toilet", 0.95, Pose(7.0, 3.5, 0.0), 0)
     assert iid is not None
     v = view(store)

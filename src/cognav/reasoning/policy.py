@@ -238,16 +238,25 @@ class SearchConfig(Config):
         return self.beyond or self.room_order
 
 
+#: The highest top of the low furniture that can stand between a camera at eye height and a
+#: floor-standing object and hide the object's base (a kitchen counter or a bathroom
+#: cabinet, about 0.9 m), in metres above the floor. The mapped bottom of an instance is its
+#: lowest *seen* point, so a toilet behind a 0.65 m sink cabinet maps at 0.65-0.80 m: a
+#: floor-standing category's highest plausible bottom is at least this.
+OCCLUDER_TOP_M = 0.9
+
 #: Goal category -> (highest plausible bottom, highest plausible top) of its mapped points,
 #: metres above the floor: furniture stands on the floor (its lowest mapped point may be
-#: lifted by what hides its base, hence the margin) and is below head height; a screen or a
-#: plant may stand on furniture or shelves. Typical furniture sizes, not measured on any
-#: agent's results.
+#: lifted by what hides its base, up to :data:`OCCLUDER_TOP_M`) and is below head height; a
+#: screen or a plant may stand on furniture or shelves. Typical furniture sizes, not
+#: measured on any agent's results. (Before session 16 the floor-standing bottoms were
+#: 0.6-0.7 m, and a toilet seen only above a cabinet was no candidate:
+#: configs/ablation_occluded16.yaml.)
 DEFAULT_HEIGHT_LIMITS: Mapping[str, tuple[float, float]] = {
-    "chair": (0.6, 1.6),
-    "sofa": (0.6, 1.6),
-    "bed": (0.7, 1.9),
-    "toilet": (0.6, 1.4),
+    "chair": (OCCLUDER_TOP_M, 1.6),
+    "sofa": (OCCLUDER_TOP_M, 1.6),
+    "bed": (OCCLUDER_TOP_M, 1.9),
+    "toilet": (OCCLUDER_TOP_M, 1.4),
     "tv_monitor": (1.9, 2.5),
     "plant": (1.9, 2.5),
 }
