@@ -308,6 +308,22 @@ def test_target_confirmation_with_share_detections_and_views() -> None:
     assert "confirmed" in d.reason
 
 
+def test_views_along_one_bearing_are_one_view_with_a_large_view_separation() -> None:
+    """FAR and NEAR see the chair from the same side, 3.5 m apart: two views by default
+    (``view_separation_m`` 0.5), one when only a new bearing makes a new view; a third
+    viewpoint 90 degrees round the chair then confirms it."""
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    w.see(CHAIR, "chair", NEAR, n=2)
+    assert policy().decide(w.view(NEAR), "chair", 0).state == "TC"
+    strict = policy(view_separation_m=100.0)
+    d = strict.decide(w.view(NEAR), "chair", 0)
+    assert d.state != "TC" and d.instance == chair, d.reason
+    w.see(CHAIR, "chair", Pose(CHAIR_CENTRE[0], CHAIR_CENTRE[1] + 1.5, -math.pi / 2), n=1)
+    d2 = policy(view_separation_m=100.0).decide(w.view(NEAR), "chair", 10)
+    assert d2.state == "TC" and d2.instance == chair, d2.reason
+
+
 @pytest.mark.parametrize("reconsider", [False, True])
 def test_a_refuted_instance_is_reconsidered_once_new_evidence_confirms_it(
     reconsider: bool,

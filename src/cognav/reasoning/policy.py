@@ -144,7 +144,9 @@ class SearchConfig(Config):
       mapped and no glimpse is pending, it counts as a glimpse at its centroid (with its
       best score), so that the search goes to look closer; each lead is used once. The
       failure analysis found a toilet seen only from its top (0.70-0.80 m) with perfect
-      labels, never a candidate and never approached;
+      labels, never a candidate and never approached (under the 0.6 m bottom of before
+      session 16; with :data:`OCCLUDER_TOP_M` such a toilet is a candidate, and a lead
+      starts above 0.9 m);
     * ``accept_leads`` — (with ``partial_leads``) a lead, once used, that has
       ``confirm_views`` distinct views, its top still within the limit, is plausible from
       then on: its lower part stays hidden from every side it was
@@ -273,7 +275,9 @@ class PolicyConfig(Config):
     Evidence thresholds: a target-labelled instance is a
     *candidate* when its vote share for the target is >= ``candidate_share``; it is
     *confirmed* with share >= ``confirm_share``, >= ``confirm_detections`` detections and
-    (when CV is enabled) >= ``confirm_views`` distinct viewpoints, and (``confirm_score`` >
+    (when CV is enabled) >= ``confirm_views`` distinct viewpoints (two are one view when
+    within ``view_separation_m`` of each other and within 30° of bearing from the
+    instance; ``inf``: only a new bearing is a new view), and (``confirm_score`` >
     0; 0.9 with ``map.instances.min_score`` 0.8 and ``search.close_look`` won the sweep of
     configs/sweep_noisy2.yaml, 0.85 tied it on SR and won on SPL in configs/
     sweep_thresholds.yaml) at least one detection of the target scored >=
@@ -333,6 +337,7 @@ class PolicyConfig(Config):
     candidate_share: float = Field(default=0.6, ge=0.0, le=1.0)
     confirm_share: float = Field(default=0.45, ge=0.0, le=1.0)
     confirm_detections: int = Field(default=4, ge=0)
+    view_separation_m: float = Field(default=0.5, gt=0)
     confirm_views: int = Field(default=2, ge=0)
     confirm_score: float = Field(default=0.85, ge=0.0, le=1.0)
     refute_share: float = Field(default=0.4, ge=0.0, le=1.0)
@@ -506,8 +511,11 @@ def _footprint_distance(pose: Pose, inst: MapInstance) -> float:
     return float(np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y).min())
 
 
-def _views(inst: MapInstance) -> int:
-    return len(inst.distinct_viewpoints())
+def _views(inst: MapInstance, separation_m: float = 0.5) -> int:
+    """The instance's distinct views (:meth:`MapInstance.distinct_viewpoints`): two
+    viewpoints are one view when within ``separation_m`` of each other and within 30° of
+    bearing from the instance (``math.inf``: only a new bearing makes a new view)."""
+    return len(inst.distinct_viewpoints(min_separation_m=separation_m))
 
 
 class Candidates:
@@ -750,7 +758,7 @@ class EvidenceEngine:
             and inst.detection_count >= cfg.confirm_detections
         )
         if "CV" in cfg.enabled_states:
-            ok = ok and _views(inst) >= cfg.confirm_views
+            ok = ok and _views(inst, cfg.view_separation_m) >= cfg.confirm_views
         if cfg.confirm_score > 0.0:
             ok = ok and inst.best_score(target) >= cfg.confirm_score
         return ok
@@ -776,11 +784,12 @@ class EvidenceEngine:
             )
         if candidate is not None:
             share = _share(candidate, target)
+            nviews = _views(candidate, cfg.view_separation_m)
             near = self._near(view.agent_pose, candidate)
             if self.confirmed(candidate, target, memory):
                 return cfg.stop_state, (
                     f"{target}#{candidate.id} confirmed: share {share:.2f}, "
-                    f"{candidate.detection_count} detections, {_views(candidate)} views"
+                    f"{candidate.detection_count} detections, {nviews} views"
                 )
             if "CV" in enabled and (near or memory.state == "CV"):
                 if memory.state == "CV" and share < cfg.refute_share:
@@ -809,13 +818,13 @@ class EvidenceEngine:
                     memory.side_goal = side
                     return "CV", (
                         f"verify {target}#{candidate.id} from another side: no unexplored "
-                        f"view left (share {share:.2f}, {_views(candidate)} views, "
+                        f"view left (share {share:.2f}, {nviews} views, "
                         f"best score {candidate.best_score(target):.2f})"
                     )
                 memory.refuted.add(candidate.id)
                 return self._search_state(cands), (
                     f"{target}#{candidate.id} not confirmed and no unexplored view left "
-                    f"({_views(candidate)} views, {candidate.detection_count} detections, "
+                    f"({nviews} views, {candidate.detection_count} detections, "
                     f"best score {candidate.best_score(target):.2f})"
                 )
             if near and "CV" not in enabled and cfg.stop_state == "TC":
@@ -1400,7 +1409,8 @@ class CognitivePolicy:
             return
         mem = self.memory
         for inst in instances:
-            if inst.id in mem.leads_done and _views(inst) >= self.config.confirm_views:
+            views = _views(inst, self.config.view_separation_m)
+            if inst.id in mem.leads_done and views >= self.config.confirm_views:
                 mem.leads_accepted.add(inst.id)
 
     def _lead_as_glimpse(self, instances: Sequence[MapInstance], target: str) -> None:
