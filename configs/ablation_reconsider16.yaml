@@ -10,6 +10,9 @@
 # cognav-gt-occ of configs/ablation_occluded16.yaml (same episodes, the defaults).
 #
 #   cognav eval --config configs/ablation_reconsider16.yaml --workers 2 --out runs/ablation_reconsider16
+# These rows ran at commit ef5cd58, where reconsider_refuted also reinstated an instance
+# dropped for failed approaches at once; from the next commit it does not
+# (configs/ablation_reconsider16b.yaml), so at HEAD these rows run the refined rule.
 name: ablation_reconsider16
 scenes: semexp:data:semexp-gibson/train/train_info.pbz2
 episodes: sample:8

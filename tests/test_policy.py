@@ -345,6 +345,24 @@ def test_a_refuted_instance_is_reconsidered_once_new_evidence_confirms_it(
         assert d.state in ("BS", "CS") and chair in p.memory.refuted
 
 
+def test_reconsidering_leaves_instances_dropped_for_failed_approaches_alone() -> None:
+    """An instance refuted because the agent gave up approaching it ``give_up_after``
+    times is not reinstated by ``reconsider_refuted`` (confirmed as it is): only
+    ``retry_given_up_m`` tries it again, and only when the agent is near it."""
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    w.see(CHAIR, "chair", NEAR, n=2)  # confirmed
+    p = policy(reconsider_refuted=True, give_up_after=1, retry_given_up_m=2.0)
+    p.memory.refuted.add(chair)
+    p.memory.given_up[chair] = 1
+    assert p.decide(w.view(FAR), "chair", 0).state in ("BS", "CS")  # 4.8 m: stays dropped
+    assert chair in p.memory.refuted and chair not in p.memory.reinstated
+    thin = policy(reconsider_refuted=True, give_up_after=1)
+    thin.memory.refuted.add(chair)  # refuted for its evidence: reconsidered at once
+    d = thin.decide(w.view(FAR), "chair", 0)
+    assert chair in thin.memory.reinstated and d.instance == chair, d.reason
+
+
 def test_many_detections_from_one_viewpoint_do_not_confirm() -> None:
     w = World()
     w.see(CHAIR, "chair", FAR, n=6)
@@ -353,9 +371,11 @@ def test_many_detections_from_one_viewpoint_do_not_confirm() -> None:
 
 
 def test_refutation_in_verification_and_the_refuted_instance_is_not_chosen_again() -> None:
+    """With ``reconsider_refuted`` off (on by default: it gives a refuted instance one more
+    chance once it is confirmed; see the test above), a refutation is final."""
     w = World()
     chair = w.see(CHAIR, "chair", FAR, n=2)
-    p = policy()
+    p = policy(reconsider_refuted=False)
     d = p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 0)
     assert d.state == "CV"
     # Closer looks say "sofa": the share of chair falls below refute_share.
@@ -737,7 +757,7 @@ def test_a_confirmed_instance_given_up_is_retried_once_when_the_agent_is_near_it
     w = World()
     chair = w.see(CHAIR, "chair", FAR, n=2)
     w.see(CHAIR, "chair", NEAR, n=2)
-    p = policy(retry_given_up_m=retry_m)
+    p = policy(retry_given_up_m=retry_m, reconsider_refuted=False)
     p.memory.refuted.add(chair)
     p.memory.given_up[chair] = 1
     assert p.decide(w.view(FAR), "chair", 0).state in ("BS", "CS")
@@ -750,6 +770,6 @@ def test_a_confirmed_instance_given_up_is_retried_once_when_the_agent_is_near_it
         assert p.decide(w.view(NEAR), "chair", 20).state in ("BS", "CS")
     else:
         assert d.state in ("BS", "CS") and chair in p.memory.refuted
-    refuted = policy(retry_given_up_m=2.0)
+    refuted = policy(retry_given_up_m=2.0, reconsider_refuted=False)
     refuted.memory.refuted.add(chair)  # refuted for its evidence, not given up
     assert refuted.decide(w.view(NEAR), "chair", 0).state in ("BS", "CS")
