@@ -348,13 +348,14 @@ def test_defaults_are_the_old_defaults() -> None:
     assert PolicyConfig().retry_given_up_m == 2.0
     assert cmap.instances.merge_same_label is False and cmap.landmark_clearance_m is None
     # session 16: floor-standing targets' highest bottom 0.9 m (configs/ablation_occluded16),
-    # reconsider_refuted on (configs/ablation_reconsider16), views as before (ablation_views16)
+    # reconsider_refuted still off (configs/ablation_reconsider16b), views as before
+    # (configs/ablation_views16)
     from cognav.reasoning.policy import OCCLUDER_TOP_M
 
     limits = PolicyConfig().height_limits
     assert OCCLUDER_TOP_M == 0.9
     assert all(limits[c][0] == 0.9 for c in ("chair", "sofa", "bed", "toilet"))
-    assert PolicyConfig().reconsider_refuted is True
+    assert PolicyConfig().reconsider_refuted is False
     assert PolicyConfig().view_separation_m == 0.5
 
 

@@ -371,8 +371,8 @@ def test_many_detections_from_one_viewpoint_do_not_confirm() -> None:
 
 
 def test_refutation_in_verification_and_the_refuted_instance_is_not_chosen_again() -> None:
-    """With ``reconsider_refuted`` off (on by default: it gives a refuted instance one more
-    chance once it is confirmed; see the test above), a refutation is final."""
+    """With ``reconsider_refuted`` off (the default; on, it gives a refuted instance one
+    more chance once it is confirmed: see the test above), a refutation is final."""
     w = World()
     chair = w.see(CHAIR, "chair", FAR, n=2)
     p = policy(reconsider_refuted=False)

@@ -309,10 +309,12 @@ class PolicyConfig(Config):
     ``reconsider_refuted``: a refuted instance whose evidence has since grown to what
     confirms a candidate (share, detections, views, score, plausible height) is no longer
     refuted, once per instance: a refutation for want of a view or of a second detection
-    is made on thin evidence, which later views can overturn (on since session 16:
-    +3 −2 episodes with the noisy detector and +1 −1 with perfect labels on the 200
-    training episodes of configs/ablation_reconsider16.yaml; it had lost an episode on
-    the 50 of configs/ablation_reconsider.yaml). The failure analysis found a
+    is made on thin evidence, which later views can overturn (off: it lost an episode on
+    the 50 training episodes of configs/ablation_reconsider.yaml, and one net on the 200 of
+    configs/ablation_reconsider16b.yaml; the first version, which also re-approached
+    instances given up at once, won one net there, configs/ablation_reconsider16.yaml).
+    Instances dropped for failed approaches are left to ``retry_given_up_m``. The failure
+    analysis found a
     true plant refuted with 2 detections from 1 view that later had 11 detections from 4
     views at a share of 0.91, and was never approached again.
     ``retry_given_up_m``: an instance dropped after ``give_up_after`` failed approaches
@@ -351,7 +353,7 @@ class PolicyConfig(Config):
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
     give_up_after: int = Field(default=1, ge=0)
     keep_confirmed: bool = True
-    reconsider_refuted: bool = True
+    reconsider_refuted: bool = False
     retry_given_up_m: float = Field(default=2.0, ge=0.0, allow_inf_nan=False)
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
