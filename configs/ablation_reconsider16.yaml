@@ -10,7 +10,7 @@
 # cognav-gt-occ of configs/ablation_occluded16.yaml (same episodes, the defaults).
 #
 #   cognav eval --config configs/ablation_reconsider16.yaml --workers 2 --out runs/ablation_reconsider16
-# These rows ran at commit ef5cd58, where reconsider_refuted also reinstated an instance
+# These rows ran at commit f028870, where reconsider_refuted also reinstated an instance
 # dropped for failed approaches at once; from the next commit it does not
 # (configs/ablation_reconsider16b.yaml), so at HEAD these rows run the refined rule.
 name: ablation_reconsider16

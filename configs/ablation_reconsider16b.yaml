@@ -1,4 +1,4 @@
-# Session 16, second round: policy.reconsider_refuted as refined after commit ef5cd58:
+# Session 16, second round: policy.reconsider_refuted as refined in commit 82e3d1f:
 # it no longer reinstates an instance dropped for failed approaches (give_up_after; that
 # is retry_given_up_m's business, near it). configs/ablation_reconsider16.yaml ran the
 # first version, which re-approached such an instance at once.
