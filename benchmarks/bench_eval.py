@@ -34,7 +34,8 @@ from cognav.eval.runner import run_suite
 from cognav.eval.suite import SuiteConfig, suite_from_mapping
 
 GIBSON = Path(__file__).resolve().parents[2] / "shared/data/gibson_semexp/train_info.pbz2"
-TARGET_PER_MINUTE = 10.0
+#: Issue 11's target for CogNav with 2 workers (the first issue asked for 10).
+TARGET_PER_MINUTE = 25.0
 
 
 def _suite(agent: str, args: argparse.Namespace, scenes: str) -> SuiteConfig:
