@@ -363,6 +363,27 @@ def test_reconsidering_leaves_instances_dropped_for_failed_approaches_alone() ->
     assert chair in thin.memory.reinstated and d.instance == chair, d.reason
 
 
+@pytest.mark.parametrize("redecide", [False, True])
+def test_a_refutation_that_leaves_another_candidate_decides_again(redecide: bool) -> None:
+    """A chair under verification is refuted (closer looks say sofa) while a second chair
+    is mapped: with ``redecide_after_refute`` the same decision approaches the second
+    chair; without, it searches until the next decision."""
+    w = World()
+    chair = w.see(CHAIR, "chair", FAR, n=2)
+    p = policy(redecide_after_refute=redecide)
+    assert p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 0).state == "CV"
+    w.see(CHAIR, "sofa", NEAR, n=4)
+    other = w.see(box_points((2.8, 0.05, 0.0), (3.2, 0.4, 0.9)), "chair", FAR, n=2)
+    assert other != chair
+    d = p.decide(w.view(NEAR, visited=[(1.0, 3.5)]), "chair", 10)
+    assert chair in p.memory.refuted
+    if redecide:
+        assert d.instance == other and d.state in ("OT", "CV", "TC"), d.reason
+        assert "refuted" in d.reason
+    else:
+        assert d.state in ("BS", "CS") and d.instance is None, d.reason
+
+
 def test_many_detections_from_one_viewpoint_do_not_confirm() -> None:
     w = World()
     w.see(CHAIR, "chair", FAR, n=6)

@@ -317,6 +317,11 @@ class PolicyConfig(Config):
     analysis found a
     true plant refuted with 2 detections from 1 view that later had 11 detections from 4
     views at a share of 0.91, and was never approached again.
+    ``redecide_after_refute``: when a refutation in this decision leaves another candidate,
+    the state is decided again with it (once), rather than falling to a search state until
+    the next decision (the failure analysis found a toilet's second instance, 0.22 m from
+    the refuted first, left for Contextual Search and merged into the refuted one four
+    steps later; Shelbyville 0002, training set).
     ``retry_given_up_m``: an instance dropped after ``give_up_after`` failed approaches
     (not refuted for its evidence) that the confirmation rule confirms becomes a candidate
     again, once, when the agent stands within this distance (m, straight line to its mapped
@@ -342,6 +347,7 @@ class PolicyConfig(Config):
     confirm_share: float = Field(default=0.45, ge=0.0, le=1.0)
     confirm_detections: int = Field(default=4, ge=0)
     view_separation_m: float = Field(default=0.5, gt=0)
+    redecide_after_refute: bool = False
     confirm_views: int = Field(default=2, ge=0)
     confirm_score: float = Field(default=0.85, ge=0.0, le=1.0)
     refute_share: float = Field(default=0.4, ge=0.0, le=1.0)
@@ -1226,18 +1232,26 @@ class CognitivePolicy:
         cands = Candidates(
             view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own
         )
-        state, reason = self.evidence.next_state(view, target, mem, candidate, cands)
-        if state == "CS" and self.config.search.context_vs_frontier:
-            ok, why = self.evidence.context_beats_frontier(cands, view, target, mem)
-            if not ok:
-                state, reason = "BS", why
-        # a refutation inside next_state may change the candidate
-        if candidate is not None and candidate.id in mem.refuted:
+        rounds = 2 if self.config.redecide_after_refute else 1
+        reasons: list[str] = []
+        for _ in range(rounds):
+            state, reason = self.evidence.next_state(view, target, mem, candidate, cands)
+            if state == "CS" and self.config.search.context_vs_frontier:
+                ok, why = self.evidence.context_beats_frontier(cands, view, target, mem)
+                if not ok:
+                    state, reason = "BS", why
+            reasons.append(reason)
+            # a refutation inside next_state may change the candidate
+            if candidate is None or candidate.id not in mem.refuted:
+                break
             mem.verifying = None
             candidate = self.evidence.candidate(instances, target, mem)
             cands = Candidates(
                 view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own
             )
+            if candidate is None:
+                break
+        reason = "; ".join(reasons)
         ranked = self.evidence.rank(state, cands, view, target, candidate, mem)
         if self.config.search.commit and state in ("BS", "CS"):
             state, ranked, reason = self._keep_goal(state, ranked, cands, reason)
