@@ -357,6 +357,7 @@ def test_defaults_are_the_old_defaults() -> None:
     assert all(limits[c][0] == 0.9 for c in ("chair", "sofa", "bed", "toilet"))
     assert PolicyConfig().reconsider_refuted is False
     assert PolicyConfig().view_separation_m == 0.5
+    assert PolicyConfig().redecide_after_refute is False  # configs/ablation_redecide16
 
 
 @pytest.mark.parametrize(
