@@ -160,6 +160,8 @@ def check_cognav(agent: Any, spec: CogNavSpec, built: CogNavSpec, raw: Mapping[s
     expected = spec.prompts
     if spec.prompt_ablation is not None:
         expected = PromptOptions.ablation(spec.prompt_ablation, spec.prompts)
+    # and a candidate's views counted as the policy counts them
+    expected = expected.model_copy(update={"view_separation_m": spec.policy.view_separation_m})
     assert spec.prompt_options() == expected
     if policy.config.engine == "llm":
         assert isinstance(policy.prompts, PromptBuilder)
@@ -290,7 +292,7 @@ def test_variants_written_in_the_test_reach_their_agents(
             "detector": {"p_max": 0.9, "false_positive_rate": 0.0},
             "map": {"occupancy": {"size": 480}, "relations": {"neighbour_radius_m": 1.0}},
             "planner": {"turn_angle": 15.0},
-            "policy": {"confirm_views": 3},
+            "policy": {"confirm_views": 3, "view_separation_m": 2.0},
             "initial_spin": False,
             "max_unreachable": 3,
             "min_frontier_distance": 0.5,
@@ -320,6 +322,8 @@ def test_variants_written_in_the_test_reach_their_agents(
     assert everything.policy.config.enabled_states == ("BS", "CS", "OT")
     assert everything.policy.prompts.options.room_type is False
     assert everything.policy.prompts.options.edges is False  # no_edges on top
+    # the prompt counts a candidate's views as the policy does
+    assert everything.policy.prompts.options.view_separation_m == 2.0
     assert everything.refiner.vlm.client.config.model == "fake-vlm"
     assert everything.policy.client.config.seed == 11
     assert everything.map.occupancy.config.size == 480

@@ -287,6 +287,25 @@ def test_identical_maps_give_byte_identical_prompts() -> None:
     )
 
 
+def test_the_evidence_counts_views_with_the_policys_separation() -> None:
+    """The cup seen again from 1 m further back along the same bearing: two distinct
+    viewpoints by default, one when only a new bearing makes a new view (the policy's
+    ``view_separation_m``, which the agent copies into the prompt options)."""
+    store = InstanceStore(InstanceConfig(merge_every=0))
+    cup = box_points((5.8, 3.4, 0.75), (5.88, 3.48, 0.85))
+    iid = store.add_points(cup, "cup", 0.9, AGENT, 0)
+    assert store.add_points(cup, "cup", 0.9, Pose(2.0, 3.5, 0.0), 1) == iid
+    view = StaticMapView(None, SceneGraph(store), AGENT, step=2)
+
+    def evidence(options: PromptOptions) -> str:
+        msgs = PromptBuilder(options).state_prompt(view, "cup", "BS", [], {"BS": []})
+        return msgs[1]["content"]
+
+    assert "2 detections from 2 distinct viewpoints" in evidence(PromptOptions())
+    one = evidence(PromptOptions(view_separation_m=100.0))
+    assert "2 detections from 1 distinct viewpoint" in one
+
+
 def test_state_prompt_lists_enabled_states_with_candidate_counts() -> None:
     view = shared_scene()
     cands = candidates(view)

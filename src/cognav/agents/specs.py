@@ -452,10 +452,12 @@ class CogNavSpec(AgentSpec, CogNavConfig):
         }
 
     def prompt_options(self) -> PromptOptions:
-        """The prompt options with ``prompt_ablation`` applied."""
-        if self.prompt_ablation is None:
-            return self.prompts
-        return PromptOptions.ablation(self.prompt_ablation, self.prompts)
+        """The prompt options with ``prompt_ablation`` applied, counting a candidate's
+        views as the policy does (``policy.view_separation_m``)."""
+        opts = self.prompts
+        if self.prompt_ablation is not None:
+            opts = PromptOptions.ablation(self.prompt_ablation, opts)
+        return opts.model_copy(update={"view_separation_m": self.policy.view_separation_m})
 
     def semantics(self) -> dict[str, Any]:
         from cognav.reasoning.policy import SearchConfig

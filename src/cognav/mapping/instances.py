@@ -68,6 +68,7 @@ from cognav.core.geometry import backproject, camera_axes, camera_centre
 from cognav.core.types import Camera, Detection, FloatArray, Pose
 
 __all__ = [
+    "VIEW_SEPARATION_M",
     "VOXEL_SIZE",
     "InstanceConfig",
     "InstanceStore",
@@ -515,6 +516,12 @@ class Sighting:
     depth_m: float
 
 
+#: Two viewpoints closer than this (m) and within 30° of bearing from an instance are one
+#: view (:meth:`MapInstance.distinct_viewpoints`; ``policy.view_separation_m`` and the
+#: prompt's view counts use the same value).
+VIEW_SEPARATION_M = 0.5
+
+
 @dataclass(eq=False)
 class MapInstance:
     """A 3-D object instance in the agent's map.
@@ -664,7 +671,9 @@ class MapInstance:
         return np.array([(s.x, s.y, s.yaw) for s in self.sightings], dtype=np.float64)
 
     def distinct_viewpoints(
-        self, min_separation_m: float = 0.5, min_angle_rad: float = math.radians(30.0)
+        self,
+        min_separation_m: float = VIEW_SEPARATION_M,
+        min_angle_rad: float = math.radians(30.0),
     ) -> Float64Array:
         """The viewpoints (K, 3) ``(x, y, yaw)`` that differ from every earlier kept one.
 

@@ -41,7 +41,7 @@ from pydantic import Field, field_validator
 from cognav.core.config import Config
 from cognav.core.errors import CognavError
 from cognav.core.types import Pose
-from cognav.mapping.instances import MapInstance
+from cognav.mapping.instances import VIEW_SEPARATION_M, MapInstance
 from cognav.mapping.landmarks import Landmark, LandmarkGraph
 from cognav.mapping.occupancy import OccupancyMap
 from cognav.reasoning.prompts import STATES, MapView, StateName, as_state
@@ -277,7 +277,8 @@ class PolicyConfig(Config):
     *confirmed* with share >= ``confirm_share``, >= ``confirm_detections`` detections and
     (when CV is enabled) >= ``confirm_views`` distinct viewpoints (two are one view when
     within ``view_separation_m`` of each other and within 30° of bearing from the
-    instance; ``inf``: only a new bearing is a new view), and (``confirm_score`` >
+    instance; a large value, e.g. 100: only a new bearing is a new view; the ``llm``
+    engine's prompt counts views the same way), and (``confirm_score`` >
     0; 0.9 with ``map.instances.min_score`` 0.8 and ``search.close_look`` won the sweep of
     configs/sweep_noisy2.yaml, 0.85 tied it on SR and won on SPL in configs/
     sweep_thresholds.yaml) at least one detection of the target scored >=
@@ -346,7 +347,7 @@ class PolicyConfig(Config):
     candidate_share: float = Field(default=0.6, ge=0.0, le=1.0)
     confirm_share: float = Field(default=0.45, ge=0.0, le=1.0)
     confirm_detections: int = Field(default=4, ge=0)
-    view_separation_m: float = Field(default=0.5, gt=0)
+    view_separation_m: float = Field(default=VIEW_SEPARATION_M, gt=0)
     redecide_after_refute: bool = False
     confirm_views: int = Field(default=2, ge=0)
     confirm_score: float = Field(default=0.85, ge=0.0, le=1.0)
@@ -521,10 +522,10 @@ def _footprint_distance(pose: Pose, inst: MapInstance) -> float:
     return float(np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y).min())
 
 
-def _views(inst: MapInstance, separation_m: float = 0.5) -> int:
+def _views(inst: MapInstance, separation_m: float) -> int:
     """The instance's distinct views (:meth:`MapInstance.distinct_viewpoints`): two
     viewpoints are one view when within ``separation_m`` of each other and within 30° of
-    bearing from the instance (``math.inf``: only a new bearing makes a new view)."""
+    bearing from the instance (a large value: only a new bearing makes a new view)."""
     return len(inst.distinct_viewpoints(min_separation_m=separation_m))
 
 
@@ -1430,9 +1431,9 @@ class CognitivePolicy:
         if not self.config.search.accept_leads:
             return
         mem = self.memory
+        sep = self.config.view_separation_m
         for inst in instances:
-            views = _views(inst, self.config.view_separation_m)
-            if inst.id in mem.leads_done and views >= self.config.confirm_views:
+            if inst.id in mem.leads_done and _views(inst, sep) >= self.config.confirm_views:
                 mem.leads_accepted.add(inst.id)
 
     def _lead_as_glimpse(self, instances: Sequence[MapInstance], target: str) -> None:

@@ -58,7 +58,7 @@ from pydantic import Field
 from cognav.core.config import Config
 from cognav.core.errors import CognavError, InputFileError
 from cognav.core.types import Pose
-from cognav.mapping.instances import MapInstance
+from cognav.mapping.instances import VIEW_SEPARATION_M, MapInstance
 from cognav.mapping.landmarks import AGENT_ID, Landmark, LandmarkGraph
 from cognav.mapping.scene_graph import WALL_ID, SceneGraph, inverse_relation
 
@@ -223,7 +223,9 @@ class PromptOptions(Config):
     one included) and ``max_relations_per_object`` relations per object are listed; at most
     ``max_landmarks`` landmarks are described (candidates first, then the nearest);
     ``max_history`` recent decisions; paths longer than ``max_path_nodes`` nodes are elided
-    in the middle; at most ``max_evidence`` target candidates are summarised.
+    in the middle; at most ``max_evidence`` target candidates are summarised, with their
+    distinct viewpoints counted as the policy counts them (``view_separation_m``, which the
+    agent sets from ``policy.view_separation_m``).
 
     Raises:
         ConfigError: a field of the wrong type or out of range; the message names it.
@@ -243,6 +245,7 @@ class PromptOptions(Config):
     max_history: int = Field(default=5, ge=0)
     max_path_nodes: int = Field(default=6, ge=3)
     max_evidence: int = Field(default=3, ge=0)
+    view_separation_m: float = Field(default=VIEW_SEPARATION_M, gt=0.0, allow_inf_nan=False)
 
     @classmethod
     def ablation(cls, name: str, base: PromptOptions | None = None) -> PromptOptions:
@@ -488,7 +491,8 @@ class _Renderer:
             total = sum(inst.label_votes.values())
             votes = sorted(inst.label_votes.items(), key=lambda kv: (-kv[1], kv[0]))[:3]
             vote_text = ", ".join(f"{_words(k)} {round(100.0 * v / total)}%" for k, v in votes)
-            views = int(inst.distinct_viewpoints().shape[0])
+            sep = self.opt.view_separation_m
+            views = int(inst.distinct_viewpoints(min_separation_m=sep).shape[0])
             bits = [
                 f"- {self.name(inst.id)}: votes {vote_text}",
                 f"{_count(inst.detection_count, 'detection')} from "
