@@ -384,6 +384,52 @@ def test_a_refutation_that_leaves_another_candidate_decides_again(redecide: bool
         assert d.state in ("BS", "CS") and d.instance is None, d.reason
 
 
+@pytest.mark.parametrize("unrefute", [False, True])
+def test_a_refuted_instance_that_absorbs_an_unrefuted_one_is_judged_again(
+    unrefute: bool,
+) -> None:
+    """One chair mapped as two instances: the west half (one thin detection) refuted, the
+    east half seen well from two sides. A detection of the whole chair joins them and the
+    store merges the east half into the refuted west half (the lower id survives). With
+    ``merge_unrefutes`` the survivor, holding evidence no refutation judged, is a
+    candidate again (once); without, it inherits the refutation."""
+    w = World()
+    west = w.see(box_points((5.6, 3.3, 0.0), (5.72, 3.7, 0.9)), "chair", FAR, n=1)
+    east_pts = box_points((5.88, 3.3, 0.0), (6.0, 3.7, 0.9))
+    east = w.see(east_pts, "chair", NEAR, n=3)
+    w.see(east_pts, "chair", Pose(CHAIR_CENTRE[0], CHAIR_CENTRE[1] - 1.5, math.pi / 2), n=2)
+    assert west != east
+    p = policy(merge_unrefutes=unrefute)
+    p.memory.refuted.add(west)
+    d = p.decide(w.view(NEAR), "chair", 0)
+    assert d.instance == east, d.reason  # the east half is the candidate meanwhile
+    assert w.see(CHAIR, "chair", NEAR, n=1) == west
+    assert w.store.merge_overlapping() == [(west, east)]
+    d = p.decide(w.view(NEAR), "chair", 10)
+    if unrefute:
+        assert west not in p.memory.refuted and west in p.memory.reinstated
+        assert d.instance == west and d.state in ("OT", "CV", "TC"), d.reason
+        p.memory.refuted.add(west)  # refuted again: the old merge does not lift it twice
+        assert p.decide(w.view(NEAR), "chair", 20).instance is None
+    else:
+        assert west in p.memory.refuted
+        assert d.instance is None and d.state in ("BS", "CS"), d.reason
+
+
+def test_a_refuted_instance_absorbed_into_an_unrefuted_one_leaves_it_a_candidate() -> None:
+    """The other order needs no switch: a refuted instance merged away leaves its id
+    behind, and the unrefuted survivor stays a candidate."""
+    w = World()
+    west = w.see(box_points((5.6, 3.3, 0.0), (5.72, 3.7, 0.9)), "chair", NEAR, n=3)
+    east = w.see(box_points((5.88, 3.3, 0.0), (6.0, 3.7, 0.9)), "chair", FAR, n=1)
+    p = policy()
+    p.memory.refuted.add(east)
+    assert w.see(CHAIR, "chair", NEAR, n=1) == west
+    assert w.store.merge_overlapping() == [(west, east)]
+    d = p.decide(w.view(NEAR), "chair", 0)
+    assert d.instance == west, d.reason
+
+
 def test_many_detections_from_one_viewpoint_do_not_confirm() -> None:
     w = World()
     w.see(CHAIR, "chair", FAR, n=6)

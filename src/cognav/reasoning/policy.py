@@ -323,6 +323,13 @@ class PolicyConfig(Config):
     the next decision (the failure analysis found a toilet's second instance, 0.22 m from
     the refuted first, left for Contextual Search and merged into the refuted one four
     steps later; Shelbyville 0002, training set).
+    ``merge_unrefutes``: a refutation judges the evidence an instance held then; when an
+    instance that was not refuted merges into a refuted one, the survivor holds evidence
+    nobody judged, so it is no longer refuted (once per instance; not one dropped for
+    failed approaches, which ``retry_given_up_m`` handles). The failure analysis found one
+    toilet mapped as two instances 0.22 m apart: the first refuted on one view, the second,
+    with the close detections, merged into it four steps later and inherited the
+    refutation (Shelbyville 0002, training set).
     ``retry_given_up_m``: an instance dropped after ``give_up_after`` failed approaches
     (not refuted for its evidence) that the confirmation rule confirms becomes a candidate
     again, once, when the agent stands within this distance (m, straight line to its mapped
@@ -349,6 +356,7 @@ class PolicyConfig(Config):
     confirm_detections: int = Field(default=4, ge=0)
     view_separation_m: float = Field(default=VIEW_SEPARATION_M, gt=0)
     redecide_after_refute: bool = False
+    merge_unrefutes: bool = False
     confirm_views: int = Field(default=2, ge=0)
     confirm_score: float = Field(default=0.85, ge=0.0, le=1.0)
     refute_share: float = Field(default=0.4, ge=0.0, le=1.0)
@@ -432,6 +440,8 @@ class EpisodeMemory:
     refuted: set[int] = field(default_factory=set)
     #: Refuted instances made candidates again (``reconsider_refuted``; once each).
     reinstated: set[int] = field(default_factory=set)
+    #: How many of the instance store's merges ``merge_unrefutes`` has looked at.
+    merges_seen: int = 0
     approached: set[int] = field(default_factory=set)
     history: list[str] = field(default_factory=list)
     relevant: tuple[str, ...] | None = None
@@ -1159,6 +1169,22 @@ class CognitivePolicy:
                 mem.refuted.discard(inst.id)
                 mem.reinstated.add(inst.id)
 
+    def _unrefute_merged(self, merges: Sequence[tuple[int, int]]) -> None:
+        """``merge_unrefutes``: for each ``(kept, removed)`` merge of the instance store not
+        looked at yet, a refuted survivor that absorbed an unrefuted instance is no longer
+        refuted (once each; not one dropped for failed approaches)."""
+        mem = self.memory
+        limit = self.config.give_up_after
+        for keep, drop in merges[mem.merges_seen :]:
+            if keep not in mem.refuted or drop in mem.refuted or keep in mem.reinstated:
+                continue
+            if limit > 0 and mem.given_up.get(keep, 0) >= limit:
+                continue
+            log.info("policy: #%d refuted before, absorbed #%d: judged again", keep, drop)
+            mem.refuted.discard(keep)
+            mem.reinstated.add(keep)
+        mem.merges_seen = len(merges)
+
     def _retry_given_up(self, instances: Sequence[MapInstance], target: str, pose: Pose) -> None:
         """``retry_given_up_m``: un-drop (once each) the instances dropped for failed
         approaches that the confirmation rule confirms and the agent now stands near."""
@@ -1222,6 +1248,8 @@ class CognitivePolicy:
         radius = self.config.done_radius
         if self.config.reconsider_refuted:
             self._reconsider(instances, target)
+        if self.config.merge_unrefutes:
+            self._unrefute_merged(view.scene_graph.store.merges)
         if self.config.retry_given_up_m > 0.0:
             self._retry_given_up(instances, target, view.agent_pose)
         self._track_close_look(instances, view.agent_pose)
