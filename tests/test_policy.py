@@ -185,6 +185,21 @@ def test_a_related_object_seen_too_rarely_does_not_lead_contextual_search() -> N
     assert d.state == "CS" and set(d.candidates["CS"]) == facing(v, desk), d.reason
 
 
+def test_a_related_object_seen_from_one_view_does_not_lead_with_relevant_min_views() -> None:
+    """Five detections of the desk from FAR are one view: no Contextual Search with
+    ``relevant_min_views`` 2 (the default, 1, goes there at once); one detection from a
+    second viewpoint, 2.5 m away on another bearing, makes it lead."""
+    w = World()
+    desk = w.see(DESK, "desk", FAR, n=5)
+    assert policy().decide(w.view(FAR), "chair", 0).state == "CS"
+    d = policy(relevant_min_views=2).decide(w.view(FAR), "chair", 0)
+    assert d.state == "BS" and not d.candidates["CS"], d.reason
+    w.see(DESK, "desk", Pose(3.0, 3.0, -math.pi / 2), n=1)
+    v = w.view(FAR)
+    d = policy(relevant_min_views=2).decide(v, "chair", 1)
+    assert d.state == "CS" and set(d.candidates["CS"]) == facing(v, desk), d.reason
+
+
 def test_without_a_scorer_a_related_object_means_nothing() -> None:
     w = World()
     w.see(DESK, "desk", FAR, n=2)

@@ -292,7 +292,13 @@ class PolicyConfig(Config):
     ``relevant_top_k``: how many categories count as related to the target (by the scorer);
     ``relevant_min_detections``: a related object leads Contextual Search only once it has
     been detected that often (1: at once; more ignores objects seen in one frame, the
-    detector's clutter);
+    detector's clutter); ``relevant_min_views``: ... and only once it has been seen from
+    that many distinct views (:meth:`MapInstance.distinct_viewpoints` with
+    ``view_separation_m``; 1: one view is enough). A real object is detected again from
+    most new views, while a hallucination or a confusion belongs to a view: the same
+    multi-view check that confirms a target, applied to the objects that lead the search.
+    The failure analysis found Contextual Search in failed toilet episodes led mostly by
+    false objects (a "bathtub" on a sofa, a "shower" on a chair);
     ``room_min_probability``: a room type counts as likely for the target at or above it.
     ``distance_weight``: the cost per metre of path against a landmark's search score
     (Contextual Search's ranking, and Contextual against Broad Search); 0.3 won the sweep
@@ -363,6 +369,7 @@ class PolicyConfig(Config):
     verify_radius: float = Field(default=2.0, ge=0.0, allow_inf_nan=False)
     relevant_top_k: int = Field(default=6, ge=0)
     relevant_min_detections: int = Field(default=1, ge=1)
+    relevant_min_views: int = Field(default=1, ge=1)
     room_min_probability: float = Field(default=0.25, ge=0.0, le=1.0)
     distance_weight: float = Field(default=0.3, ge=0.0, allow_inf_nan=False)
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
@@ -546,7 +553,9 @@ class Candidates:
     every landmark facing the candidate. Landmarks near the goals in ``memory.failed`` are
     left out too, but for Broad Search only while another candidate is left. A landmark
     facing a related object is a CS candidate unless the object is in
-    ``memory.context_done`` and (``fresh_context``) unless it is explored and no frontier.
+    ``memory.context_done`` and (``fresh_context``) unless it is explored and no frontier,
+    once it has ``min_detections`` detections and ``min_views`` distinct views (two
+    viewpoints are one view within ``view_separation_m`` on one bearing).
     With ``spare_unvisited`` (``search.unvisited_frontiers``), a frontier landmark that is
     not ``explored`` stays a Broad Search candidate near the goals in ``memory.done``, unless
     it lies within ``own_m`` m of one (that goal's own landmark, rebuilt)."""
@@ -563,6 +572,8 @@ class Candidates:
         fresh_context: bool = False,
         spare_unvisited: bool = False,
         own_m: float = 0.3,
+        min_views: int = 1,
+        view_separation_m: float = VIEW_SEPARATION_M,
     ) -> None:
         self.graph = graph
         self.by_state: dict[str, list[Landmark]] = {s: [] for s in STATES}
@@ -599,6 +610,15 @@ class Candidates:
         self.by_state["BS"] = [lm for lm in lms if lm.is_frontier and fresh_bs(lm)]
         if not self.by_state["BS"] and failed:  # search.retry_failed: try them again
             self.by_state["BS"] = [lm for lm in lms if lm.is_frontier and clear_of(lm, done)]
+        views: dict[int, int] = {}
+
+        def seen_enough(iid: int) -> bool:  # relevant_min_views
+            if min_views <= 1:
+                return True
+            if iid not in views:
+                views[iid] = _views(by_id[iid], view_separation_m)
+            return views[iid] >= min_views
+
         self.by_state["CS"] = [
             lm
             for lm in lms
@@ -609,6 +629,7 @@ class Candidates:
                     and by_id[lm.target].detection_count >= min_detections
                     and lm.target not in memory.context_done
                     and (not fresh_context or lm.is_frontier or not lm.explored)
+                    and seen_enough(lm.target)
                 )
                 or (lm.room_type in rooms and (lm.is_frontier or not lm.explored))
             )
@@ -1255,11 +1276,13 @@ class CognitivePolicy:
         self._track_close_look(instances, view.agent_pose)
         candidate = self.evidence.candidate(instances, target, mem)
         k = self.config.relevant_min_detections
+        kv = self.config.relevant_min_views
+        sep = self.config.view_separation_m
         fresh = self.config.search.context_fresh
         spare = self.config.search.unvisited_frontiers
         own = self.config.search.unvisited_own_m
         cands = Candidates(
-            view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own
+            view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own, kv, sep
         )
         rounds = 2 if self.config.redecide_after_refute else 1
         reasons: list[str] = []
@@ -1276,8 +1299,9 @@ class CognitivePolicy:
             mem.verifying = None
             candidate = self.evidence.candidate(instances, target, mem)
             cands = Candidates(
-                view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own
-            )
+                view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own,
+                kv, sep,
+            )  # fmt: skip
             if candidate is None:
                 break
         reason = "; ".join(reasons)
