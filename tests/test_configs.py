@@ -161,7 +161,13 @@ def check_cognav(agent: Any, spec: CogNavSpec, built: CogNavSpec, raw: Mapping[s
     if spec.prompt_ablation is not None:
         expected = PromptOptions.ablation(spec.prompt_ablation, spec.prompts)
     # and a candidate's views counted as the policy counts them
-    expected = expected.model_copy(update={"view_separation_m": spec.policy.view_separation_m})
+    # ... and frontier openings shown when Broad Search ranks by them
+    expected = expected.model_copy(
+        update={
+            "view_separation_m": spec.policy.view_separation_m,
+            "frontier_opening": expected.frontier_opening or spec.policy.search.frontier_gain_m > 0,
+        }
+    )
     assert spec.prompt_options() == expected
     if policy.config.engine == "llm":
         assert isinstance(policy.prompts, PromptBuilder)
@@ -292,7 +298,11 @@ def test_variants_written_in_the_test_reach_their_agents(
             "detector": {"p_max": 0.9, "false_positive_rate": 0.0},
             "map": {"occupancy": {"size": 480}, "relations": {"neighbour_radius_m": 1.0}},
             "planner": {"turn_angle": 15.0},
-            "policy": {"confirm_views": 3, "view_separation_m": 2.0},
+            "policy": {
+                "confirm_views": 3,
+                "view_separation_m": 2.0,
+                "search": {"frontier_gain_m": 1.5},
+            },
             "initial_spin": False,
             "max_unreachable": 3,
             "min_frontier_distance": 0.5,
@@ -324,6 +334,9 @@ def test_variants_written_in_the_test_reach_their_agents(
     assert everything.policy.prompts.options.edges is False  # no_edges on top
     # the prompt counts a candidate's views as the policy does
     assert everything.policy.prompts.options.view_separation_m == 2.0
+    # ... and shows the frontier openings its Broad Search ranks by
+    assert everything.policy.prompts.options.frontier_opening is True
+    assert vlm_only.policy.config.search.frontier_gain_m == 0.0
     assert everything.refiner.vlm.client.config.model == "fake-vlm"
     assert everything.policy.client.config.seed == 11
     assert everything.map.occupancy.config.size == 480

@@ -40,6 +40,7 @@ from cognav.reasoning.policy import (
     EvidenceEngine,
     PolicyConfig,
 )
+from cognav.reasoning.prompts import PromptOptions, describe_landmark
 from cognav.reasoning.prompts import StaticMapView as View
 
 CHAIR_CENTRE = (5.8, 3.5)
@@ -156,6 +157,39 @@ def test_a_goal_reached_is_not_chosen_again() -> None:
     again = p.decide(w.view(Pose(3.0, 3.5, 0.0)), "chair", 1)
     assert again.landmark != first.landmark
     assert first.landmark not in again.candidates["BS"]
+
+
+def test_broad_search_prefers_a_wide_opening_with_frontier_gain() -> None:
+    """Two frontiers seen from the junction of the T: a narrow one (0.25 m of cells) at the
+    bar's west end, 2.5 m away, and a wide one (about 3 m) at the stem's south end, 3 m
+    away. Nearest-unexplored goes west; with ``search.frontier_gain_m`` 1.5 the wide
+    opening's ln(1 + 3.15) is worth more than the half metre, and Broad Search goes south.
+    The landmarks carry the openings' lengths, which the prompt shows when the gain is on."""
+    west = np.nonzero(rect_cells(FRAME, 0.4, 0.45, 3.4, 3.6))
+    south = np.nonzero(rect_cells(FRAME, 2.5, 3.5, 0.3, 0.45))
+    pose = Pose(3.0, 3.5, 0.0)
+    lg = build_landmark_graph(
+        T_TRAVERSABLE,
+        FRAME,
+        (pose.x, pose.y),
+        {},
+        frontiers=[(0, west[0], west[1]), (1, south[0], south[1])],
+        visited=np.array([(pose.x, pose.y)], dtype=np.float64),
+    )
+    view = View(lg, SceneGraph(InstanceStore(InstanceConfig(merge_every=0))), pose, 0)
+    fronts = [lm for lm in lg.landmarks() if lm.is_frontier]
+    by_side = {("west" if lm.xy[0] < 1.5 else "south"): lm for lm in fronts}
+    assert set(by_side) == {"west", "south"}
+    assert by_side["west"].frontier_m == pytest.approx(len(west[0]) * FRAME.resolution)
+    assert by_side["south"].frontier_m == pytest.approx(len(south[0]) * FRAME.resolution)
+    assert all(lm.frontier_m == 0.0 for lm in lg.landmarks() if not lm.is_frontier)
+    plain = policy().decide(view, "chair", 0)
+    assert plain.state == "BS" and plain.landmark == by_side["west"].id, plain.reason
+    wide = policy(search={"frontier_gain_m": 1.5}).decide(view, "chair", 0)
+    assert wide.state == "BS" and wide.landmark == by_side["south"].id, wide.reason
+    line = describe_landmark(view, by_side["south"].id, PromptOptions(frontier_opening=True))
+    assert f"Near unexplored area: yes (opening {by_side['south'].frontier_m:.1f}m)" in line
+    assert "opening" not in describe_landmark(view, by_side["south"].id)
 
 
 # --------------------------------------------------------------------------- CS

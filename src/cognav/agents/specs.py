@@ -453,11 +453,17 @@ class CogNavSpec(AgentSpec, CogNavConfig):
 
     def prompt_options(self) -> PromptOptions:
         """The prompt options with ``prompt_ablation`` applied, counting a candidate's
-        views as the policy does (``policy.view_separation_m``)."""
+        views as the policy does (``policy.view_separation_m``) and showing frontier
+        openings when Broad Search ranks by them (``policy.search.frontier_gain_m``)."""
         opts = self.prompts
         if self.prompt_ablation is not None:
             opts = PromptOptions.ablation(self.prompt_ablation, opts)
-        return opts.model_copy(update={"view_separation_m": self.policy.view_separation_m})
+        return opts.model_copy(
+            update={
+                "view_separation_m": self.policy.view_separation_m,
+                "frontier_opening": opts.frontier_opening or self.policy.search.frontier_gain_m > 0,
+            }
+        )
 
     def semantics(self) -> dict[str, Any]:
         from cognav.reasoning.policy import SearchConfig

@@ -189,10 +189,19 @@ class SearchConfig(Config):
       within ``unvisited_own_m`` of a reached goal is that goal's own landmark (rebuilt
       since) and stays done: a goal the planner reached from afar (its stop region falls
       back to the nearest reachable cells) would otherwise be chosen again and again
-      (0: no such rule).
+      (0: no such rule);
+    * ``frontier_gain_m`` — Broad Search prefers wide openings into unexplored space: a
+      frontier landmark's path distance counts ``frontier_gain_m * ln(1 + L)`` metres
+      less, ``L`` the length (m) of the largest frontier cluster near it
+      (:attr:`~cognav.mapping.landmarks.Landmark.frontier_m`; with ``beyond``, that many
+      metres' worth of ``distance_weight`` more). A classic information-gain term of
+      frontier exploration: a long frontier usually opens onto a room, a short one onto a
+      corner behind furniture. 0 turns it off.
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
-    landmark prompt (``Target score``), so that an LLM sees the same evidence.
+    landmark prompt (``Target score``), and with ``frontier_gain_m`` each frontier
+    landmark's opening (``Near unexplored area: yes (opening 2.4m)``), so that an LLM sees
+    the same evidence.
 
     Raises:
         ConfigError: a value out of range, naming ``policy.search.<field>``.
@@ -233,11 +242,18 @@ class SearchConfig(Config):
     object_radius_m: float = Field(default=2.5, gt=0.0, allow_inf_nan=False)
     min_view_sep_deg: float = Field(default=45.0, ge=0.0, le=180.0)
     tilt_targets: dict[str, int] = Field(default_factory=lambda: {"plant": -1, "tv_monitor": 1})
+    frontier_gain_m: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
 
     @property
     def any_scores(self) -> bool:
         """Whether the landmark ranking uses a score the prompt must show."""
         return self.beyond or self.room_order
+
+    def opening_bonus(self, lm: Landmark) -> float:
+        """Metres of path a frontier landmark's opening is worth (``frontier_gain_m``)."""
+        if self.frontier_gain_m <= 0.0 or not lm.is_frontier:
+            return 0.0
+        return self.frontier_gain_m * math.log1p(max(lm.frontier_m, 0.0))
 
 
 #: The highest top of the low furniture that can stand between a camera at eye height and a
@@ -1012,12 +1028,17 @@ class EvidenceEngine:
                 memory.scores = beyond
 
                 def value(lm: Landmark) -> float:
-                    return beyond.get(lm.id, 0.0) - w * dist.get(lm.id, math.inf)
+                    near = dist.get(lm.id, math.inf) - search.opening_bonus(lm)
+                    return beyond.get(lm.id, 0.0) - w * near
 
                 return sorted(pool, key=lambda lm: (lm.explored, -value(lm), lm.id))
+
+            def path(lm: Landmark) -> float:  # metres, less the opening's worth
+                return dist.get(lm.id, math.inf) - search.opening_bonus(lm)
+
             if search.nearest_frontier:
-                return sorted(pool, key=lambda lm: (dist.get(lm.id, math.inf), lm.id))
-            return sorted(pool, key=lambda lm: (lm.explored, dist.get(lm.id, math.inf), lm.id))
+                return sorted(pool, key=lambda lm: (path(lm), lm.id))
+            return sorted(pool, key=lambda lm: (lm.explored, path(lm), lm.id))
         if state == "CS":
             by_id = {i.id: i for i in view.instances()}
 

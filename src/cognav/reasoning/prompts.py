@@ -225,7 +225,10 @@ class PromptOptions(Config):
     ``max_history`` recent decisions; paths longer than ``max_path_nodes`` nodes are elided
     in the middle; at most ``max_evidence`` target candidates are summarised, with their
     distinct viewpoints counted as the policy counts them (``view_separation_m``, which the
-    agent sets from ``policy.view_separation_m``).
+    agent sets from ``policy.view_separation_m``). ``frontier_opening``: a frontier
+    landmark's line gives the length of the unexplored opening it looks into
+    (``"Near unexplored area: yes (opening 2.4m)"``); the agent turns it on when Broad Search
+    ranks by it (``policy.search.frontier_gain_m``).
 
     Raises:
         ConfigError: a field of the wrong type or out of range; the message names it.
@@ -246,6 +249,7 @@ class PromptOptions(Config):
     max_path_nodes: int = Field(default=6, ge=3)
     max_evidence: int = Field(default=3, ge=0)
     view_separation_m: float = Field(default=VIEW_SEPARATION_M, gt=0.0, allow_inf_nan=False)
+    frontier_opening: bool = False
 
     @classmethod
     def ablation(cls, name: str, base: PromptOptions | None = None) -> PromptOptions:
@@ -443,7 +447,10 @@ class _Renderer:
             parts.append(f"Nearby: {', '.join(items)}")
         if opt.room_type:
             parts.append(f"Room: {_words(lm.room_type) if lm.room_type else 'unknown'}")
-        parts.append(f"Near unexplored area: {_yes_no(lm.is_frontier)}")
+        near_text = _yes_no(lm.is_frontier)
+        if opt.frontier_opening and lm.is_frontier and lm.frontier_m > 0.0:
+            near_text += f" (opening {_num(lm.frontier_m)}m)"
+        parts.append(f"Near unexplored area: {near_text}")
         if opt.spatial:
             parts.append(f"Location: {{{self.location(lm)}}}")
         if opt.history:

@@ -68,6 +68,7 @@ def _agent_attrs(xy: tuple[float, float], cell: tuple[int, int]) -> dict[str, An
         "is_frontier": False,
         "explored": True,
         "room_type": None,
+        "frontier_m": 0.0,
     }
 
 
@@ -122,19 +123,37 @@ def _within(
     return np.asarray(np.isfinite(d), dtype=np.bool_)
 
 
+def _openings(
+    points: npt.NDArray[np.float64], targets: TargetLabels, radius: float, res: float
+) -> npt.NDArray[np.float64]:
+    """(N,) metres: for each of the (N, 2) map-cell ``points``, the length (cells times
+    ``res``) of the largest frontier cluster with a cell within ``radius`` cells; 0.0 where
+    none is."""
+    out = np.zeros(len(points), np.float64)
+    if len(points) == 0:
+        return out
+    for cells in targets.frontier_clusters:
+        if len(cells) == 0:
+            continue
+        near = _within(points, cells.astype(np.float64), radius)
+        out[near] = np.maximum(out[near], len(cells) * res)
+    return out
+
+
 def _export(
     wg: WorkGraph,
     others: list[int],
     node_cells: npt.NDArray[np.float64],
     flags: tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]],
+    opening: npt.NDArray[np.float64],
     agent_node: int | None,
     agent_attrs: dict[str, Any],
     box: Box,
 ) -> Any:
     """The exported networkx graph: the agent as :data:`AGENT_ID`, the ``others`` builder
     nodes as ``1..N`` in order, at their (N, 2) map ``node_cells``, with the per-node
-    ``(near a frontier, explored)`` flags; edge ``cells`` in map cells, ordered from the
-    smaller exported id."""
+    ``(near a frontier, explored)`` flags and ``opening`` (N,) frontier lengths (m); edge
+    ``cells`` in map cells, ordered from the smaller exported id."""
     frame = wg.frame
     near_front, explored = flags
     mapping = {n: i + 1 for i, n in enumerate(others)}
@@ -156,6 +175,7 @@ def _export(
             is_frontier=bool(near_front[k]) or a["frontier_id"] is not None,
             explored=bool(explored[k]),
             room_type=None,
+            frontier_m=float(opening[k]),
         )
     g.add_node(AGENT_ID, **agent_attrs)
     offset = np.array([box[0], box[2]], np.int64)
@@ -222,7 +242,10 @@ def build_landmark_graph(
     front = targets.frontier_map_cells.astype(np.float64)
     near_front = _within(node_cells, front, cfg.frontier_near_m / res)
     explored = _within(node_cells, visited_cells(visited, frame), cfg.explored_m / res)
-    g = _export(wg, others, node_cells, (near_front, explored), agent_node, agent_attrs, box)
+    opening = _openings(node_cells, targets, cfg.frontier_near_m / res, res)
+    g = _export(
+        wg, others, node_cells, (near_front, explored), opening, agent_node, agent_attrs, box
+    )
     sr, sc = np.nonzero(skel)
     skel_cells = np.stack([sr + r0, sc + c0], axis=1).astype(np.int64)
     return LandmarkGraph(g, frame, skeleton_cells=skel_cells, built_step=step)

@@ -74,7 +74,10 @@ class Landmark:
     id it maps to (:math:`\\mathcal{D}_t`) or ``None``; ``frontier_id``: the frontier cluster it
     maps to or ``None``; ``target_dist``: metres from the landmark to that target's nearest
     cell seen (``None`` without a target); ``is_frontier`` (δ), ``explored`` (ε),
-    ``room_type`` (γ, filled by the scene graph's room typing, else ``None``).
+    ``room_type`` (γ, filled by the scene graph's room typing, else ``None``);
+    ``frontier_m``: the length (m) of the largest frontier cluster with a cell within
+    ``frontier_near_m`` of the landmark (the width of the unexplored opening it looks
+    into; 0.0 when none is).
     """
 
     id: int
@@ -87,13 +90,15 @@ class Landmark:
     is_frontier: bool
     explored: bool
     room_type: str | None
+    frontier_m: float = 0.0
 
 
 class LandmarkGraph:
     """The landmark graph: a networkx ``Graph`` (``self.graph``) with integer node ids.
 
     Node attributes: ``id``, ``kind``, ``xy`` (world m), ``cell`` (row, col), ``target``,
-    ``frontier_id``, ``target_dist``, ``is_frontier``, ``explored``, ``room_type``; edge
+    ``frontier_id``, ``target_dist``, ``is_frontier``, ``explored``, ``room_type``,
+    ``frontier_m``; edge
     attributes: ``length`` (m) and ``cells`` ((K, 2) int64 map cells of the skeleton path
     strictly between the two ends, ordered from the smaller id). The agent is node
     :data:`AGENT_ID`.
@@ -138,6 +143,7 @@ class LandmarkGraph:
             is_frontier=a["is_frontier"],
             explored=a["explored"],
             room_type=a["room_type"],
+            frontier_m=float(a.get("frontier_m", 0.0)),
         )
 
     @property

@@ -48,7 +48,8 @@ class TargetLabels:
     instance id -> (K, 2) int64 crop cells of its footprint inside the crop;
     ``frontier_ids``: the clusters' ids in input order (``k`` -> id); ``frontiers``:
     ``(frontier_id, (K, 2) int64 crop cells)`` per cluster; ``frontier_map_cells``: (F, 2)
-    int64 map cells of all clusters (uncropped).
+    int64 map cells of all clusters (uncropped); ``frontier_clusters``: each cluster's
+    (K, 2) int64 map cells (uncropped), in input order.
     """
 
     lab: npt.NDArray[np.int32]
@@ -56,6 +57,7 @@ class TargetLabels:
     frontier_ids: list[int]
     frontiers: list[tuple[int, IntPairs]]
     frontier_map_cells: IntPairs
+    frontier_clusters: tuple[IntPairs, ...] = ()
 
 
 def label_targets(
@@ -99,7 +101,9 @@ def label_targets(
     front_cells = (
         np.concatenate(all_frontier_cells) if all_frontier_cells else np.zeros((0, 2), np.int64)
     )
-    return TargetLabels(lab, crop_instances, frontier_ids, crop_frontiers, front_cells)
+    return TargetLabels(
+        lab, crop_instances, frontier_ids, crop_frontiers, front_cells, tuple(all_frontier_cells)
+    )
 
 
 def obstacle_raster(
