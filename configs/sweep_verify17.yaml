@@ -2,9 +2,12 @@
 # were chosen on 25-50 training episodes in sessions 5-12, some in older worlds and under
 # older detector settings: map.instances.min_score (0.8: detections below it are not
 # mapped), policy.confirm_score (0.85: the best score that confirms a target),
-# policy.confirm_detections (4) and policy.refute_share (0.4). Each moved one step down and
-# one up alone (refute_share down only: up it would refute at a share that still makes a
-# candidate).
+# policy.confirm_detections (4), policy.refute_share (0.4) and policy.search.close_look_m
+# (0.5 m: how near a close look goes; the camera reads no depth nearer than 0.5 m, and at
+# 0.5 m it sees nothing lower than 0.57 m, so a close look that near may map nothing new).
+# Each moved one step down and one up alone (refute_share down only: up it would refute
+# at a share that still makes a candidate; close_look_m up only: it was 0.75 before
+# session 12).
 #
 # 200 training episodes (8 per house, seed 1); the defaults row is "cognav" of
 # configs/ablation_unrefute17.yaml (same episodes and code).
@@ -45,3 +48,11 @@ variants:
     agent: cognav
     engine: evidence
     policy: {refute_share: 0.3}
+  - name: cognav-closelook0.75
+    agent: cognav
+    engine: evidence
+    policy: {search: {close_look_m: 0.75}}
+  - name: cognav-closelook1.0
+    agent: cognav
+    engine: evidence
+    policy: {search: {close_look_m: 1.0}}
