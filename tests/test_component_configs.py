@@ -358,6 +358,12 @@ def test_defaults_are_the_old_defaults() -> None:
     assert PolicyConfig().reconsider_refuted is False
     assert PolicyConfig().view_separation_m == 0.5
     assert PolicyConfig().redecide_after_refute is False  # configs/ablation_redecide16
+    # session 17, each measured and left off: configs/ablation_unrefute17,
+    # configs/ablation_leads17, configs/ablation_opening17
+    assert PolicyConfig().merge_unrefutes is False
+    assert PolicyConfig().relevant_min_views == 1
+    assert PolicyConfig().relevant_min_detections == 1
+    assert PolicyConfig().search.frontier_gain_m == 0.0
 
 
 @pytest.mark.parametrize(
