@@ -9,8 +9,10 @@
 # at a share that still makes a candidate; close_look_m up only: it was 0.75 before
 # session 12).
 #
-# 200 training episodes (8 per house, seed 1); the defaults row is "cognav" of
-# configs/ablation_unrefute17.yaml (same episodes and code).
+# 200 training episodes (8 per house, seed 1); "cognav" is today's defaults in the same
+# run. Session 17 ran nine moves (each threshold one step down and up) and was cut off
+# after about 95 episodes each, with every move within two episodes of the defaults; the
+# run was lost with its machine. Session 18 re-ran the three that moved most, on all 200.
 #
 #   cognav eval --config configs/sweep_verify17.yaml --workers 2 --out runs/sweep_verify17
 name: sweep_verify17
@@ -20,38 +22,17 @@ seed: 1
 workers: 2
 save_traces: false
 variants:
-  - name: cognav-minscore0.75
+  - name: cognav
     agent: cognav
     engine: evidence
-    map: {instances: {min_score: 0.75}}
   - name: cognav-minscore0.85
     agent: cognav
     engine: evidence
     map: {instances: {min_score: 0.85}}
-  - name: cognav-confscore0.8
-    agent: cognav
-    engine: evidence
-    policy: {confirm_score: 0.8}
   - name: cognav-confscore0.9
     agent: cognav
     engine: evidence
     policy: {confirm_score: 0.9}
-  - name: cognav-confdet3
-    agent: cognav
-    engine: evidence
-    policy: {confirm_detections: 3}
-  - name: cognav-confdet5
-    agent: cognav
-    engine: evidence
-    policy: {confirm_detections: 5}
-  - name: cognav-refute0.3
-    agent: cognav
-    engine: evidence
-    policy: {refute_share: 0.3}
-  - name: cognav-closelook0.75
-    agent: cognav
-    engine: evidence
-    policy: {search: {close_look_m: 0.75}}
   - name: cognav-closelook1.0
     agent: cognav
     engine: evidence
