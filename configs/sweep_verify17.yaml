@@ -10,9 +10,8 @@
 # session 12).
 #
 # 200 training episodes (8 per house, seed 1); "cognav" is today's defaults in the same
-# run. Session 17 ran nine moves (each threshold one step down and up) and was cut off
-# after about 95 episodes each, with every move within two episodes of the defaults; the
-# run was lost with its machine. Session 18 re-ran the three that moved most, on all 200.
+# run (session 17's partial run of these moves was lost with its machine; session 18 ran
+# them all again).
 #
 #   cognav eval --config configs/sweep_verify17.yaml --workers 2 --out runs/sweep_verify17
 name: sweep_verify17
@@ -37,3 +36,27 @@ variants:
     agent: cognav
     engine: evidence
     policy: {search: {close_look_m: 1.0}}
+  - name: cognav-minscore0.75
+    agent: cognav
+    engine: evidence
+    map: {instances: {min_score: 0.75}}
+  - name: cognav-confscore0.8
+    agent: cognav
+    engine: evidence
+    policy: {confirm_score: 0.8}
+  - name: cognav-confdet3
+    agent: cognav
+    engine: evidence
+    policy: {confirm_detections: 3}
+  - name: cognav-confdet5
+    agent: cognav
+    engine: evidence
+    policy: {confirm_detections: 5}
+  - name: cognav-refute0.3
+    agent: cognav
+    engine: evidence
+    policy: {refute_share: 0.3}
+  - name: cognav-closelook0.75
+    agent: cognav
+    engine: evidence
+    policy: {search: {close_look_m: 0.75}}
