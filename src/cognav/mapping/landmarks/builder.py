@@ -130,13 +130,16 @@ def _openings(
     ``res``) of the largest frontier cluster with a cell within ``radius`` cells; 0.0 where
     none is."""
     out = np.zeros(len(points), np.float64)
-    if len(points) == 0:
+    clusters = [c for c in targets.frontier_clusters if len(c)]
+    if len(points) == 0 or not clusters:
         return out
-    for cells in targets.frontier_clusters:
-        if len(cells) == 0:
-            continue
-        near = _within(points, cells.astype(np.float64), radius)
-        out[near] = np.maximum(out[near], len(cells) * res)
+    # One tree over every frontier cell, each cell carrying its cluster's length.
+    cells = np.concatenate(clusters).astype(np.float64)
+    length = np.repeat([len(c) * res for c in clusters], [len(c) for c in clusters])
+    tree = cKDTree(cells)
+    for i, near in enumerate(tree.query_ball_point(points, radius + 1e-9)):
+        if near:
+            out[i] = float(length[near].max())
     return out
 
 
