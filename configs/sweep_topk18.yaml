@@ -3,8 +3,8 @@
 # 50 (4 tied it); session 18's analysis (configs/search_toilets18.yaml) found the noisy
 # detector's CogNav spending 12,753 steps in Contextual Search on the 200 episodes against
 # 7,933 with perfect labels, most on objects that were not there. Fewer related categories
-# give false objects fewer ways to lead. "cognav" is the defaults row of
-# configs/sweep_verify17.yaml (same episodes and code).
+# give false objects fewer ways to lead. The defaults rows are "cognav" and "cognav-gt" of
+# configs/search_toilets18.yaml (same episodes and code).
 #
 #   cognav eval --config configs/sweep_topk18.yaml --workers 2 --out runs/sweep_topk18
 name: sweep_topk18
