@@ -6,8 +6,9 @@ plots (:mod:`cognav.report.tables`) all call the functions below.
 Confidence intervals (``"ci95": [lo, hi]``, :class:`Estimate`):
 
 * **success rate** (:func:`wilson_interval`, :func:`success_ci`) — the Wilson score interval
-  for a binomial proportion at 95 %, computed by :func:`scipy.stats.binomtest` (its
-  ``proportion_ci(method="wilson")``). Wilson rather than Clopper-Pearson (``"exact"``):
+  for a binomial proportion at 95 %, in closed form (the same interval as
+  :func:`scipy.stats.binomtest`'s ``proportion_ci(method="wilson")``, to 1e-12, without
+  the second it takes to import ``scipy.stats``). Wilson rather than Clopper-Pearson (``"exact"``):
   Clopper-Pearson guarantees *at least* 95 % coverage and so is too wide for the handful of
   episodes of a per-category row or an LLM row cut with ``max_episodes`` (its coverage there
   is often 98-99 %), while Wilson's coverage stays close to the nominal 95 % for small n
@@ -38,6 +39,7 @@ import functools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from statistics import NormalDist
 from typing import Any, Final, TypeGuard
 
 import numpy as np
@@ -50,6 +52,8 @@ BOOTSTRAP_SEED: Final = 20240607
 BOOTSTRAP_RESAMPLES: Final = 2000
 #: Confidence level of every interval.
 LEVEL: Final = 0.95
+#: The two-sided normal quantile of :data:`LEVEL` (1.95996...).
+_Z: Final = NormalDist().inv_cdf(0.5 + LEVEL / 2.0)
 
 
 @dataclass(frozen=True)
@@ -69,7 +73,7 @@ class Estimate:
 @functools.lru_cache(maxsize=4096)
 def wilson_interval(successes: int, n: int) -> tuple[float, float] | None:
     """The 95 % Wilson score interval of a proportion ``successes / n`` (see the module
-    docstring), by :func:`scipy.stats.binomtest`; None for ``n == 0``.
+    docstring), with ``z`` the normal quantile of :data:`LEVEL`; None for ``n == 0``.
 
     Raises:
         ValueError: ``successes`` outside ``[0, n]``.
@@ -78,11 +82,13 @@ def wilson_interval(successes: int, n: int) -> tuple[float, float] | None:
         return None
     if not 0 <= successes <= n:
         raise ValueError(f"wilson_interval: need 0 <= successes <= n, got {successes}/{n}")
-    from scipy import stats
-
-    ci = stats.binomtest(successes, n).proportion_ci(confidence_level=LEVEL, method="wilson")
-    lo = 0.0 if successes == 0 else min(max(float(ci.low), 0.0), 1.0)
-    hi = 1.0 if successes == n else min(max(float(ci.high), 0.0), 1.0)
+    z = _Z
+    p = successes / n
+    denom = 1.0 + z * z / n
+    center = (p + z * z / (2.0 * n)) / denom
+    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n)) / denom
+    lo = 0.0 if successes == 0 else min(max(center - half, 0.0), 1.0)
+    hi = 1.0 if successes == n else min(max(center + half, 0.0), 1.0)
     return (lo, hi)
 
 
