@@ -536,6 +536,29 @@ def test_ctrl_c_on_two_workers_stops_cleanly_and_resumes(tmp_path: Path) -> None
     assert json.loads((out / "summary.json").read_text())["variants"]["fbe"]["episodes"] == 6
 
 
+def test_sigint_is_ignored_only_while_workers_start(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The pool ignores SIGINT only around the submits that start a worker process: one per
+    worker, not one per episode, so a Ctrl-C after the first result cannot fall into an
+    ignored window (it once did, under load: the command finished with 0)."""
+    from cognav.eval import parallel
+
+    entered: list[int] = []
+    real = parallel._sigint_ignored
+
+    def counting() -> Any:
+        entered.append(1)
+        return real()
+
+    monkeypatch.setattr(parallel, "_sigint_ignored", counting)
+    cfg = _suite(tmp_path, scenes="procedural:0:2", episodes="sample:3")
+    out = tmp_path / "out"
+    assert main(["eval", "--config", str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    assert len(read_results(out / "results.jsonl")) == 6
+    assert len(entered) == 2
+
+
 def test_log_lines_are_redacted() -> None:
     import io
     import logging

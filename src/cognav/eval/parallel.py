@@ -362,7 +362,12 @@ def _run_pool(
         def submit_next() -> None:
             task = next(queue, None)
             if task is not None:
-                with _thread_env(), _sigint_ignored():
+                # A submit may start a worker (while fewer than ``workers`` run): only then
+                # is SIGINT ignored, so that a Ctrl-C after start-up is never lost.
+                if len(processes) < workers:
+                    with _thread_env(), _sigint_ignored():
+                        pending[executor.submit(_run_in_worker, task)] = task
+                else:
                     pending[executor.submit(_run_in_worker, task)] = task
                 # the handles, while the executor still has them (shutdown forgets them)
                 for proc in list((getattr(executor, "_processes", None) or {}).values()):
