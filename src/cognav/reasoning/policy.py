@@ -1302,9 +1302,14 @@ class CognitivePolicy:
         fresh = self.config.search.context_fresh
         spare = self.config.search.unvisited_frontiers
         own = self.config.search.unvisited_own_m
-        cands = Candidates(
-            view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own, kv, sep
-        )
+
+        def candidates(candidate: MapInstance | None) -> Candidates:
+            return Candidates(
+                view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own,
+                kv, sep,
+            )  # fmt: skip
+
+        cands = candidates(candidate)
         rounds = 2 if self.config.redecide_after_refute else 1
         reasons: list[str] = []
         for _ in range(rounds):
@@ -1319,10 +1324,7 @@ class CognitivePolicy:
                 break
             mem.verifying = None
             candidate = self.evidence.candidate(instances, target, mem)
-            cands = Candidates(
-                view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own,
-                kv, sep,
-            )  # fmt: skip
+            cands = candidates(candidate)
             if candidate is None:
                 break
         reason = "; ".join(reasons)

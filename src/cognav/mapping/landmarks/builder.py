@@ -242,10 +242,10 @@ def build_landmark_graph(
     # Landmarks ordered by cell: they become ids 1..N.
     others = sorted((n for n in wg.g.nodes if n != agent_node), key=lambda n: (wg.cell(n), n))
     node_cells = np.array([wg.cell(n) for n in others], np.float64).reshape(-1, 2) + (r0, c0)
-    front = targets.frontier_map_cells.astype(np.float64)
-    near_front = _within(node_cells, front, cfg.frontier_near_m / res)
-    explored = _within(node_cells, visited_cells(visited, frame), cfg.explored_m / res)
+    # Near a frontier: within frontier_near_m of one of its cells, i.e. a nonzero opening.
     opening = _openings(node_cells, targets, cfg.frontier_near_m / res, res)
+    near_front = opening > 0.0
+    explored = _within(node_cells, visited_cells(visited, frame), cfg.explored_m / res)
     g = _export(
         wg, others, node_cells, (near_front, explored), opening, agent_node, agent_attrs, box
     )

@@ -47,17 +47,23 @@ class TargetLabels:
     the k-th frontier cluster not covered by an instance, 0 elsewhere; ``instances``:
     instance id -> (K, 2) int64 crop cells of its footprint inside the crop;
     ``frontier_ids``: the clusters' ids in input order (``k`` -> id); ``frontiers``:
-    ``(frontier_id, (K, 2) int64 crop cells)`` per cluster; ``frontier_map_cells``: (F, 2)
-    int64 map cells of all clusters (uncropped); ``frontier_clusters``: each cluster's
-    (K, 2) int64 map cells (uncropped), in input order.
+    ``(frontier_id, (K, 2) int64 crop cells)`` per cluster; ``frontier_clusters``: each
+    cluster's (K, 2) int64 map cells (uncropped), in input order (``frontier_map_cells``:
+    all of them in one array).
     """
 
     lab: npt.NDArray[np.int32]
     instances: dict[int, IntPairs]
     frontier_ids: list[int]
     frontiers: list[tuple[int, IntPairs]]
-    frontier_map_cells: IntPairs
     frontier_clusters: tuple[IntPairs, ...] = ()
+
+    @property
+    def frontier_map_cells(self) -> IntPairs:
+        """(F, 2) int64 map cells of all clusters (uncropped), in input order."""
+        if not self.frontier_clusters:
+            return np.zeros((0, 2), np.int64)
+        return np.concatenate(self.frontier_clusters)
 
 
 def label_targets(
@@ -98,11 +104,8 @@ def label_targets(
         crop_frontiers.append((int(fid), cells))
         free = lab[cells[:, 0], cells[:, 1]] == 0
         lab[cells[free, 0], cells[free, 1]] = -(k + 1)
-    front_cells = (
-        np.concatenate(all_frontier_cells) if all_frontier_cells else np.zeros((0, 2), np.int64)
-    )
     return TargetLabels(
-        lab, crop_instances, frontier_ids, crop_frontiers, front_cells, tuple(all_frontier_cells)
+        lab, crop_instances, frontier_ids, crop_frontiers, tuple(all_frontier_cells)
     )
 
 
