@@ -337,3 +337,50 @@ def test_forget_all_drops_far_collision_marks_that_close_the_only_way(forget_all
     else:
         assert res.unreachable
         assert marks.any()  # the far marks stay (only those within forget_radius go)
+
+
+def _wall_with_narrow_door() -> tuple[BoolArray, BoolArray]:
+    """A wall at x = 1 from the bottom of the map to y = 2 with a door of 8 cells at y = 0:
+    its two middle rows are 4 cells from the jambs, beyond the agent radius (3.6 cells) but
+    within the growth with the safety margin (4.6 cells), so the margin closes it.
+    The way round the wall's end is about 5.4 m against 2 m through the door."""
+    floor = ~empty()
+    wall = empty()
+    rect(wall, 1.0, 1.1, -5.0, 2.0)
+    rect(wall, 1.0, 1.1, -0.19, 0.21, value=False)  # 8 cells
+    return floor & ~wall, wall
+
+
+@pytest.mark.parametrize(("limit", "through_door"), [(None, False), (1.0, True), (5.0, False)])
+def test_margin_detour_drops_the_margin_at_a_door_it_closes(
+    limit: float | None, through_door: bool
+) -> None:
+    floor, wall = _wall_with_narrow_door()
+    start = Pose(0.0, 0.0, 0.0)  # in line with the door's navigable rows
+    goal = (2.0, 0.0)
+    planner = FMMPlanner(PlannerConfig(margin_detour_m=limit))
+    res = planner.plan(wall, ~wall, start, goal, FRAME)
+    if through_door:
+        assert res.distance_m < 2.5
+    else:
+        assert res.distance_m > 4.5  # round the wall's end
+    nav = navigable_from_floor(floor, empty(), 0.05)
+    pose, results = drive(FMMPlanner(PlannerConfig(margin_detour_m=limit)), nav, wall, goal)
+    assert results[-1].reached
+    assert len(results) < 25 if through_door else len(results) > 25
+
+
+def test_margin_detour_keeps_the_margin_in_open_space() -> None:
+    # No door anywhere: the field with the margin is the one used (its distance is what a
+    # planner without the option gives).
+    obstacle = empty()
+    rect(obstacle, 1.0, 1.1, -1.0, 1.0)
+    a = FMMPlanner(PlannerConfig(margin_detour_m=1.0)).plan(
+        obstacle, ~obstacle, START, (2.0, 0.0), FRAME
+    )
+    b = FMMPlanner().plan(obstacle, ~obstacle, START, (2.0, 0.0), FRAME)
+    c = FMMPlanner(PlannerConfig(safety_margin=0.0)).plan(
+        obstacle, ~obstacle, START, (2.0, 0.0), FRAME
+    )
+    assert a.distance_m == b.distance_m
+    assert c.distance_m < b.distance_m  # the margin does lengthen this path, by a little

@@ -29,7 +29,8 @@ actions (``move_forward``, ``turn_left``, ``turn_right`` or ``stop``):
    by only half the radius ("squeeze" through a gap narrowed by map noise); then collision
    marks within ``forget_radius`` of the agent are forgotten (they may wall it in) and both
    are tried again; then (``forget_all``) every mark. If that fails too, the goal is flagged
-   unreachable.
+   unreachable. With ``margin_detour_m``, a field on which the safety margin lengthens the
+   agent's path by more than that is replaced by the field without the margin.
 4. **Action.** ``stop`` once the agent's cell is in the stop region or next to it, or
    within one step of it where no straight step in any heading gets closer (a stop region
    squeezed against an obstacle cannot always be entered in 0.25 m steps). Otherwise the field is
@@ -599,10 +600,19 @@ class PlannerConfig(Config):
     side. On by default: on 50 training episodes (configs/ablation_clearance.yaml) it took
     CogNav from 62 % / 21.0 % (SR / SPL) to 66 % / 26.1 % and fbe from 58 % / 24.9 % to
     58 % / 26.0 %.
+    ``margin_detour_m``: when the safety margin makes the agent's path to the goal more
+    than this many metres longer than the path without it (a doorway or a bathroom's way
+    in that the margin's growth closes, and a long way round through unknown space), the
+    field without the margin is used for that step (None: never). The field without the
+    margin is marched only when the path with it exceeds the straight-line distance by
+    more than this, so open space costs nothing extra. The failure analysis of session 19
+    found it in toilets: in Stockman 0004 the margin closed the 0.6 m way into the
+    bathroom and the planner sent the agent on an 11 m detour, 2.6 m without it.
 
     Ranges: ``turn_angle`` in (0, 180); ``forward_step``, ``goal_radius``, ``lookahead``,
     ``stuck_distance``, ``collision_depth``, ``collision_half_width`` and ``max_goal_offset``
-    > 0; ``agent_radius``, ``crop_margin``, ``safety_margin`` and ``forget_radius`` >= 0;
+    > 0; ``agent_radius``, ``crop_margin``, ``safety_margin``, ``forget_radius`` and
+    ``margin_detour_m`` >= 0;
     ``stuck_window``, ``max_consecutive_collisions`` and ``recovery_turns`` >= 1.
 
     Raises:
@@ -634,6 +644,7 @@ class PlannerConfig(Config):
     progress_distance: float = Field(default=0.5, gt=0)
     progress_reset_m: float = Field(default=1.0, gt=0)
     goal_clearance: bool = True
+    margin_detour_m: float | None = Field(default=None, ge=0)
 
 
 @dataclass(frozen=True)
@@ -1017,7 +1028,7 @@ class FMMPlanner:
         crop = (max(r0, 0), min(r1, h), max(c0, 0), min(c1, w))
         fld = self._solve(obstacle, explored, agent, goal, crop, rad, frame)
         if fld is not None and np.isfinite(fld.dist[ar - crop[0], ac - crop[2]]):
-            return fld
+            return self._margin_detour(fld, obstacle, explored, agent, goal, frame)
         # Grow the window to everything mapped (beyond it lies unknown, open space).
         known = obstacle | explored | self._collision_map()
         rows = np.flatnonzero(known.any(axis=1))
@@ -1033,6 +1044,8 @@ class FMMPlanner:
         for window, radius in attempts:
             fld = self._solve(obstacle, explored, agent, goal, window, radius, frame)
             if fld is not None and np.isfinite(fld.dist[ar - window[0], ac - window[2]]):
+                if radius == rad:
+                    return self._margin_detour(fld, obstacle, explored, agent, goal, frame)
                 return fld
         # Collision marks can wall the agent in: forget those near it and try once more;
         # with ``forget_all``, then forget every mark (one can close the only doorway).
@@ -1047,6 +1060,41 @@ class FMMPlanner:
                 if fld is not None and np.isfinite(fld.dist[ar - window[0], ac - window[2]]):
                     return fld
         return None
+
+    def _margin_detour(
+        self,
+        fld: _Field,
+        obstacle: BoolArray,
+        explored: BoolArray,
+        agent: tuple[int, int],
+        goal: _GoalCells,
+        frame: GridFrame,
+    ) -> _Field:
+        """``fld`` (marched with the safety margin), or the field without the margin on the
+        same window when the margin makes the agent's path more than ``margin_detour_m``
+        longer (a doorway that the margin closes; see :class:`PlannerConfig`)."""
+        cfg = self.config
+        limit = cfg.margin_detour_m
+        if limit is None or cfg.safety_margin <= 0.0:
+            return fld
+        res = frame.resolution
+        r0, _, c0, _ = fld.window
+        ar, ac = agent[0] - r0, agent[1] - c0
+        d = float(fld.dist[ar, ac])
+        sr, sc = np.nonzero(fld.stop)
+        if len(sr) == 0:
+            return fld
+        straight = float(np.sqrt(((sr - ar) ** 2 + (sc - ac) ** 2).min()))
+        if (d - straight) * res <= limit:
+            return fld  # no path without the margin can be shorter by more than the limit
+        bare = self._solve(
+            obstacle, explored, agent, goal, fld.window, cfg.agent_radius / res, frame
+        )
+        if bare is None or not np.isfinite(bare.dist[ar, ac]):
+            return fld
+        if (d - float(bare.dist[ar, ac])) * res > limit:
+            return bare
+        return fld
 
     def _forget_all_collisions(self) -> bool:
         """Clear every collision mark; whether there were any."""
