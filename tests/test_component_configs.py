@@ -297,6 +297,8 @@ def test_defaults_are_the_old_defaults() -> None:
     assert (plan.safety_margin, plan.forget_radius, plan.max_goal_offset) == (0.05, 1.0, 1.5)
     # forget_all: on since configs/ablation_unstick.yaml (session 15)
     assert plan.forget_all is True
+    # margin_detour_m: CogNav's winner of configs/sweep_margin_detour19.yaml (session 19)
+    assert plan.margin_detour_m == 2.0
     det = SimDetectorConfig()
     # false_positive_rate: the calibration's (docs/perception.md, issue 10)
     assert (det.p_max, det.area_scale_px, det.false_positive_rate) == (0.97, 1500.0, 0.20)
@@ -327,8 +329,10 @@ def test_defaults_are_the_old_defaults() -> None:
     )
     assert (fbe.fallback_frontiers, fbe.stop_in_view_m) == (True, 0.75)
     assert (fbe.initial_spin, fbe.max_goal_failures) == (True, 3)
-    # safety_margin: fbe's is 0, the winner of configs/sweep_margin.yaml (session 13)
-    assert fbe.occupancy == occ and fbe.planner == plan.model_copy(update={"safety_margin": 0.0})
+    # fbe's planner: a 0.05 m margin never dropped, the winner of
+    # configs/sweep_margin_detour19.yaml (session 19; session 13 had chosen no margin)
+    assert fbe.occupancy == occ
+    assert fbe.planner == plan.model_copy(update={"safety_margin": 0.05, "margin_detour_m": None})
     agent = CogNavConfig()
     assert (agent.initial_spin, agent.max_unreachable, agent.min_frontier_distance) == (
         True,

@@ -8,6 +8,7 @@ from cognav.agents.fbe import FBEAgent, FBEConfig
 from cognav.core import Action, Camera, EpisodeInfo
 from cognav.eval.episode import run_episode
 from cognav.perception.sim_detector import SimDetector, SimDetectorConfig
+from cognav.planning.fmm_planner import PlannerConfig
 from cognav.scenes.procedural import generate_house
 from cognav.sim.env import SimConfig, Simulator
 from cognav.sim.episodes import Episode, sample_episodes
@@ -96,22 +97,28 @@ def test_fbe_falls_back_to_small_frontiers_rather_than_turning_in_place() -> Non
     assert moved[True] > 2.0
 
 
-def test_fbe_plans_with_no_safety_margin_unless_told() -> None:
-    """configs/sweep_margin.yaml's winner: fbe's planner grows obstacles by the agent radius
-    alone, also when a mapping sets other planner fields; CogNav keeps its margin."""
+def test_fbe_plans_with_its_own_margin_settings_unless_told() -> None:
+    """configs/sweep_margin_detour19.yaml's winners: fbe's planner grows obstacles by a
+    0.05 m margin and never drops it at doorways, also when a mapping sets other planner
+    fields; CogNav's drops it where it lengthens a path by more than 2 m."""
     from cognav.agents.specs import spec_from_mapping
 
-    assert FBEConfig().planner.safety_margin == 0.0
-    assert FBEConfig.model_validate({"planner": {"stall_window": 10}}).planner.safety_margin == 0.0
-    assert (
-        FBEConfig.model_validate({"planner": {"safety_margin": 0.05}}).planner.safety_margin == 0.05
+    def margins(cfg: PlannerConfig) -> tuple[float, float | None]:
+        return cfg.safety_margin, cfg.margin_detour_m
+
+    assert margins(FBEConfig().planner) == (0.05, None)
+    assert margins(FBEConfig.model_validate({"planner": {"stall_window": 10}}).planner) == (
+        0.05,
+        None,
     )
+    told = FBEConfig.model_validate({"planner": {"safety_margin": 0.0, "margin_detour_m": 1.0}})
+    assert margins(told.planner) == (0.0, 1.0)
     fbe = spec_from_mapping({"agent": "fbe", "planner": {"goal_clearance": False}})
-    assert fbe.planner.safety_margin == 0.0  # type: ignore[attr-defined]
-    assert spec_from_mapping({"agent": "cognav"}).planner.safety_margin == 0.05  # type: ignore[attr-defined]
+    assert margins(fbe.planner) == (0.05, None)  # type: ignore[attr-defined]
+    assert margins(spec_from_mapping({"agent": "cognav"}).planner) == (0.05, 2.0)  # type: ignore[attr-defined]
     sim = Simulator(generate_house(3, n_rooms=3), SimConfig(camera=Camera(width=160, height=120)))
     agent = FBEAgent(SimDetector.from_truth(sim, config=PERFECT, seed=0), seed=0)
-    assert agent.planner.config.safety_margin == 0.0
+    assert margins(agent.planner.config) == (0.05, None)
 
 
 def test_fbe_lifts_its_bans_when_every_frontier_is_banned() -> None:

@@ -351,7 +351,9 @@ def _wall_with_narrow_door() -> tuple[BoolArray, BoolArray]:
     return floor & ~wall, wall
 
 
-@pytest.mark.parametrize(("limit", "through_door"), [(None, False), (1.0, True), (5.0, False)])
+@pytest.mark.parametrize(
+    ("limit", "through_door"), [(None, False), (1.0, True), (2.0, True), (5.0, False)]
+)
 def test_margin_detour_drops_the_margin_at_a_door_it_closes(
     limit: float | None, through_door: bool
 ) -> None:

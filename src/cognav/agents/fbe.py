@@ -25,8 +25,11 @@ from cognav.mapping.occupancy import OccupancyConfig, OccupancyMap
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
 
-#: fbe's planner ``safety_margin`` (m): the winner of configs/sweep_margin.yaml.
-FBE_SAFETY_MARGIN = 0.0
+#: fbe's planner ``safety_margin`` (m) and ``margin_detour_m`` (m, None: off): the winners
+#: of configs/sweep_margin_detour19.yaml on 200 training episodes (session 19; session 13's
+#: configs/sweep_margin.yaml had chosen no margin on 50).
+FBE_SAFETY_MARGIN = 0.05
+FBE_MARGIN_DETOUR_M: float | None = None
 
 
 class FBEConfig(Config):
@@ -59,10 +62,14 @@ class FBEConfig(Config):
     again, rather than turning in place for the rest of the episode (CogNav has the same
     rule, ``cognav.lift_bans``);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
-    fields). fbe's planner keeps no ``safety_margin`` beyond the agent radius by default
-    (:data:`FBE_SAFETY_MARGIN`, also when a mapping sets other planner fields): 0 won the
-    sweep of both agents' margins in configs/sweep_margin.yaml (fbe 62.0 / 28.5 against
-    60.0 / 28.8 at 0.05 and 54.0 / 25.6 at 0.1; CogNav keeps 0.05).
+    fields). fbe's planner has its own defaults for ``safety_margin`` and
+    ``margin_detour_m`` (:data:`FBE_SAFETY_MARGIN`, :data:`FBE_MARGIN_DETOUR_M`, also when a
+    mapping sets other planner fields): on the 200 training episodes of
+    configs/sweep_margin_detour19.yaml a 0.05 m margin without the detour rule won (59.5 %
+    SR against 55.5 % with no margin, 58.5 % and 56.0 % with the rule at 1 m and 2 m),
+    where CogNav's planner won with the rule at 2 m (the planner's default). Session 13's
+    configs/sweep_margin.yaml had chosen no margin for fbe on 50 episodes (62.0 % against
+    60.0 % at 0.05).
 
     Raises:
         ConfigError: naming the field (``fbe.<field>``, nested ones with their dotted path).
@@ -81,15 +88,21 @@ class FBEConfig(Config):
     lift_bans: bool = True
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(
-        default_factory=lambda: PlannerConfig(safety_margin=FBE_SAFETY_MARGIN)
+        default_factory=lambda: PlannerConfig(
+            safety_margin=FBE_SAFETY_MARGIN, margin_detour_m=FBE_MARGIN_DETOUR_M
+        )
     )
 
     @field_validator("planner", mode="before")
     @classmethod
     def _fbe_margin(cls, v: Any) -> Any:
-        """A planner mapping without ``safety_margin`` gets fbe's default one."""
-        if isinstance(v, Mapping) and "safety_margin" not in v:
-            return {**v, "safety_margin": FBE_SAFETY_MARGIN}
+        """A planner mapping without ``safety_margin`` or ``margin_detour_m`` gets fbe's."""
+        if isinstance(v, Mapping):
+            return {
+                "safety_margin": FBE_SAFETY_MARGIN,
+                "margin_detour_m": FBE_MARGIN_DETOUR_M,
+                **v,
+            }
         return v
 
 

@@ -644,7 +644,7 @@ class PlannerConfig(Config):
     progress_distance: float = Field(default=0.5, gt=0)
     progress_reset_m: float = Field(default=1.0, gt=0)
     goal_clearance: bool = True
-    margin_detour_m: float | None = Field(default=None, ge=0)
+    margin_detour_m: float | None = Field(default=2.0, ge=0)
 
 
 @dataclass(frozen=True)
