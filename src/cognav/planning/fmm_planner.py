@@ -338,9 +338,11 @@ def _march_kernel(
 
     ``band`` > 0: march only up to that value (scikit-fmm's ``narrow``), and past it while
     the agent's cell ``(agent_r, agent_c)`` is not frozen (``agent_r < 0``: no agent, stop
-    at the band). ``radius`` >= 0: stop once every unmasked cell within that many cells
-    (chessboard) of the agent is frozen. With an agent that the march cannot reach (not
-    4-connected to a stop cell), only the stop cells are set: the caller needs no more.
+    at the band); ``band`` < 0: march only up to ``-band``, frozen agent or not (a cap: the
+    caller only wants values below it). ``radius`` >= 0: stop once every unmasked cell
+    within that many cells (chessboard) of the agent is frozen. With an agent that the
+    march cannot reach (not 4-connected to a stop cell), only the stop cells are set: the
+    caller needs no more.
     ``work``: scratch space to use (and grow); a fresh one when None."""
     if work is None:
         work = _MarchWork()
@@ -462,8 +464,8 @@ def _march_core(
         back[heap[0]] = 0
         length -= 1
         _sift_up(heap, back, hdist, length, 0)
-        if band != 0 and abs(value) > band:
-            if agent < 0 or flag[agent] == _FROZEN:
+        if band != 0 and abs(value) > abs(band):
+            if band < 0 or agent < 0 or flag[agent] == _FROZEN:
                 break
             band = 0.0  # the full march does what the narrow one did so far: go on
         n_frozen = 0
@@ -1087,8 +1089,11 @@ class FMMPlanner:
         straight = float(np.sqrt(((sr - ar) ** 2 + (sc - ac) ** 2).min()))
         if (d - straight) * res <= limit:
             return fld  # no path without the margin can be shorter by more than the limit
+        # Only a path shorter than d - limit matters: march no further (plus the cells the
+        # planner reads around the agent).
+        cap = d - limit / res + 2.0 * self._read_radius(frame)
         bare = self._solve(
-            obstacle, explored, agent, goal, fld.window, cfg.agent_radius / res, frame
+            obstacle, explored, agent, goal, fld.window, cfg.agent_radius / res, frame, cap
         )
         if bare is None or not np.isfinite(bare.dist[ar, ac]):
             return fld
@@ -1130,7 +1135,10 @@ class FMMPlanner:
         window: Window,
         radius_cells: float,
         frame: GridFrame,
+        cap_cells: float | None = None,
     ) -> _Field | None:
+        """The field on ``window`` with obstacles grown by ``radius_cells``; ``cap_cells``:
+        march only up to that distance (cells beyond it stay ``inf``)."""
         cfg = self.config
         r0, r1, c0, c1 = window
         blocked = _dilate(
@@ -1170,6 +1178,8 @@ class FMMPlanner:
         band = 2.0 * straight + 1.0 / frame.resolution
         if band >= max(blocked.shape) * 1.5:
             band = 0.0
+        if cap_cells is not None:
+            band = -max(cap_cells, 1.0)
         filled = self._fields.march(blocked, stop, band, ar, ac, self._read_radius(frame))
         return _Field(dist=filled, blocked=blocked, stop=stop, window=window)
 
