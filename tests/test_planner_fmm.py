@@ -97,6 +97,25 @@ def test_early_stop_keeps_the_cells_near_the_agent(seed: int) -> None:
             assert not np.isfinite(full[ar, ac])
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_a_capped_march_stops_at_the_cap_whether_or_not_it_reached_the_agent(seed: int) -> None:
+    """A negative band caps the march (the margin-detour check's use): every value up to
+    the cap is the full march's, nothing beyond it is set, also when the agent lies beyond."""
+    rng = np.random.default_rng(300 + seed)
+    for _ in range(25):
+        blocked, stop, (ar, ac), _band = random_case(rng)
+        ref = skfmm_field(blocked, stop, 0.0)
+        if not np.isfinite(ref[ar, ac]) or ref[ar, ac] < 4.0:
+            continue  # an unreachable agent leaves only the stop cells set (tested above)
+        for cap in (0.5 * ref[ar, ac], ref[ar, ac] + 3.0):  # the agent beyond, then within
+            got = _march_kernel(blocked, stop, -cap, ar, ac, -1)
+            within = ref <= cap
+            assert np.array_equal(got[within], ref[within])
+            # the march ends with the first value past the cap: nothing far beyond is set
+            assert np.all(got[np.isfinite(got)] <= cap + 1.5)
+            assert np.isfinite(got[ar, ac]) == (ref[ar, ac] <= cap)
+
+
 def _walls() -> BoolArray:
     obstacle = np.zeros((M, M), dtype=np.bool_)
     obstacle[60:64, 20:120] = True
