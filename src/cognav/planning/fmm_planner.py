@@ -608,7 +608,7 @@ class PlannerConfig(Config):
     field without the margin is used for that step (None: never). The field without the
     margin is marched only when the path with it exceeds the straight-line distance by
     more than this, so open space costs nothing extra. The failure analysis of session 19
-    found it in toilets: in Stockman 0004 the margin closed the 0.6 m way into the
+    found it in toilets: in Stockman 0004 the margin closed the narrow way into the
     bathroom and the planner sent the agent on an 11 m detour, 2.6 m without it.
 
     Ranges: ``turn_angle`` in (0, 180); ``forward_step``, ``goal_radius``, ``lookahead``,
@@ -736,12 +736,14 @@ def _goal_window(goal: _GoalCells, window: Window) -> BoolArray:
 @dataclass(frozen=True, eq=False)
 class _Field:
     """A distance field on a window: ``dist`` (h, w) float64 cells (inf where unreachable),
-    ``blocked`` (h, w) bool, ``stop`` (h, w) bool stop region, ``window`` its placement."""
+    ``blocked`` (h, w) bool, ``stop`` (h, w) bool stop region, ``window`` its placement,
+    ``straight`` the straight-line distance (cells) from the agent to the stop region."""
 
     dist: npt.NDArray[np.float64]
     blocked: BoolArray
     stop: BoolArray
     window: Window
+    straight: float
 
 
 class _FieldCache:
@@ -1083,11 +1085,7 @@ class FMMPlanner:
         r0, _, c0, _ = fld.window
         ar, ac = agent[0] - r0, agent[1] - c0
         d = float(fld.dist[ar, ac])
-        sr, sc = np.nonzero(fld.stop)
-        if len(sr) == 0:
-            return fld
-        straight = float(np.sqrt(((sr - ar) ** 2 + (sc - ac) ** 2).min()))
-        if (d - straight) * res <= limit:
+        if (d - fld.straight) * res <= limit:
             return fld  # no path without the margin can be shorter by more than the limit
         # Only a path shorter than d - limit matters: march no further (plus the cells the
         # planner reads around the agent).
@@ -1181,7 +1179,7 @@ class FMMPlanner:
         if cap_cells is not None:
             band = -max(cap_cells, 1.0)
         filled = self._fields.march(blocked, stop, band, ar, ac, self._read_radius(frame))
-        return _Field(dist=filled, blocked=blocked, stop=stop, window=window)
+        return _Field(dist=filled, blocked=blocked, stop=stop, window=window, straight=straight)
 
     def _read_radius(self, frame: GridFrame) -> int:
         """Chessboard radius (cells) around the agent within which :meth:`plan` reads the
