@@ -212,7 +212,8 @@ class CogNavAgent:
             self.refiner.set_frame(
                 observation.rgb, self._masks_by_instance(observation, detections)
             )
-        self.map.update(observation, detections)
+        watch = (self._target,) if self.policy.config.refute_looks > 0 else ()
+        self.map.update(observation, detections, watch)
         action = self._act(observation)
         self.states.append(self.policy.state)
         return action

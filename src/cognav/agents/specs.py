@@ -462,6 +462,7 @@ class CogNavSpec(AgentSpec, CogNavConfig):
             update={
                 "view_separation_m": self.policy.view_separation_m,
                 "frontier_opening": opts.frontier_opening or self.policy.search.frontier_gain_m > 0,
+                "blank_score": self.policy.search.glimpse_score,
             }
         )
 

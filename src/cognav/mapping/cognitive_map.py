@@ -37,7 +37,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from typing import Annotated, Any, ClassVar, TypeVar
 
@@ -51,7 +51,13 @@ from cognav.core.config import Config
 from cognav.core.frames import GridFrame
 from cognav.core.types import Detection, Observation, Pose
 from cognav.mapping.frontiers import Frontier, find_frontiers
-from cognav.mapping.instances import InstanceConfig, InstanceStore, Int64Array, MapInstance
+from cognav.mapping.instances import (
+    InstanceConfig,
+    InstanceStore,
+    Int64Array,
+    Look,
+    MapInstance,
+)
 from cognav.mapping.landmarks import (
     LandmarkConfig,
     LandmarkGraph,
@@ -67,6 +73,12 @@ from cognav.mapping.scene_graph import (
     RelationConfig,
     SceneGraph,
     wall_hint_from_grid,
+)
+from cognav.mapping.visibility import (
+    LOOK_MIN_PX,
+    LOOK_TOLERANCE_M,
+    detection_scores_on,
+    visible_area,
 )
 
 __all__ = [
@@ -114,6 +126,10 @@ class CognitiveMapConfig(Config):
     plus the skeleton's opening breaks the graph, and the frontiers beyond it are no Broad
     Search candidates (no path), although the planner squeezes through at half the radius
     (Tolstoy 0002, Woodbine 0000).
+    ``look_min_px`` and ``look_tolerance_m``: a frame is a look at an instance (recorded
+    only for the labels :meth:`CognitiveMap.update` is asked to watch) when its voxels that
+    the depth image does not hide (a reading at most ``look_tolerance_m`` nearer) cover at
+    least ``look_min_px`` pixels (:mod:`cognav.mapping.visibility`).
 
     Raises:
         ConfigError: naming the field (``cognitive_map.<field>``, nested configs with their
@@ -133,6 +149,8 @@ class CognitiveMapConfig(Config):
     room_radius_m: float = Field(default=2.5, gt=0, allow_inf_nan=False)
     wall_hint_radius_m: float = Field(default=0.2, ge=0, allow_inf_nan=False)
     landmark_clearance_m: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = None
+    look_min_px: float = Field(default=LOOK_MIN_PX, gt=0, allow_inf_nan=False)
+    look_tolerance_m: float = Field(default=LOOK_TOLERANCE_M, ge=0, allow_inf_nan=False)
 
     @property
     def landmark_period(self) -> int:
@@ -154,6 +172,7 @@ def _snapshot(inst: MapInstance) -> MapInstance:
     out.label_votes = dict(inst.label_votes)
     out.label_counts = dict(inst.label_counts)
     out.sightings = list(inst.sightings)
+    out.looks = list(inst.looks)
     out.voxels = _readonly(inst.voxels)
     return out
 
@@ -237,8 +256,17 @@ class CognitiveMap:
         self._pose = start_pose
         self._step = -1
 
-    def update(self, observation: Observation, detections: Sequence[Detection]) -> None:
+    def update(
+        self,
+        observation: Observation,
+        detections: Sequence[Detection],
+        watch: Collection[str] = (),
+    ) -> None:
         """Integrate one observation and its detections (module docstring for the order).
+
+        ``watch``: labels whose instances (any detection with one of them) get this frame
+        recorded in their :attr:`~cognav.mapping.instances.MapInstance.looks` when they were
+        in view (after the scene graph's fusion, so a new instance counts its first frame).
 
         Raises:
             RuntimeError: before :meth:`reset`.
@@ -272,6 +300,8 @@ class CognitiveMap:
             t0 = time.perf_counter()
             self._project(changed)
             self._record("projection", t0)
+            if watch:
+                self._note_looks(observation, detections, watch, step)
 
         t0 = time.perf_counter()
         self._update_frontiers()
@@ -293,6 +323,33 @@ class CognitiveMap:
         return self._build_landmarks()
 
     # ---------------------------------------------------------------- internals
+    def _note_looks(
+        self,
+        obs: Observation,
+        detections: Sequence[Detection],
+        watch: Collection[str],
+        step: int,
+    ) -> None:
+        """Record this frame as a look at each watched instance it saw (``look_min_px``)."""
+        cfg = self.config
+        for inst in self._graph.store:
+            if not any(inst.label_counts.get(lab, 0) for lab in watch):
+                continue
+            area, rows, cols = visible_area(
+                inst.points(),
+                inst.voxel_size,
+                obs.depth,
+                obs.camera,
+                obs.pose,
+                float(obs.tilt),
+                cfg.look_tolerance_m,
+            )
+            if area < cfg.look_min_px:
+                continue
+            if inst.looks and inst.looks[-1].step == step:
+                continue
+            inst.looks.append(Look(step, area, detection_scores_on(detections, rows, cols)))
+
     def _require(self) -> Pose:
         if self._pose is None:
             raise RuntimeError("CognitiveMap: call reset(start_pose) first")

@@ -73,6 +73,7 @@ __all__ = [
     "InstanceConfig",
     "InstanceStore",
     "Int64Array",
+    "Look",
     "MapInstance",
     "SameInstanceJudge",
     "Sighting",
@@ -516,6 +517,18 @@ class Sighting:
     depth_m: float
 
 
+@dataclass(frozen=True)
+class Look:
+    """One frame in which an instance was in view (:mod:`cognav.mapping.visibility`):
+    ``step``, ``area_px`` (its seen voxels' image area, pixels) and ``scores``, label -> the
+    best score of the frame's detections whose masks touched it (empty: the detector saw
+    nothing there)."""
+
+    step: int
+    area_px: float
+    scores: Mapping[str, float]
+
+
 #: Two viewpoints closer than this (m) and within 30° of bearing from an instance are one
 #: view (:meth:`MapInstance.distinct_viewpoints`; ``policy.view_separation_m`` and the
 #: prompt's view counts use the same value).
@@ -530,8 +543,10 @@ class MapInstance:
     unique int64 packed keys (:func:`pack_voxels`) of ``voxel_size``-metre voxels.
     ``label_votes`` sums the detection scores per label, ``label_counts`` counts detections
     per label; ``sightings`` lists every fused detection in step order (the evidence that
-    candidate verification reads). Derived geometry (bounding box, centroid) is cached and
-    refreshed by :meth:`set_voxels`; do not assign ``voxels`` directly.
+    candidate verification reads); ``looks`` the frames in which it was in view, in step
+    order, where the map was asked to record them (:class:`Look`; empty otherwise).
+    Derived geometry (bounding box, centroid) is cached and refreshed by :meth:`set_voxels`;
+    do not assign ``voxels`` directly.
     """
 
     id: int
@@ -539,6 +554,7 @@ class MapInstance:
     label_votes: dict[str, float] = field(default_factory=dict)
     label_counts: dict[str, int] = field(default_factory=dict)
     sightings: list[Sighting] = field(default_factory=list)
+    looks: list[Look] = field(default_factory=list)
     first_step: int = 0
     last_step: int = 0
     voxel_size: float = VOXEL_SIZE
@@ -708,12 +724,35 @@ class MapInstance:
         for lab, n in other.label_counts.items():
             self.label_counts[lab] = self.label_counts.get(lab, 0) + n
         self.sightings = sorted(self.sightings + other.sightings, key=lambda s: s.step)
+        self.looks = _merge_looks(self.looks, other.looks)
         self.first_step = min(self.first_step, other.first_step)
         self.last_step = max(self.last_step, other.last_step)
+
+    def blank_looks(self, label: str, below: float) -> int:
+        """How many looks (:attr:`looks`, one per step) had no detection of ``label`` on the
+        instance scored ``below`` or higher: frames in which it was in view and the detector
+        did not take it for a ``label``."""
+        return sum(1 for lk in self.looks if lk.scores.get(label, 0.0) < below)
 
     def describe_short(self) -> str:
         """``"chair#3"``."""
         return f"{self.label}#{self.id}"
+
+
+def _merge_looks(a: list[Look], b: list[Look]) -> list[Look]:
+    """The looks of two merged instances, one per step (a step both had: the larger area and
+    each label's best score), in step order."""
+    by_step: dict[int, Look] = {lk.step: lk for lk in a}
+    for lk in b:
+        old = by_step.get(lk.step)
+        if old is None:
+            by_step[lk.step] = lk
+            continue
+        scores = dict(old.scores)
+        for lab, sc in lk.scores.items():
+            scores[lab] = max(scores.get(lab, 0.0), sc)
+        by_step[lk.step] = Look(lk.step, max(old.area_px, lk.area_px), scores)
+    return [by_step[k] for k in sorted(by_step)]
 
 
 class SameInstanceJudge(Protocol):

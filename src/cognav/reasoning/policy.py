@@ -361,6 +361,19 @@ class PolicyConfig(Config):
     0004, perfect labels). 2 m (the ``verify_radius``) since configs/ablation_verify15.yaml:
     on 200 training episodes +1 −0 with the noisy detector (66.5 / 28.8 against 66.0 /
     28.6) and +4 −0 with perfect labels (82.5 / 39.2 against 80.5 / 38.6).
+    ``refute_looks``: (0: off) a candidate that verification would refute for want of
+    evidence (not confirmed, no unexplored view left) is refuted for good only when the map
+    recorded at least this many *blank looks* at it: frames in which its mapped voxels were
+    in view, unhidden by the depth image and large enough for a detector
+    (:mod:`cognav.mapping.visibility`), with no detection of the target on it scored
+    ``search.glimpse_score`` or more. With fewer it is refuted *for now*: the first new
+    detection of the target fused into it (or into an instance it merges with) makes it a
+    candidate again, with a fresh close look and side views, once per instance. The failure
+    analysis found a toilet refuted after a close look in which it was never in the camera
+    (a wall between; Shelbyville 0002, training set): the refutation had no evidence
+    against it, and the toilet's later close detections fused into the refuted instance.
+    The agent asks the map to record looks at the target's instances only when this is on;
+    the ``llm`` engine's prompt shows them (``in view 3 times, 2 without a detection``).
     ``height_limits``: category -> (highest bottom, highest top) in metres above the floor
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
     instance whose mapped points start or end higher is no candidate (a hallucination on an
@@ -393,6 +406,7 @@ class PolicyConfig(Config):
     keep_confirmed: bool = True
     reconsider_refuted: bool = False
     retry_given_up_m: float = Field(default=2.0, ge=0.0, allow_inf_nan=False)
+    refute_looks: int = Field(default=0, ge=0)
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
@@ -463,6 +477,10 @@ class EpisodeMemory:
     refuted: set[int] = field(default_factory=set)
     #: Refuted instances made candidates again (``reconsider_refuted``; once each).
     reinstated: set[int] = field(default_factory=set)
+    #: Instances refuted for now (``refute_looks``) -> their detections of the target then.
+    deferred: dict[int, int] = field(default_factory=dict)
+    #: Instances made candidates again after a refutation for now (once each).
+    undeferred: set[int] = field(default_factory=set)
     #: How many of the instance store's merges ``merge_unrefutes`` has looked at.
     merges_seen: int = 0
     approached: set[int] = field(default_factory=set)
@@ -880,11 +898,23 @@ class EvidenceEngine:
                         f"best score {candidate.best_score(target):.2f})"
                     )
                 memory.refuted.add(candidate.id)
-                return self._search_state(cands), (
+                why = (
                     f"{target}#{candidate.id} not confirmed and no unexplored view left "
                     f"({nviews} views, {candidate.detection_count} detections, "
                     f"best score {candidate.best_score(target):.2f})"
                 )
+                blank = candidate.blank_looks(target, cfg.search.glimpse_score)
+                if (
+                    cfg.refute_looks > 0
+                    and blank < cfg.refute_looks
+                    and candidate.id not in memory.undeferred
+                ):
+                    memory.deferred[candidate.id] = candidate.label_counts.get(target, 0)
+                    why += (
+                        f", refuted for now: in view {blank} times without a detection; "
+                        "a candidate again when detected again"
+                    )
+                return self._search_state(cands), why
             if near and "CV" not in enabled and cfg.stop_state == "TC":
                 memory.refuted.add(candidate.id)
                 return self._search_state(cands), f"{target}#{candidate.id} not confirmed up close"
@@ -1211,6 +1241,29 @@ class CognitivePolicy:
                 mem.refuted.discard(inst.id)
                 mem.reinstated.add(inst.id)
 
+    def _undefer(self, instances: Sequence[MapInstance], target: str) -> None:
+        """``refute_looks``: an instance refuted for now that has since gained a detection of
+        the target is a candidate again, with a fresh close look and side views (once
+        each). One merged away is forgotten: the survivor's own evidence is judged."""
+        mem = self.memory
+        if not mem.deferred:
+            return
+        by_id = {i.id: i for i in instances}
+        for iid, count in list(mem.deferred.items()):
+            inst = by_id.get(iid)
+            if inst is None:  # merged into another: that one judges the evidence now
+                del mem.deferred[iid]
+                continue
+            if inst.label_counts.get(target, 0) <= count:
+                continue
+            log.info("policy: %s#%d refuted for now, detected again: a candidate", target, iid)
+            del mem.deferred[iid]
+            mem.undeferred.add(iid)
+            mem.refuted.discard(iid)
+            mem.close_done.discard(iid)
+            mem.side_views.pop(iid, None)
+            mem.side_tried.pop(iid, None)
+
     def _unrefute_merged(self, merges: Sequence[tuple[int, int]]) -> None:
         """``merge_unrefutes``: for each ``(kept, removed)`` merge of the instance store not
         looked at yet, a refuted survivor that absorbed an unrefuted instance is no longer
@@ -1292,6 +1345,8 @@ class CognitivePolicy:
             self._reconsider(instances, target)
         if self.config.merge_unrefutes:
             self._unrefute_merged(view.scene_graph.store.merges)
+        if self.config.refute_looks > 0:
+            self._undefer(instances, target)
         if self.config.retry_given_up_m > 0.0:
             self._retry_given_up(instances, target, view.agent_pose)
         self._track_close_look(instances, view.agent_pose)

@@ -228,7 +228,10 @@ class PromptOptions(Config):
     agent sets from ``policy.view_separation_m``). ``frontier_opening``: a frontier
     landmark's line gives the length of the unexplored opening it looks into
     (``"Near unexplored area: yes (opening 2.4m)"``); the agent turns it on when Broad Search
-    ranks by it (``policy.search.frontier_gain_m``).
+    ranks by it (``policy.search.frontier_gain_m``). ``blank_score``: a candidate's looks
+    recorded by the map (``policy.refute_looks``) count as without a detection when no
+    detection of the target on it scored this or more (the agent sets it from
+    ``policy.search.glimpse_score``, as the policy counts them).
 
     Raises:
         ConfigError: a field of the wrong type or out of range; the message names it.
@@ -250,6 +253,7 @@ class PromptOptions(Config):
     max_evidence: int = Field(default=3, ge=0)
     view_separation_m: float = Field(default=VIEW_SEPARATION_M, gt=0.0, allow_inf_nan=False)
     frontier_opening: bool = False
+    blank_score: float = Field(default=0.5, ge=0.0, le=1.0)
 
     @classmethod
     def ablation(cls, name: str, base: PromptOptions | None = None) -> PromptOptions:
@@ -508,6 +512,11 @@ class _Renderer:
             ]
             if inst.label_counts.get(t, 0):
                 bits.append(f"best score {inst.best_score(t):.2f}")
+            if inst.looks:  # recorded only when the policy weighs them (refute_looks)
+                blank = inst.blank_looks(t, self.opt.blank_score)
+                bits.append(
+                    f"in view {_count(len(inst.looks), 'time')}, {blank} without a detection"
+                )
             if self.opt.spatial:
                 pose = self.view.agent_pose
                 c = inst.centroid
