@@ -6,8 +6,10 @@
 # instance, and the agent searched on until the time ran out. With refute_looks N, the map
 # records the frames in which a target instance was in view (its voxels unhidden by depth,
 # at least 32 x 32 pixels), and a refutation for want of evidence is final only after N
-# such frames with no detection of the target on it (scored glimpse_score or more); before
-# that it is for now, and the next detection makes it a candidate again (once).
+# such frames since its verification began; before that it is for now, and the next
+# detection makes it a candidate again (once). (A first version counted only frames with
+# no detection of the target on it; with the noisy detector almost every look has one, and
+# it changed one episode in 90 before I stopped it.)
 # The rows without refute_looks are the defaults' rows cognav-md2 and cognav-gt-md2 of
 # configs/sweep_margin_detour19.yaml (same episodes, same code paths with the option off).
 #

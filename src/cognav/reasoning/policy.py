@@ -363,17 +363,20 @@ class PolicyConfig(Config):
     28.6) and +4 −0 with perfect labels (82.5 / 39.2 against 80.5 / 38.6).
     ``refute_looks``: (0: off) a candidate that verification would refute for want of
     evidence (not confirmed, no unexplored view left) is refuted for good only when the map
-    recorded at least this many *blank looks* at it: frames in which its mapped voxels were
-    in view, unhidden by the depth image and large enough for a detector
-    (:mod:`cognav.mapping.visibility`), with no detection of the target on it scored
-    ``search.glimpse_score`` or more. With fewer it is refuted *for now*: the first new
+    recorded at least this many *looks* at it since its verification began: frames in
+    which its mapped voxels were in view, unhidden by the depth image and large enough for
+    a detector (:mod:`cognav.mapping.visibility`), detected or not. With fewer, the
+    verification never had it in the picture, and it is refuted *for now*: the next
     detection of the target fused into it (or into an instance it merges with) makes it a
-    candidate again, with a fresh close look and side views, once per instance. The failure
-    analysis found a toilet refuted after a close look in which it was never in the camera
-    (a wall between; Shelbyville 0002, training set): the refutation had no evidence
-    against it, and the toilet's later close detections fused into the refuted instance.
-    The agent asks the map to record looks at the target's instances only when this is on;
-    the ``llm`` engine's prompt shows them (``in view 3 times, 2 without a detection``).
+    candidate again, with a fresh verification (close look and side views), once per
+    instance. The failure analysis found a toilet refuted after a 32-step close look in
+    which it was never in the camera (a wall between; Shelbyville 0002, training set); its
+    later close detections fused into the refuted instance and the agent searched on until
+    the time ran out. A false plant seen in 20 frames of its verification, detected at
+    0.6-0.8 in each, is refuted for good: the evidence was looked at and did not confirm
+    it (Hanson 0002). The agent asks the map to record looks at the target's instances
+    only when this is on; the ``llm`` engine's prompt then shows them (``in view 3 times,
+    2 without a detection``, counted with ``search.glimpse_score``).
     ``height_limits``: category -> (highest bottom, highest top) in metres above the floor
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
     instance whose mapped points start or end higher is no candidate (a hallucination on an
@@ -481,6 +484,9 @@ class EpisodeMemory:
     deferred: dict[int, int] = field(default_factory=dict)
     #: Instances made candidates again after a refutation for now (once each).
     undeferred: set[int] = field(default_factory=set)
+    #: Instance id -> the step of the decision that began its verification (CV), kept
+    #: until it is refuted for now (``refute_looks``).
+    cv_since: dict[int, int] = field(default_factory=dict)
     #: How many of the instance store's merges ``merge_unrefutes`` has looked at.
     merges_seen: int = 0
     approached: set[int] = field(default_factory=set)
@@ -903,15 +909,16 @@ class EvidenceEngine:
                     f"({nviews} views, {candidate.detection_count} detections, "
                     f"best score {candidate.best_score(target):.2f})"
                 )
-                blank = candidate.blank_looks(target, cfg.search.glimpse_score)
+                since = memory.cv_since.get(candidate.id, -1)
+                looks = sum(1 for lk in candidate.looks if lk.step >= since)
                 if (
                     cfg.refute_looks > 0
-                    and blank < cfg.refute_looks
+                    and looks < cfg.refute_looks
                     and candidate.id not in memory.undeferred
                 ):
                     memory.deferred[candidate.id] = candidate.label_counts.get(target, 0)
                     why += (
-                        f", refuted for now: in view {blank} times without a detection; "
+                        f", refuted for now: in view {looks} times while verified; "
                         "a candidate again when detected again"
                     )
                 return self._search_state(cands), why
@@ -1243,8 +1250,9 @@ class CognitivePolicy:
 
     def _undefer(self, instances: Sequence[MapInstance], target: str) -> None:
         """``refute_looks``: an instance refuted for now that has since gained a detection of
-        the target is a candidate again, with a fresh close look and side views (once
-        each). One merged away is forgotten: the survivor's own evidence is judged."""
+        the target is a candidate again, with a fresh verification (its looks counted
+        afresh, a new close look and side views; once each). One merged away is forgotten:
+        the survivor's own evidence is judged."""
         mem = self.memory
         if not mem.deferred:
             return
@@ -1260,6 +1268,7 @@ class CognitivePolicy:
             del mem.deferred[iid]
             mem.undeferred.add(iid)
             mem.refuted.discard(iid)
+            mem.cv_since.pop(iid, None)
             mem.close_done.discard(iid)
             mem.side_views.pop(iid, None)
             mem.side_tried.pop(iid, None)
@@ -1398,6 +1407,8 @@ class CognitivePolicy:
         mem.side_goal = None
         mem.state = decision.state
         mem.verifying = decision.instance if decision.state == "CV" else None
+        if mem.verifying is not None:
+            mem.cv_since.setdefault(mem.verifying, step)
         stop = self.config.stop_state
         mem.confirming = decision.instance if decision.state == stop else None
         mem.context_goal = None
