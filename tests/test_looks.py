@@ -138,10 +138,10 @@ def test_the_map_records_looks_only_at_watched_labels() -> None:
 
     run = run_script(Watching(CognitiveMapConfig()), SCRIPT)
     insts = run.cmap.instances()
-    mine = [i for i in insts if i.label_counts.get(watched, 0)]
-    assert mine and any(i.looks for i in mine)
+    mine = {i.id for i in insts if i.label_counts.get(watched, 0)}
+    assert mine and any(i.looks for i in insts if i.id in mine)
     for inst in insts:
-        if inst not in mine:
+        if inst.id not in mine:
             assert not inst.looks
             continue
         steps = [lk.step for lk in inst.looks]
@@ -258,3 +258,31 @@ def test_the_prompt_shows_the_looks_the_policy_counts() -> None:
     plain = StaticMapView(None, SceneGraph(w2.store), NEAR, step=20)
     msgs = PromptBuilder().state_prompt(plain, "chair", "CV", [], {"CV": []})
     assert "in view" not in msgs[1]["content"]
+
+
+# ------------------------------------------------------------------------- the agent
+
+
+def test_the_agent_asks_the_map_for_looks_at_its_target_only_when_refute_looks_is_on() -> None:
+    """On a generated house with perfect labels: with ``refute_looks`` the target's mapped
+    instances carry looks and others none; without it no instance does."""
+    from test_cognav_agent import CAMERA, _run
+
+    from cognav.agents.cognav_agent import CogNavAgent
+    from cognav.scenes.procedural import generate_house
+    from cognav.sim.env import SimConfig, Simulator
+    from cognav.sim.episodes import sample_episodes
+
+    scene = generate_house(2)
+    sim = Simulator(scene, SimConfig(camera=CAMERA, max_steps=120))
+    ep = sample_episodes(scene, 1, seed=2)[0]
+    for on in (False, True):
+        options = {"detector": {"kind": "gt"}, "policy": {"refute_looks": 3 if on else 0}}
+        agent = _run(sim, "cognav", ep, options).agent
+        assert isinstance(agent, CogNavAgent)
+        insts = agent.map.instances()
+        target = [i for i in insts if i.label_counts.get(ep.object_category, 0)]
+        assert target, "the target was mapped"
+        assert any(i.looks for i in target) == on
+        ids = {i.id for i in target}
+        assert not any(i.looks for i in insts if i.id not in ids)
