@@ -161,11 +161,13 @@ def check_cognav(agent: Any, spec: CogNavSpec, built: CogNavSpec, raw: Mapping[s
     if spec.prompt_ablation is not None:
         expected = PromptOptions.ablation(spec.prompt_ablation, spec.prompts)
     # and a candidate's views counted as the policy counts them
-    # ... and frontier openings shown when Broad Search ranks by them
+    # ... and frontier openings shown when Broad Search ranks by them, and looks counted
+    # without a detection as the policy's glimpse score counts them
     expected = expected.model_copy(
         update={
             "view_separation_m": spec.policy.view_separation_m,
             "frontier_opening": expected.frontier_opening or spec.policy.search.frontier_gain_m > 0,
+            "blank_score": spec.policy.search.glimpse_score,
         }
     )
     assert spec.prompt_options() == expected
