@@ -380,9 +380,13 @@ def test_simulated_perception_needs_instances(clock: FakeClock) -> None:
         ids = np.zeros((H, W), np.int32)
         ids[10:20, 10:20] = 3
         for fmt in ("int32", "png16"):
+            # each format's first step in an episode of its own: a step after a stop would
+            # be refused (409), whatever the format
+            sid = open_episode(srv, instances={"3": "chair"})
             body = {**frame(), "instance_ids": encode_instance_ids(ids, fmt)}
             status, answer = call(srv, "POST", f"/episodes/{sid}/step", body)
-            assert status == 200 and answer["action"] in {a.value for a in Action}
+            assert status == 200, (fmt, answer)
+            assert answer["action"] in {a.value for a in Action}
 
 
 # ----------------------------------------------------------------------------- sessions
