@@ -333,6 +333,8 @@ class CognitiveMap:
         """Record this frame as a look at each watched instance it saw (``look_min_px``)."""
         cfg = self.config
         for inst in self._graph.store:
+            if inst.looks and inst.looks[-1].step == step:
+                continue
             if not any(inst.label_counts.get(lab, 0) for lab in watch):
                 continue
             area, rows, cols = visible_area(
@@ -345,8 +347,6 @@ class CognitiveMap:
                 cfg.look_tolerance_m,
             )
             if area < cfg.look_min_px:
-                continue
-            if inst.looks and inst.looks[-1].step == step:
                 continue
             inst.looks.append(Look(step, area, detection_scores_on(detections, rows, cols)))
 

@@ -94,8 +94,9 @@ def detection_scores_on(
     out: dict[str, float] = {}
     if rows.size == 0:
         return out
+    r_max, c_max = int(rows.max()), int(cols.max())
     for det in detections:
-        if det.mask.shape[0] <= int(rows.max()) or det.mask.shape[1] <= int(cols.max()):
+        if det.mask.shape[0] <= r_max or det.mask.shape[1] <= c_max:
             continue
         if bool(det.mask[rows, cols].any()):
             out[det.label] = max(out.get(det.label, 0.0), float(det.score))

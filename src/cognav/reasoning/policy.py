@@ -370,12 +370,12 @@ class PolicyConfig(Config):
     detection of the target fused into it (or into an instance it merges with) makes it a
     candidate again, with a fresh verification (close look and side views), once per
     instance. The failure analysis found a toilet refuted after a 32-step close look in
-    which it was never in the camera (a wall between; Shelbyville 0002, training set); its
-    later close detections fused into the refuted instance and the agent searched on until
-    the time ran out. A false plant seen in 20 frames of its verification, detected at
-    0.6-0.8 in each, is refuted for good: the evidence was looked at and did not confirm
-    it (Hanson 0002). The agent asks the map to record looks at the target's instances
-    only when this is on; the ``llm`` engine's prompt then shows them (``in view 3 times,
+    which it was never in the camera (Shelbyville 0002, training set); its later close
+    detections fused into the refuted instance and the agent searched on until the time
+    ran out. What it costs: a persistent false plant whose side view recorded no look at it
+    was refuted for now, detected again, confirmed, and stopped at (Hanson 0002); off since
+    configs/sweep_refute_looks20.yaml (at best +1 -1). The agent asks the map to record
+    looks at the target's instances only when this is on; the ``llm`` engine's prompt then shows them (``in view 3 times,
     2 without a detection``, counted with ``search.glimpse_score``).
     ``height_limits``: category -> (highest bottom, highest top) in metres above the floor
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled

@@ -231,7 +231,7 @@ class PromptOptions(Config):
     ranks by it (``policy.search.frontier_gain_m``). ``blank_score``: a candidate's looks
     recorded by the map (``policy.refute_looks``) count as without a detection when no
     detection of the target on it scored this or more (the agent sets it from
-    ``policy.search.glimpse_score``, as the policy counts them).
+    ``policy.search.glimpse_score``).
 
     Raises:
         ConfigError: a field of the wrong type or out of range; the message names it.
