@@ -375,8 +375,9 @@ class PolicyConfig(Config):
     ran out. What it costs: a persistent false plant whose side view recorded no look at it
     was refuted for now, detected again, confirmed, and stopped at (Hanson 0002); off since
     configs/sweep_refute_looks20.yaml (at best +1 -1). The agent asks the map to record
-    looks at the target's instances only when this is on; the ``llm`` engine's prompt then shows them (``in view 3 times,
-    2 without a detection``, counted with ``search.glimpse_score``).
+    looks at the target's instances only when this is on; the ``llm`` engine's prompt then
+    shows them (``in view 3 times, 2 without a detection``, counted with
+    ``search.glimpse_score``).
     ``height_limits``: category -> (highest bottom, highest top) in metres above the floor
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
     instance whose mapped points start or end higher is no candidate (a hallucination on an
