@@ -35,7 +35,7 @@ from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
 from cognav.mapping.frontiers import near_banned
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
-from cognav.reasoning.policy import CognitivePolicy, Decision
+from cognav.reasoning.policy import RESTING_CATEGORIES, CognitivePolicy, Decision
 from cognav.report.cognitive_map_view import draw_cognitive_map
 
 
@@ -213,7 +213,12 @@ class CogNavAgent:
                 observation.rgb, self._masks_by_instance(observation, detections)
             )
         watch = (self._target,) if self.policy.config.refute_looks > 0 else ()
-        self.map.update(observation, detections, watch)
+        beneath = (
+            (self._target,)
+            if self.policy.config.hanging_share > 0 and self._target in RESTING_CATEGORIES
+            else ()
+        )
+        self.map.update(observation, detections, watch, beneath)
         action = self._act(observation)
         self.states.append(self.policy.state)
         return action

@@ -261,12 +261,15 @@ class CognitiveMap:
         observation: Observation,
         detections: Sequence[Detection],
         watch: Collection[str] = (),
+        beneath: Collection[str] = (),
     ) -> None:
         """Integrate one observation and its detections (module docstring for the order).
 
         ``watch``: labels whose instances (any detection with one of them) get this frame
         recorded in their :attr:`~cognav.mapping.instances.MapInstance.looks` when they were
         in view (after the scene graph's fusion, so a new instance counts its first frame).
+        ``beneath``: labels whose detections get their lower edge judged: does the surface
+        continue beneath them (``Sighting.beneath``, :mod:`cognav.mapping.support`)?
 
         Raises:
             RuntimeError: before :meth:`reset`.
@@ -295,6 +298,7 @@ class CognitiveMap:
                 float(observation.tilt),
                 step,
                 wall_hint=hint,
+                beneath=beneath,
             )
             self._record("scene_graph", t0)
             t0 = time.perf_counter()

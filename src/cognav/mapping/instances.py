@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Annotated, Any, ClassVar, Protocol, TypeVar, cast
 
@@ -66,6 +66,7 @@ from cognav.core.config import Config, FieldProblem, key_path
 from cognav.core.frames import GridFrame
 from cognav.core.geometry import backproject, camera_axes, camera_centre
 from cognav.core.types import Camera, Detection, FloatArray, Pose
+from cognav.mapping.support import HANGING_SHARE, beneath_share
 
 __all__ = [
     "VIEW_SEPARATION_M",
@@ -504,7 +505,10 @@ class Sighting:
     """One detection fused into an instance: ``step``, agent pose ``(x, y)`` m and ``yaw``
     rad, camera ``tilt`` rad, the detector's ``label`` and ``score``, ``pixels`` (mask area
     in pixels) and ``depth_m`` (median z-depth of the fused points, metres; for
-    :meth:`InstanceStore.add_points` their median horizontal distance)."""
+    :meth:`InstanceStore.add_points` their median horizontal distance). ``beneath``: the
+    share of the mask's lower edge below which the same surface continues downwards
+    (:func:`cognav.mapping.support.beneath_share`), ``None`` when not judged (the label was
+    not asked for, or too little of the edge could be seen)."""
 
     step: int
     x: float
@@ -515,6 +519,7 @@ class Sighting:
     score: float
     pixels: int
     depth_m: float
+    beneath: float | None = None
 
 
 @dataclass(frozen=True)
@@ -673,6 +678,14 @@ class MapInstance:
         """The highest detector score among the detections labelled ``label`` (0 when
         there are none)."""
         return max((s.score for s in self.sightings if s.label == label), default=0.0)
+
+    def hanging(self, label: str, share: float = HANGING_SHARE) -> tuple[int, int]:
+        """``(hanging, judged)``: of this instance's detections labelled ``label`` whose
+        lower edge was judged (``Sighting.beneath`` not ``None``), how many hang on a
+        surface that continues beneath them (``beneath >= share``), and how many were
+        judged."""
+        judged = [s.beneath for s in self.sightings if s.label == label and s.beneath is not None]
+        return sum(1 for b in judged if b >= share), len(judged)
 
     @property
     def detection_count(self) -> int:
@@ -933,11 +946,14 @@ class InstanceStore:
         pose: Pose,
         tilt: float,
         step: int,
+        beneath: Collection[str] = (),
     ) -> list[int]:
         """Fuse one frame's detections; return the ids created or updated (ascending).
 
         ``depth`` (H, W) float32 z-depth in metres (0 = no reading), seen by ``camera`` from
         ``pose`` with tilt ``tilt`` (radians, + up); every detection's mask is (H, W).
+        Detections labelled in ``beneath`` get their lower edge judged
+        (:func:`~cognav.mapping.support.beneath_share`, in ``Sighting.beneath``).
         """
         cfg = self.config
         centre = camera_centre(pose, camera)
@@ -970,6 +986,11 @@ class InstanceStore:
                 score=float(det.score),
                 pixels=pixels,
                 depth_m=d_med,
+                beneath=(
+                    beneath_share(det.mask, depth, camera, pose, tilt)
+                    if det.label in beneath
+                    else None
+                ),
             )
             spacing = stride * d_med / camera.fx
             eps = max(cfg.dbscan_eps, cfg.dbscan_spacing_factor * spacing)

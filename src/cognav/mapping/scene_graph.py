@@ -48,7 +48,7 @@ or updated this step are recomputed, against neighbours within ``neighbour_radiu
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Collection, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Annotated, ClassVar, Literal, Protocol
 
@@ -495,10 +495,12 @@ class SceneGraph:
         tilt: float,
         step: int,
         wall_hint: WallHint | None = None,
+        beneath: Collection[str] = (),
     ) -> list[int]:
         """Fuse a frame's detections into the store, then update the affected edges.
-        Returns the instance ids created or updated."""
-        changed = self.store.integrate(detections, depth, camera, pose, tilt, step)
+        Returns the instance ids created or updated. ``beneath``: labels whose detections
+        get their lower edge judged (:meth:`InstanceStore.integrate`)."""
+        changed = self.store.integrate(detections, depth, camera, pose, tilt, step, beneath)
         self.update(changed, step, wall_hint)
         return changed
 

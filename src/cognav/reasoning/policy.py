@@ -280,6 +280,16 @@ DEFAULT_HEIGHT_LIMITS: Mapping[str, tuple[float, float]] = {
 }
 
 
+#: Goal categories that rest on the floor or on furniture and are never hung on a wall: a
+#: detection of one whose surface goes on straight down beneath it is a patch of wall
+#: (``policy.hanging_share``). A screen may be wall-mounted: ``tv_monitor`` is not here.
+RESTING_CATEGORIES: frozenset[str] = frozenset({"chair", "sofa", "bed", "toilet", "plant"})
+
+#: ``policy.hanging_share`` judges an instance only once this many of its detections of the
+#: target had their lower edge judged.
+MIN_HANGING_JUDGED = 2
+
+
 class PolicyConfig(Config):
     """Policy settings.
 
@@ -382,6 +392,17 @@ class PolicyConfig(Config):
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
     instance whose mapped points start or end higher is no candidate (a hallucination on an
     upper wall); categories not listed are not checked, ``{}`` turns the check off.
+    ``hanging_share``: (0: off) a target of :data:`RESTING_CATEGORIES` (things that rest on
+    the floor or on furniture, never hung on a wall) is no candidate when at least this
+    share of its detections whose lower edge the map could judge, and at least
+    :data:`MIN_HANGING_JUDGED` of them, *hang*: the surface they lie on goes on straight
+    down beneath them (:mod:`cognav.mapping.support`), as a wall does below a patch of
+    it, where an object has the floor in front of its base or whatever hides the base.
+    The failure analysis found 21 of the 26 wrong-object stops of the 200 training
+    episodes at detections painted on walls (the detector's surface hallucinations). The
+    agent asks the map to judge the target's detections only when this is on; the ``llm``
+    engine's prompt then shows the count (``the surface goes on beneath it in 3 of 4
+    views``).
     """
 
     _section: ClassVar[str] = "policy"
@@ -411,6 +432,7 @@ class PolicyConfig(Config):
     reconsider_refuted: bool = False
     retry_given_up_m: float = Field(default=2.0, ge=0.0, allow_inf_nan=False)
     refute_looks: int = Field(default=0, ge=0)
+    hanging_share: float = Field(default=0.0, ge=0.0, le=1.0)
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
@@ -823,6 +845,8 @@ class EvidenceEngine:
         """Whether the instance's mapped points lie at heights a ``target`` can have
         (``height_limits``; True for an unlisted category, and for a lead that
         ``search.accept_leads`` accepted in ``memory``)."""
+        if self.hangs(inst, target):
+            return False
         limits = self.config.height_limits.get(target)
         if limits is None:
             return True
@@ -830,6 +854,16 @@ class EvidenceEngine:
             return float(inst.bbox_max[2]) <= limits[1]
         bottom, top = float(inst.bbox_min[2]), float(inst.bbox_max[2])
         return bottom <= limits[0] and top <= limits[1]
+
+    def hangs(self, inst: MapInstance, target: str) -> bool:
+        """``hanging_share``: whether enough of the instance's judged detections of the
+        ``target`` (a :data:`RESTING_CATEGORIES` one) hang on a surface that goes on
+        beneath them."""
+        share = self.config.hanging_share
+        if share <= 0.0 or target not in RESTING_CATEGORIES:
+            return False
+        hanging, judged = inst.hanging(target)
+        return judged >= MIN_HANGING_JUDGED and hanging >= share * judged
 
     def confirmed(
         self, inst: MapInstance, target: str, memory: EpisodeMemory | None = None
@@ -858,6 +892,13 @@ class EvidenceEngine:
         """The next state and a one-line reason."""
         cfg = self.config
         enabled = cfg.enabled_states
+        if candidate is not None and self.hangs(candidate, target):
+            memory.refuted.add(candidate.id)
+            hanging, judged = candidate.hanging(target)
+            return self._search_state(cands), (
+                f"{target}#{candidate.id} refuted: in {hanging} of {judged} views the surface "
+                f"goes on beneath it, as a wall does, not under a {target.replace('_', ' ')}"
+            )
         if candidate is not None and not self.plausible(candidate, target, memory):
             memory.refuted.add(candidate.id)
             bottom, top = float(candidate.bbox_min[2]), float(candidate.bbox_max[2])

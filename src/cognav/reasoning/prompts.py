@@ -517,6 +517,11 @@ class _Renderer:
                 bits.append(
                     f"in view {_count(len(inst.looks), 'time')}, {blank} without a detection"
                 )
+            hanging, judged = inst.hanging(t)
+            if judged:  # judged only when the policy weighs it (hanging_share)
+                bits.append(
+                    f"the surface goes on beneath it in {hanging} of {_count(judged, 'view')}"
+                )
             if self.opt.spatial:
                 pose = self.view.agent_pose
                 c = inst.centroid
