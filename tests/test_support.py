@@ -237,3 +237,32 @@ def test_the_agent_asks_for_judgements_of_its_target_only_when_hanging_share_is_
         assert mine, "the target was mapped"
         assert any(s.beneath is not None for s in mine) == on
         assert all(s.beneath is None for s in sightings if s.label != ep.object_category)
+
+
+def test_fbe_can_ignore_hanging_detections_too(frame: Frame) -> None:
+    """The baseline gets the same judgement (``fbe.reject_hanging``), per frame: a toilet
+    painted on the wall is ignored, the toilet on the floor is not."""
+    from cognav.agents.fbe import FBEAgent, FBEConfig
+    from cognav.core.types import EpisodeInfo, Observation
+
+    class Fixed:
+        def __init__(self, dets: list[Detection]) -> None:
+            self.dets = dets
+
+        def detect(self, observation: Observation) -> list[Detection]:
+            return self.dets
+
+        def reset(self, seed: int) -> None:
+            return None
+
+    patch = _wall_patch(frame, slice(90, 120), WALL_COLS)
+    obs = Observation(frame.rgb, frame.depth, ORIGIN, 0.0, False, 0, camera=CAM)
+    wall = [Detection(patch, "toilet", 0.95)]
+    floor = [Detection(frame.instance_ids == 1, "toilet", 0.95)]
+    info = EpisodeInfo("e", "support", "toilet")
+    for reject in (False, True):
+        agent = FBEAgent(Fixed(wall), FBEConfig(reject_hanging=reject))
+        agent.reset(info)
+        agent.map.reset(ORIGIN)
+        assert (agent._first_target_detection(wall, obs) is None) == reject
+        assert agent._first_target_detection(floor, obs) is not None

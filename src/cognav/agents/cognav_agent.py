@@ -35,8 +35,9 @@ from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
 from cognav.mapping.frontiers import near_banned
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
-from cognav.reasoning.policy import RESTING_CATEGORIES, CognitivePolicy, Decision
+from cognav.reasoning.policy import CognitivePolicy, Decision
 from cognav.report.cognitive_map_view import draw_cognitive_map
+from cognav.scenes.categories import RESTING_CATEGORIES
 
 
 class CogNavConfig(Config):

@@ -22,8 +22,10 @@ from cognav.core.geometry import backproject
 from cognav.core.types import Action, ByteArray, Detection, EpisodeInfo, Observation, Pose
 from cognav.mapping.frontiers import Frontier, cluster_frontiers, frontier_cells, near_banned
 from cognav.mapping.occupancy import OccupancyConfig, OccupancyMap
+from cognav.mapping.support import HANGING_SHARE, beneath_share
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
+from cognav.scenes.categories import RESTING_CATEGORIES
 
 #: fbe's planner ``safety_margin`` (m) and ``margin_detour_m`` (m, None: off): the winners
 #: of configs/sweep_margin_detour19.yaml on 200 training episodes (session 19; session 13's
@@ -61,6 +63,12 @@ class FBEConfig(Config):
     (stalled or unreachable, not reached) are lifted and the nearest frontier is chosen
     again, rather than turning in place for the rest of the episode (CogNav has the same
     rule, ``cognav.lift_bans``);
+    ``reject_hanging``: a detection of a target that rests on the floor or on furniture
+    (:data:`~cognav.scenes.categories.RESTING_CATEGORIES`) is ignored when the surface it
+    lies on goes on straight down beneath it (:func:`~cognav.mapping.support.beneath_share`
+    at least :data:`~cognav.mapping.support.HANGING_SHARE`): a patch of wall, not an
+    object; the same judgement CogNav's ``policy.hanging_share`` weighs, here per frame
+    (fbe keeps no instances);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields). fbe's planner has its own defaults for ``safety_margin`` and
     ``margin_detour_m`` (:data:`FBE_SAFETY_MARGIN`, :data:`FBE_MARGIN_DETOUR_M`, also when a
@@ -86,6 +94,7 @@ class FBEConfig(Config):
     stop_in_view_m: float = Field(default=0.75, ge=0, allow_inf_nan=False)
     fallback_frontiers: bool = True
     lift_bans: bool = True
+    reject_hanging: bool = False
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(
         default_factory=lambda: PlannerConfig(
@@ -199,10 +208,7 @@ class FBEAgent:
             return False
         if not self._last_detections:
             self._last_detections = self.detector.detect(obs)
-        if not any(
-            d.label == self._target and d.score >= self.config.score_threshold
-            for d in self._last_detections
-        ):
+        if not any(self._usable(d, obs) for d in self._last_detections):
             return False
         rows, cols = np.nonzero(self._goal_cells)
         return distance_to_cells(rows, cols, self.map.frame, obs.pose.x, obs.pose.y) <= limit
@@ -221,12 +227,22 @@ class FBEAgent:
             self.map.obstacle, self.map.explored, obs.pose, goal, self.map.frame, obs.collided
         )
 
+    def _usable(self, det: Detection, obs: Observation) -> bool:
+        """Whether ``det`` is a detection of the target to act on: at or above
+        ``score_threshold`` and (``reject_hanging``) not hanging on a surface."""
+        if det.label != self._target or det.score < self.config.score_threshold:
+            return False
+        if not self.config.reject_hanging or self._target not in RESTING_CATEGORIES:
+            return True
+        share = beneath_share(det.mask, obs.depth, obs.camera, obs.pose, obs.tilt)
+        return share is None or share < HANGING_SHARE
+
     def _first_target_detection(
         self, detections: list[Detection], obs: Observation
     ) -> np.ndarray | None:
         """Map cells of the best-scoring target detection in this frame, if any."""
         for det in detections:  # sorted by score, highest first
-            if det.label != self._target or det.score < self.config.score_threshold:
+            if not self._usable(det, obs):
                 continue
             pts = backproject(obs.depth, obs.camera, obs.pose, obs.tilt, mask=det.mask, stride=2)
             if len(pts) == 0:

@@ -46,7 +46,7 @@ from cognav.mapping.landmarks import Landmark, LandmarkGraph
 from cognav.mapping.occupancy import OccupancyMap
 from cognav.reasoning.prompts import STATES, MapView, StateName, as_state
 from cognav.reasoning.side_view import side_view_point
-from cognav.scenes.categories import ALL_CATEGORIES, ROOM_TYPES
+from cognav.scenes.categories import ALL_CATEGORIES, RESTING_CATEGORIES, ROOM_TYPES
 
 log = logging.getLogger(__name__)
 
@@ -279,11 +279,6 @@ DEFAULT_HEIGHT_LIMITS: Mapping[str, tuple[float, float]] = {
     "plant": (1.9, 2.5),
 }
 
-
-#: Goal categories that rest on the floor or on furniture and are never hung on a wall: a
-#: detection of one whose surface goes on straight down beneath it is a patch of wall
-#: (``policy.hanging_share``). A screen may be wall-mounted: ``tv_monitor`` is not here.
-RESTING_CATEGORIES: frozenset[str] = frozenset({"chair", "sofa", "bed", "toilet", "plant"})
 
 #: ``policy.hanging_share`` judges an instance only once this many of its detections of the
 #: target had their lower edge judged.

@@ -50,6 +50,11 @@ CONTEXT_CATEGORIES: tuple[str, ...] = (
 
 ALL_CATEGORIES: tuple[str, ...] = GOAL_CATEGORIES + CONTEXT_CATEGORIES
 
+#: Goal categories that rest on the floor or on furniture and are never hung on a wall: a
+#: detection of one whose surface goes on straight down beneath it is a patch of wall
+#: (:mod:`cognav.mapping.support`). A screen may be wall-mounted: ``tv_monitor`` is not here.
+RESTING_CATEGORIES: frozenset[str] = frozenset({"chair", "sofa", "bed", "toilet", "plant"})
+
 _ALIASES: dict[str, str] = {
     "couch": "sofa",
     "potted plant": "plant",
