@@ -172,7 +172,7 @@ def test_a_hanging_chair_is_no_candidate(beneath: list[float | None], hangs: boo
         assert d.state in ("BS", "CS") and d.instance is None, d.reason
     else:
         assert d.state == "TC" and d.instance == chair, d.reason
-    off = policy()  # hanging_share 0: the judgements are not weighed
+    off = policy(hanging_share=0.0)  # off: the judgements are not weighed
     assert off.decide(w.view(NEAR), "chair", 20).state == "TC"
 
 

@@ -387,14 +387,17 @@ class PolicyConfig(Config):
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
     instance whose mapped points start or end higher is no candidate (a hallucination on an
     upper wall); categories not listed are not checked, ``{}`` turns the check off.
-    ``hanging_share``: (0: off) a target of :data:`RESTING_CATEGORIES` (things that rest on
+    ``hanging_share``: (0: off; 0.5 since configs/sweep_hanging21.yaml) a target of
+    :data:`RESTING_CATEGORIES` (things that rest on
     the floor or on furniture, never hung on a wall) is no candidate when at least this
     share of its detections whose lower edge the map could judge, and at least
     :data:`MIN_HANGING_JUDGED` of them, *hang*: the surface they lie on goes on straight
     down beneath them (:mod:`cognav.mapping.support`), as a wall does below a patch of
     it, where an object has the floor in front of its base or whatever hides the base.
     The failure analysis found 21 of the 26 wrong-object stops of the 200 training
-    episodes at detections painted on walls (the detector's surface hallucinations). The
+    episodes at detections painted on walls (the detector's surface hallucinations). On
+    those episodes 0.5 gained 11 and lost none with the noisy detector (SR 68.0 -> 73.5 %,
+    wrong-object stops 26 -> 10; 0.8: +10 -0) and changed none with perfect labels. The
     agent asks the map to judge the target's detections only when this is on; the ``llm``
     engine's prompt then shows the count (``the surface goes on beneath it in 3 of 4
     views``).
@@ -427,7 +430,7 @@ class PolicyConfig(Config):
     reconsider_refuted: bool = False
     retry_given_up_m: float = Field(default=2.0, ge=0.0, allow_inf_nan=False)
     refute_looks: int = Field(default=0, ge=0)
-    hanging_share: float = Field(default=0.0, ge=0.0, le=1.0)
+    hanging_share: float = Field(default=0.5, ge=0.0, le=1.0)
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
