@@ -9,7 +9,9 @@
 # calibration step E; configs/sweep_fbe.yaml and configs/sweep_cognav.yaml before it).
 # fbe runs at the three best thresholds of its sweep (configs/sweep_fbe2.yaml; 0.9 is
 # SemExp's own), each spelled out so that the rows do not move with the default: CogNav is
-# compared with the best of the three.
+# compared with the best of the three. Since session 21 every fbe row ignores detections
+# that hang on a wall (fbe.reject_hanging, the default: configs/sweep_fbe_hanging21.yaml,
+# where 0.9 won); fbe-0.9-norh is fbe at 0.9 without it, as the headline had it before.
 #
 #   cognav data fetch semexp-gibson --only train        # once (add --from DIR for a copy)
 #   cognav eval --config configs/gibson_main.yaml --workers 2 --out runs/gibson_main
@@ -25,6 +27,7 @@ variants:
   - {name: fbe-0.8, agent: fbe, score_threshold: 0.8}
   - {name: fbe-0.85, agent: fbe, score_threshold: 0.85}
   - {name: fbe-0.9, agent: fbe, score_threshold: 0.9}
+  - {name: fbe-0.9-norh, agent: fbe, score_threshold: 0.9, reject_hanging: false}
   - {name: fbe-gt, agent: fbe, detector: {kind: gt}}
   - {name: cognav, agent: cognav, engine: evidence}
   - {name: cognav-gt, agent: cognav, engine: evidence, detector: {kind: gt}, max_episodes: 50}

@@ -319,11 +319,13 @@ def test_defaults_are_the_old_defaults() -> None:
     assert cmap.landmarks == LandmarkConfig() and cmap.landmark_period == 10
     assert cmap.occupancy == occ and cmap.relations == rel
     fbe = FBEConfig()
-    # score_threshold: the winner of configs/sweep_noisy2.yaml (issue 11, detector step E);
+    # score_threshold and reject_hanging: the winner of configs/sweep_fbe_hanging21.yaml
+    # (session 21; configs/sweep_noisy2.yaml had chosen 0.8 without the judgement);
     # min_frontier_cells and fallback_frontiers: of configs/sweep_fbe_fallback.yaml (session
     # 11); stop_in_view_m: fbe kept 0.75 in configs/sweep_stop.yaml, CogNav took 1.0
+    assert fbe.reject_hanging
     assert (fbe.score_threshold, fbe.min_frontier_distance, fbe.min_frontier_cells) == (
-        0.8,
+        0.9,
         1.0,
         10,
     )
@@ -362,6 +364,8 @@ def test_defaults_are_the_old_defaults() -> None:
     assert PolicyConfig().reconsider_refuted is False
     assert PolicyConfig().view_separation_m == 0.5
     assert PolicyConfig().redecide_after_refute is False  # configs/ablation_redecide16
+    # session 21: detections hanging on a wall make no candidate (configs/sweep_hanging21)
+    assert PolicyConfig().hanging_share == 0.5 and PolicyConfig().refute_looks == 0
     # session 17, each measured and left off: configs/ablation_unrefute17,
     # configs/ablation_leads17, configs/ablation_opening17
     assert PolicyConfig().merge_unrefutes is False

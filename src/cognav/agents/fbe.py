@@ -36,8 +36,10 @@ FBE_MARGIN_DETOUR_M: float | None = None
 
 class FBEConfig(Config):
     """``score_threshold``: detections of the target below it are ignored (in [0, 1]; the
-    default 0.8 won the sweep on the training houses after the detector's calibration step E,
-    configs/sweep_noisy2.yaml: SR 64 % against 60 % at SemExp's own 0.9 and at 0.95);
+    default 0.9, SemExp's own, won configs/sweep_fbe_hanging21.yaml on the 200 training
+    episodes with ``reject_hanging``: SR 66.5 % against 64.5 % at 0.8, 62.0 % at 0.85 and
+    66.0 % at 0.95 (without it 0.9 gave 61.5 % and 0.8 59.5 %); 0.8 had won the sweep after
+    the detector's calibration step E, configs/sweep_noisy2.yaml, on 50 episodes);
     ``min_frontier_distance``: frontiers nearer than this (m, >= 0) are skipped (the unseen
     ring around a level camera); ``min_frontier_cells``: smaller frontier clusters are
     dropped (>= 1; 20 won the sweep of configs/sweep_fbe_search.yaml: SR 60 % against 58 %
@@ -68,7 +70,8 @@ class FBEConfig(Config):
     lies on goes on straight down beneath it (:func:`~cognav.mapping.support.beneath_share`
     at least :data:`~cognav.mapping.support.HANGING_SHARE`): a patch of wall, not an
     object; the same judgement CogNav's ``policy.hanging_share`` weighs, here per frame
-    (fbe keeps no instances);
+    (fbe keeps no instances); on since configs/sweep_fbe_hanging21.yaml (at 0.8: +10 −0 on
+    the 200 training episodes, at 0.9: +11 −1);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields). fbe's planner has its own defaults for ``safety_margin`` and
     ``margin_detour_m`` (:data:`FBE_SAFETY_MARGIN`, :data:`FBE_MARGIN_DETOUR_M`, also when a
@@ -85,7 +88,7 @@ class FBEConfig(Config):
 
     _section: ClassVar[str] = "fbe"
 
-    score_threshold: float = Field(default=0.8, ge=0, le=1)
+    score_threshold: float = Field(default=0.9, ge=0, le=1)
     min_frontier_distance: float = Field(default=1.0, ge=0)
     min_frontier_cells: int = Field(default=10, ge=1)
     initial_spin: bool = True
@@ -94,7 +97,7 @@ class FBEConfig(Config):
     stop_in_view_m: float = Field(default=0.75, ge=0, allow_inf_nan=False)
     fallback_frontiers: bool = True
     lift_bans: bool = True
-    reject_hanging: bool = False
+    reject_hanging: bool = True
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(
         default_factory=lambda: PlannerConfig(
