@@ -237,6 +237,16 @@ def test_the_agent_asks_for_judgements_of_its_target_only_when_hanging_share_is_
         assert mine, "the target was mapped"
         assert any(s.beneath is not None for s in mine) == on
         assert all(s.beneath is None for s in sightings if s.label != ep.object_category)
+    # context_hanging: every label that stands on the floor is judged, and only those
+    from cognav.scenes.categories import RESTING_CONTEXT
+
+    options = {"detector": {"kind": "gt"}, "policy": {"context_hanging": True}}
+    agent = _run(sim, "cognav", ep, options).agent
+    assert isinstance(agent, CogNavAgent)
+    sightings = [s for i in agent.map.instances() for s in i.sightings]
+    judged = {s.label for s in sightings if s.beneath is not None}
+    assert ep.object_category in judged
+    assert judged <= RESTING_CATEGORIES | RESTING_CONTEXT
 
 
 def test_fbe_can_ignore_hanging_detections_too(frame: Frame) -> None:
@@ -266,3 +276,43 @@ def test_fbe_can_ignore_hanging_detections_too(frame: Frame) -> None:
         agent.map.reset(ORIGIN)
         assert (agent._first_target_detection(wall, obs) is None) == reject
         assert agent._first_target_detection(floor, obs) is not None
+
+
+def test_a_hanging_related_object_leads_no_contextual_search_with_context_hanging() -> None:
+    """A desk (it stands on the floor) whose detections hang on a wall leads Contextual
+    Search for a chair only while ``context_hanging`` is off; a desk whose detections do
+    not hang leads it either way."""
+    from conftest import T_DESK
+    from test_policy import facing
+
+    from cognav.scenes.categories import RESTING_CONTEXT
+
+    assert "desk" in RESTING_CONTEXT and "sink" not in RESTING_CONTEXT
+    for hang, led_when_on in ((1.0, False), (0.0, True)):
+        w = World()
+        desk = w.see(T_DESK, "desk", FAR, n=2)
+        inst = w.store[desk]
+        inst.sightings = [replace(s, beneath=hang) for s in inst.sightings]
+        v = w.view(FAR)
+        off = policy().decide(v, "chair", 0)
+        assert off.state == "CS" and set(off.candidates["CS"]) == facing(v, desk), off.reason
+        on = policy(context_hanging=True).decide(v, "chair", 0)
+        assert (on.state == "CS") == led_when_on, on.reason
+        assert bool(on.candidates["CS"]) == led_when_on
+
+
+def test_the_landmark_prompt_shows_a_judged_related_object() -> None:
+    from conftest import T_DESK
+    from test_policy import facing
+
+    w = World()
+    desk = w.see(T_DESK, "desk", FAR, n=2)
+    v = w.view(FAR)
+    lm = sorted(facing(v, desk))[0]
+    plain = PromptBuilder().state_prompt(v, "chair", "CS", [lm], {"CS": [lm]})
+    assert "goes on beneath" not in plain[1]["content"]
+    inst = w.store[desk]
+    judged = zip(inst.sightings, (1.0, 0.0), strict=True)
+    inst.sightings = [replace(s, beneath=b) for s, b in judged]
+    msgs = PromptBuilder().state_prompt(v, "chair", "CS", [lm], {"CS": [lm]})
+    assert "[the surface goes on beneath it in 1 of 2 views]" in msgs[1]["content"]

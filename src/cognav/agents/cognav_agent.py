@@ -37,7 +37,7 @@ from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
 from cognav.reasoning.policy import CognitivePolicy, Decision
 from cognav.report.cognitive_map_view import draw_cognitive_map
-from cognav.scenes.categories import RESTING_CATEGORIES
+from cognav.scenes.categories import RESTING_CATEGORIES, RESTING_CONTEXT
 
 
 class CogNavConfig(Config):
@@ -214,11 +214,13 @@ class CogNavAgent:
                 observation.rgb, self._masks_by_instance(observation, detections)
             )
         watch = (self._target,) if self.policy.config.refute_looks > 0 else ()
-        beneath = (
-            (self._target,)
-            if self.policy.config.hanging_share > 0 and self._target in RESTING_CATEGORIES
-            else ()
+        pc = self.policy.config
+        beneath: frozenset[str] | tuple[str, ...] = (
+            (self._target,) if pc.hanging_share > 0 and self._target in RESTING_CATEGORIES else ()
         )
+        if pc.hanging_share > 0 and pc.context_hanging:
+            beneath = RESTING_CATEGORIES | RESTING_CONTEXT
+
         self.map.update(observation, detections, watch, beneath)
         action = self._act(observation)
         self.states.append(self.policy.state)

@@ -46,7 +46,7 @@ from cognav.mapping.landmarks import Landmark, LandmarkGraph
 from cognav.mapping.occupancy import OccupancyMap
 from cognav.reasoning.prompts import STATES, MapView, StateName, as_state
 from cognav.reasoning.side_view import side_view_point
-from cognav.scenes.categories import ALL_CATEGORIES, RESTING_CATEGORIES, ROOM_TYPES
+from cognav.scenes.categories import ALL_CATEGORIES, RESTING_CATEGORIES, RESTING_CONTEXT, ROOM_TYPES
 
 log = logging.getLogger(__name__)
 
@@ -401,6 +401,14 @@ class PolicyConfig(Config):
     agent asks the map to judge the target's detections only when this is on; the ``llm``
     engine's prompt then shows the count (``the surface goes on beneath it in 3 of 4
     views``).
+    ``context_hanging``: (with ``hanging_share``) a related object of a category that
+    stands on the floor and is not wall-mounted (:data:`RESTING_CATEGORIES` and
+    :data:`~cognav.scenes.categories.RESTING_CONTEXT`) leads Contextual Search only while
+    its own judged detections do not hang by the same rule: the failure analysis found the
+    search drawn away from bathrooms by made-up related objects (a diagnostic run without
+    the detector's false positives had 2 % of the never-in-view toilet episodes' steps in
+    Contextual Search, against 27 % with them). The agent then asks the map to judge every
+    detection of those categories.
     """
 
     _section: ClassVar[str] = "policy"
@@ -431,6 +439,7 @@ class PolicyConfig(Config):
     retry_given_up_m: float = Field(default=2.0, ge=0.0, allow_inf_nan=False)
     refute_looks: int = Field(default=0, ge=0)
     hanging_share: float = Field(default=0.5, ge=0.0, le=1.0)
+    context_hanging: bool = False
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
@@ -635,6 +644,7 @@ class Candidates:
         own_m: float = 0.3,
         min_views: int = 1,
         view_separation_m: float = VIEW_SEPARATION_M,
+        hanging_leads: float = 0.0,
     ) -> None:
         self.graph = graph
         self.by_state: dict[str, list[Landmark]] = {s: [] for s in STATES}
@@ -680,6 +690,12 @@ class Candidates:
                 views[iid] = _views(by_id[iid], view_separation_m)
             return views[iid] >= min_views
 
+        def hangs(inst: MapInstance) -> bool:  # hanging_leads (policy.context_hanging)
+            if hanging_leads <= 0.0 or inst.label not in RESTING_CATEGORIES | RESTING_CONTEXT:
+                return False
+            hanging, judged = inst.hanging(inst.label)
+            return judged >= MIN_HANGING_JUDGED and hanging >= hanging_leads * judged
+
         self.by_state["CS"] = [
             lm
             for lm in lms
@@ -687,6 +703,7 @@ class Candidates:
                 (
                     lm.target in by_id
                     and by_id[lm.target].label in relevant
+                    and not hangs(by_id[lm.target])
                     and by_id[lm.target].detection_count >= min_detections
                     and lm.target not in memory.context_done
                     and (not fresh_context or lm.is_frontier or not lm.explored)
@@ -1410,7 +1427,7 @@ class CognitivePolicy:
         def candidates(candidate: MapInstance | None) -> Candidates:
             return Candidates(
                 view.landmarks, target, instances, mem, candidate, radius, k, fresh, spare, own,
-                kv, sep,
+                kv, sep, self.config.hanging_share if self.config.context_hanging else 0.0,
             )  # fmt: skip
 
         cands = candidates(candidate)

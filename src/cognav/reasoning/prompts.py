@@ -436,7 +436,14 @@ class _Renderer:
         budget = opt.max_objects_per_landmark
         faced = lm.target if lm.target is not None and lm.target in self.by_id else None
         if faced is not None and budget > 0:
-            parts.append(f"Faces: {self.object_text(faced)}")
+            faces = self.object_text(faced)
+            inst = self.by_id[faced]
+            hanging, judged = inst.hanging(inst.label)
+            if judged:  # judged only when the policy weighs it (policy.context_hanging)
+                faces += (
+                    f" [the surface goes on beneath it in {hanging} of {_count(judged, 'view')}]"
+                )
+            parts.append(f"Faces: {faces}")
             budget -= 1
         near = self.nearby(lm, faced)[:budget]
         if opt.categories_only:

@@ -55,6 +55,16 @@ ALL_CATEGORIES: tuple[str, ...] = GOAL_CATEGORIES + CONTEXT_CATEGORIES
 #: (:mod:`cognav.mapping.support`). A screen may be wall-mounted: ``tv_monitor`` is not here.
 RESTING_CATEGORIES: frozenset[str] = frozenset({"chair", "sofa", "bed", "toilet", "plant"})
 
+#: Context categories that stand on the floor and are not wall-mounted (a sink, a cabinet,
+#: a shelf, a microwave or an oven may be): the same judgement applies to them when they
+#: lead Contextual Search (``policy.context_hanging``).
+RESTING_CONTEXT: frozenset[str] = frozenset(
+    {
+        "bathtub", "nightstand", "wardrobe", "refrigerator", "counter", "dining_table",
+        "table", "desk", "stool", "tv_stand", "dresser", "washing_machine",
+    }
+)  # fmt: skip
+
 _ALIASES: dict[str, str] = {
     "couch": "sofa",
     "potted plant": "plant",
