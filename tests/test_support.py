@@ -13,6 +13,7 @@ from conftest import T_CHAIR as CHAIR
 from conftest import T_FAR as FAR
 from conftest import T_NEAR as NEAR
 from test_policy import World, policy
+from test_render import make_scene
 
 from cognav.core.frames import GridFrame
 from cognav.core.types import Camera, Detection, Pose
@@ -21,7 +22,7 @@ from cognav.mapping.scene_graph import SceneGraph
 from cognav.mapping.support import beneath_share
 from cognav.reasoning.policy import RESTING_CATEGORIES
 from cognav.reasoning.prompts import PromptBuilder, StaticMapView
-from cognav.scenes.scene import ObjectInstance, Scene, add_interval, box_mask, empty_columns
+from cognav.scenes.scene import Scene
 from cognav.sim.render import Frame, prepare_scene, render
 
 CAM = Camera(width=320, height=240)
@@ -39,24 +40,8 @@ WALL_COLS = slice(40, 70)
 
 
 def _scene() -> Scene:
-    lo, hi, ids = empty_columns(FRAME.shape)
-    for centre, size, z0, z1, owner in (WALL, TOILET, TALL_TOILET, CABINET):
-        add_interval(lo, hi, ids, box_mask(FRAME, centre, size, 0.0), z0, z1, owner)
-    cats = {1: "toilet", 2: "toilet", 3: "cabinet"}
-    return Scene(
-        name="support",
-        source="test",
-        frame=FRAME,
-        navigable=np.ones(FRAME.shape, dtype=np.bool_),
-        col_lo=lo,
-        col_hi=hi,
-        col_id=ids,
-        instances=[
-            ObjectInstance(id=k, category=c, center=(0.0, 0.0, 0.5), size=(1, 1, 1))
-            for k, c in cats.items()
-        ],
-        ceiling_height=2.6,
-    )
+    boxes = [WALL, TOILET, TALL_TOILET, CABINET]
+    return make_scene(boxes, {1: "toilet", 2: "toilet", 3: "cabinet"}, FRAME)
 
 
 @pytest.fixture(scope="module")

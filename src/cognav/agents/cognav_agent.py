@@ -37,7 +37,7 @@ from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
 from cognav.reasoning.policy import CognitivePolicy, Decision
 from cognav.report.cognitive_map_view import draw_cognitive_map
-from cognav.scenes.categories import RESTING_CATEGORIES, RESTING_CONTEXT
+from cognav.scenes.categories import RESTING_ANY, RESTING_CATEGORIES
 
 
 class CogNavConfig(Config):
@@ -219,7 +219,7 @@ class CogNavAgent:
             (self._target,) if pc.hanging_share > 0 and self._target in RESTING_CATEGORIES else ()
         )
         if pc.hanging_share > 0 and pc.context_hanging:
-            beneath = RESTING_CATEGORIES | RESTING_CONTEXT
+            beneath = RESTING_ANY
 
         self.map.update(observation, detections, watch, beneath)
         action = self._act(observation)

@@ -46,7 +46,7 @@ from cognav.mapping.landmarks import Landmark, LandmarkGraph
 from cognav.mapping.occupancy import OccupancyMap
 from cognav.reasoning.prompts import STATES, MapView, StateName, as_state
 from cognav.reasoning.side_view import side_view_point
-from cognav.scenes.categories import ALL_CATEGORIES, RESTING_CATEGORIES, RESTING_CONTEXT, ROOM_TYPES
+from cognav.scenes.categories import ALL_CATEGORIES, RESTING_ANY, RESTING_CATEGORIES, ROOM_TYPES
 
 log = logging.getLogger(__name__)
 
@@ -283,6 +283,16 @@ DEFAULT_HEIGHT_LIMITS: Mapping[str, tuple[float, float]] = {
 #: ``policy.hanging_share`` judges an instance only once this many of its detections of the
 #: target had their lower edge judged.
 MIN_HANGING_JUDGED = 2
+
+
+def _hangs(inst: MapInstance, label: str, share: float, labels: frozenset[str]) -> bool:
+    """Whether at least ``share`` (> 0) of ``inst``'s judged detections labelled ``label``,
+    and at least :data:`MIN_HANGING_JUDGED` of them, hang on a surface that goes on
+    beneath them; False for a label outside ``labels`` or ``share`` 0 (off)."""
+    if share <= 0.0 or label not in labels:
+        return False
+    hanging, judged = inst.hanging(label)
+    return judged >= MIN_HANGING_JUDGED and hanging >= share * judged
 
 
 class PolicyConfig(Config):
@@ -690,12 +700,6 @@ class Candidates:
                 views[iid] = _views(by_id[iid], view_separation_m)
             return views[iid] >= min_views
 
-        def hangs(inst: MapInstance) -> bool:  # hanging_leads (policy.context_hanging)
-            if hanging_leads <= 0.0 or inst.label not in RESTING_CATEGORIES | RESTING_CONTEXT:
-                return False
-            hanging, judged = inst.hanging(inst.label)
-            return judged >= MIN_HANGING_JUDGED and hanging >= hanging_leads * judged
-
         self.by_state["CS"] = [
             lm
             for lm in lms
@@ -703,7 +707,9 @@ class Candidates:
                 (
                     lm.target in by_id
                     and by_id[lm.target].label in relevant
-                    and not hangs(by_id[lm.target])
+                    and not _hangs(
+                        by_id[lm.target], by_id[lm.target].label, hanging_leads, RESTING_ANY
+                    )
                     and by_id[lm.target].detection_count >= min_detections
                     and lm.target not in memory.context_done
                     and (not fresh_context or lm.is_frontier or not lm.explored)
@@ -874,11 +880,7 @@ class EvidenceEngine:
         """``hanging_share``: whether enough of the instance's judged detections of the
         ``target`` (a :data:`RESTING_CATEGORIES` one) hang on a surface that goes on
         beneath them."""
-        share = self.config.hanging_share
-        if share <= 0.0 or target not in RESTING_CATEGORIES:
-            return False
-        hanging, judged = inst.hanging(target)
-        return judged >= MIN_HANGING_JUDGED and hanging >= share * judged
+        return _hangs(inst, target, self.config.hanging_share, RESTING_CATEGORIES)
 
     def confirmed(
         self, inst: MapInstance, target: str, memory: EpisodeMemory | None = None

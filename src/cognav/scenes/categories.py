@@ -65,6 +65,10 @@ RESTING_CONTEXT: frozenset[str] = frozenset(
     }
 )  # fmt: skip
 
+#: Every category the hanging judgement applies to: :data:`RESTING_CATEGORIES` and
+#: :data:`RESTING_CONTEXT`.
+RESTING_ANY: frozenset[str] = RESTING_CATEGORIES | RESTING_CONTEXT
+
 _ALIASES: dict[str, str] = {
     "couch": "sofa",
     "potted plant": "plant",
