@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -141,6 +142,25 @@ def test_no_progress_triggers_recovery() -> None:
     assert results[0].action is Action.MOVE_FORWARD
     assert any(r.recovering for r in results)
     assert results[-1].action is not Action.MOVE_FORWARD or results[-1].recovering
+
+
+def test_an_agent_in_the_grown_margin_steps_ahead_instead_of_turning_back_and_forth() -> None:
+    # A 0.5 m corridor: the margin grown around its walls (agent radius plus safety margin,
+    # 0.23 m) leaves only a thin free band along the middle. The agent stands 6 cm off it,
+    # facing the goal: the straight step and the steps 30 degrees to either side all cross
+    # grown cells, yet the path leads straight ahead.
+    floor = empty()
+    rect(floor, -1.0, 4.0, -0.25, 0.25)
+    nav = navigable_from_floor(floor, empty(), 0.05)
+    pose, results = drive(FMMPlanner(), nav, ~floor, (3.5, 0.0), pose=Pose(0.0, 0.06, 0.0))
+    assert results[-1].reached and pose.x > 3.2
+    actions = [r.action for r in results]
+    assert actions[0] is Action.MOVE_FORWARD
+    turns = (Action.TURN_LEFT, Action.TURN_RIGHT)
+    # no turn undone by the next action (before the change: 4 such turns per 0.25 m step,
+    # 66 actions in all)
+    assert not any(a in turns and b in turns and a is not b for a, b in itertools.pairwise(actions))
+    assert len(results) <= 16
 
 
 def test_unmapped_obstacle_is_passed_by_collision_recovery() -> None:

@@ -39,7 +39,8 @@ actions (``move_forward``, ``turn_left``, ``turn_right`` or ``stop``):
    turn (15 degrees) of its heading, or within 1.5 turns if the step still brings it at least
    half a step closer along the field; otherwise it turns (30 degrees per action) towards
    the sub-goal. When the sub-goal lies ahead but the step is blocked, it turns to the side
-   whose step makes more progress (after four alternating turns it tries the step anyway).
+   whose step makes more progress; when neither side's step is open either, or after four
+   alternating turns, it tries the step anyway.
 5. **Collisions and getting stuck.** After a ``move_forward`` that collided, the cells just
    ahead of the agent are marked blocked in a planner-local collision map (a patch that
    widens with consecutive collisions), so the next field routes around. After 3
@@ -929,10 +930,14 @@ class FMMPlanner:
             action = Action.MOVE_FORWARD
         elif abs(err) <= half_turn:
             # The path leads ahead but the straight step is blocked: turn to the heading
-            # whose step makes more progress (or, when turning back and forth, just try).
+            # whose step makes more progress. When no straight step is open on either side
+            # either (the agent stands in the margin grown around a wall, and the path
+            # bends out of it), a turn would only be undone by the next call: step ahead,
+            # as four alternating turns would end up doing. A collision is then handled
+            # as any other.
             left = self._step_cost(fld, pose, pose.yaw + turn, frame)
             right = self._step_cost(fld, pose, pose.yaw - turn, frame)
-            if self._oscillating():
+            if self._oscillating() or left == right == math.inf:
                 action = Action.MOVE_FORWARD
             elif left != right:
                 action = Action.TURN_LEFT if left < right else Action.TURN_RIGHT
