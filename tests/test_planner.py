@@ -163,6 +163,24 @@ def test_an_agent_in_the_grown_margin_steps_ahead_instead_of_turning_back_and_fo
     assert len(results) <= 16
 
 
+@pytest.mark.parametrize(
+    ("y", "yaw_deg", "clear"),
+    [(0.0, 0.0, True), (0.17, 0.0, False), (0.0, 90.0, False), (0.0, -90.0, True)],
+)
+def test_the_step_out_of_the_margin_keeps_the_body_clear(
+    y: float, yaw_deg: float, clear: bool
+) -> None:
+    # A wall whose nearest cell centres lie at y = 0.325: 0.325 m from the agent at y = 0
+    # (clear along it, and moving away), 0.155 m at y = 0.17 (inside the agent's radius of
+    # 0.18 m), and a step towards it ends 0.075 m from it.
+    wall = empty()
+    rect(wall, -2.0, 2.0, 0.35, 0.6)
+    planner = FMMPlanner()
+    pose = Pose(0.0, y, math.radians(yaw_deg))
+    planner.plan(wall, ~wall, pose, (1.5, -1.0), FRAME)
+    assert planner._body_clear(wall, pose, FRAME) is clear
+
+
 def test_unmapped_obstacle_is_passed_by_collision_recovery() -> None:
     floor = empty()
     rect(floor, -4.0, 4.0, -4.0, 4.0)

@@ -39,8 +39,9 @@ actions (``move_forward``, ``turn_left``, ``turn_right`` or ``stop``):
    turn (15 degrees) of its heading, or within 1.5 turns if the step still brings it at least
    half a step closer along the field; otherwise it turns (30 degrees per action) towards
    the sub-goal. When the sub-goal lies ahead but the step is blocked, it turns to the side
-   whose step makes more progress; when neither side's step is open either, or after four
-   alternating turns, it tries the step anyway.
+   whose step makes more progress; when neither side's step is open either and the step
+   ahead keeps the agent's body (``agent_radius``) clear of every mapped obstacle, or after
+   four alternating turns, it tries the step anyway.
 5. **Collisions and getting stuck.** After a ``move_forward`` that collided, the cells just
    ahead of the agent are marked blocked in a planner-local collision map (a patch that
    widens with consecutive collisions), so the next field routes around. After 3
@@ -931,13 +932,15 @@ class FMMPlanner:
         elif abs(err) <= half_turn:
             # The path leads ahead but the straight step is blocked: turn to the heading
             # whose step makes more progress. When no straight step is open on either side
-            # either (the agent stands in the margin grown around a wall, and the path
-            # bends out of it), a turn would only be undone by the next call: step ahead,
-            # as four alternating turns would end up doing. A collision is then handled
-            # as any other.
+            # either, and the step ahead keeps the agent's body clear of every mapped
+            # obstacle (only the safety margin grown around a wall is in the way, and the
+            # path bends out of it), a turn would only be undone by the next call: step
+            # ahead, as four alternating turns would end up doing.
             left = self._step_cost(fld, pose, pose.yaw + turn, frame)
             right = self._step_cost(fld, pose, pose.yaw - turn, frame)
-            if self._oscillating() or left == right == math.inf:
+            if self._oscillating() or (
+                left == right == math.inf and self._body_clear(obstacle, pose, frame)
+            ):
                 action = Action.MOVE_FORWARD
             elif left != right:
                 action = Action.TURN_LEFT if left < right else Action.TURN_RIGHT
@@ -1234,6 +1237,32 @@ class FMMPlanner:
             if not (0 <= r < h and 0 <= c < w) or fld.blocked[r, c]:
                 return math.inf
         return float(fld.dist[r, c])
+
+    def _body_clear(self, obstacle: BoolArray, pose: Pose, frame: GridFrame) -> bool:
+        """Whether the straight forward step from ``pose`` keeps the agent's centre farther
+        than ``agent_radius`` (m) from the centre of every obstacle cell of ``obstacle``
+        (the map's (M, M) bool grid) and of the planner's collision map, all along the
+        step (sampled every half cell): the safety margin aside, nothing mapped is hit."""
+        cfg = self.config
+        res = frame.resolution
+        reach = cfg.forward_step + cfg.agent_radius + res
+        r0, c0 = frame.to_cell(pose.x - reach, pose.y - reach)
+        r1, c1 = frame.to_cell(pose.x + reach, pose.y + reach)
+        r0, c0 = max(r0, 0), max(c0, 0)
+        r1, c1 = min(r1 + 1, frame.shape[0]), min(c1 + 1, frame.shape[1])
+        if r0 >= r1 or c0 >= c1:
+            return False
+        crop = obstacle[r0:r1, c0:c1] | self._collision_map()[r0:r1, c0:c1]
+        rows, cols = np.nonzero(crop)
+        if len(rows) == 0:
+            return True
+        ox, oy = frame.cells_to_world(rows + r0, cols + c0)
+        n = max(1, int(math.ceil(cfg.forward_step / (0.5 * res))))
+        t = cfg.forward_step * np.arange(1, n + 1) / n
+        sx = pose.x + t * math.cos(pose.yaw)
+        sy = pose.y + t * math.sin(pose.yaw)
+        d2 = (sx[:, None] - ox[None, :]) ** 2 + (sy[:, None] - oy[None, :]) ** 2
+        return bool(d2.min() > cfg.agent_radius**2)
 
     def _arrived(self, fld: _Field, agent: tuple[int, int], pose: Pose, frame: GridFrame) -> bool:
         """In the stop region, next to it (within one cell), or within one step of it with
