@@ -12,6 +12,9 @@
 # compared with the best of the three. Since session 21 every fbe row ignores detections
 # that hang on a wall (fbe.reject_hanging, the default: configs/sweep_fbe_hanging21.yaml,
 # where 0.9 won); fbe-0.9-norh is fbe at 0.9 without it, as the headline had it before.
+# Since session 22 fbe-0.95 as well: after the planner's fix of that session it was one
+# training episode ahead of 0.9 (67.0 % against 66.5 % SR, at 22.8 % against 26.6 % SPL;
+# configs/sweep_body22.yaml), so the best of the four is the baseline.
 #
 #   cognav data fetch semexp-gibson --only train        # once (add --from DIR for a copy)
 #   cognav eval --config configs/gibson_main.yaml --workers 2 --out runs/gibson_main
@@ -27,6 +30,7 @@ variants:
   - {name: fbe-0.8, agent: fbe, score_threshold: 0.8}
   - {name: fbe-0.85, agent: fbe, score_threshold: 0.85}
   - {name: fbe-0.9, agent: fbe, score_threshold: 0.9}
+  - {name: fbe-0.95, agent: fbe, score_threshold: 0.95}
   - {name: fbe-0.9-norh, agent: fbe, score_threshold: 0.9, reject_hanging: false}
   - {name: fbe-gt, agent: fbe, detector: {kind: gt}}
   - {name: cognav, agent: cognav, engine: evidence}
