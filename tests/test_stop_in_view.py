@@ -136,7 +136,7 @@ def test_cognav_notes_a_weak_target_detection_as_a_glimpse(
     on: bool, score: float, noted: bool
 ) -> None:
     """``policy.search.glimpse``: a target detection from ``glimpse_score`` (0.5) up to the
-    map's ``min_score`` (0.8) is handed to the policy as a glimpse, with its points'
+    map's ``min_score`` (0.7) is handed to the policy as a glimpse, with its points'
     position; a stronger one is mapped as usual and a weaker one ignored."""
     sim = _sim()
     spec = spec_from_mapping(
