@@ -806,8 +806,8 @@ class InstanceConfig(Config):
     ``eps / dbscan_radial_scale``, 0.4 m by default); ``dbscan_min_samples`` counts voxels.
     ``min_voxels``: smallest accepted denoised detection. ``min_score``: detections scored
     below it are not fused (0.7 since configs/sweep_min_score22.yaml, with the hanging
-    judgement and the planner's fix of sessions 21-22: 76.5 % SR on the 200 training
-    episodes against 74.0 % at 0.75 and at 0.8. Before: 0.8, with ``policy.confirm_score``
+    judgement and the planner's fix of sessions 21-22: 76.0 % SR on the 200 training
+    episodes against 73.5 % at 0.75 and 74.0 % at 0.8. Before: 0.8, with ``policy.confirm_score``
     0.9 then, 0.85 since configs/sweep_thresholds.yaml, where 0.8 won again: the winner of
     configs/sweep_noisy2.yaml on the training houses after the detector's calibration step
     E, SR 72 % against 56-60 % for the other rows; 0.7 won configs/sweep_cognav.yaml before
