@@ -1254,15 +1254,14 @@ class FMMPlanner:
             return False
         crop = obstacle[r0:r1, c0:c1] | self._collision_map()[r0:r1, c0:c1]
         rows, cols = np.nonzero(crop)
-        if len(rows) == 0:
-            return True
-        ox, oy = frame.cells_to_world(rows + r0, cols + c0)
+        rows, cols = rows + r0, cols + c0
         n = max(1, int(math.ceil(cfg.forward_step / (0.5 * res))))
-        t = cfg.forward_step * np.arange(1, n + 1) / n
-        sx = pose.x + t * math.cos(pose.yaw)
-        sy = pose.y + t * math.sin(pose.yaw)
-        d2 = (sx[:, None] - ox[None, :]) ** 2 + (sy[:, None] - oy[None, :]) ** 2
-        return bool(d2.min() > cfg.agent_radius**2)
+        ca, sa = math.cos(pose.yaw), math.sin(pose.yaw)
+        return all(
+            distance_to_cells(rows, cols, frame, pose.x + d * ca, pose.y + d * sa)
+            > cfg.agent_radius
+            for d in (cfg.forward_step * i / n for i in range(1, n + 1))
+        )
 
     def _arrived(self, fld: _Field, agent: tuple[int, int], pose: Pose, frame: GridFrame) -> bool:
         """In the stop region, next to it (within one cell), or within one step of it with
