@@ -134,8 +134,9 @@ def test_a_frontier_nearer_than_the_minimum_is_a_fallback_only_when_nothing_else
     hold: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """In a small room whose only frontier is 0.5 m away the plain fallback has no goal (the
-    agent turns in place); ``hold_fallback`` goes there."""
-    agent, _, _ = _setup({}, hold_fallback=hold)
+    agent turns in place); ``hold_fallback`` goes there. (The map's clusters only:
+    ``fallback_frontiers``, which looks at the real map's small clusters, has its own test.)"""
+    agent, _, _ = _setup({}, hold_fallback=hold, fallback_frontiers=False)
     monkeypatch.setattr(agent.map, "frontiers", lambda: [_Frontier(0.5, 0.0)])
     assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == ((0.5, 0.0) if hold else None)
     monkeypatch.setattr(agent.map, "frontiers", lambda: [_Frontier(0.5, 0.0), _Frontier(3, 0)])
@@ -150,8 +151,9 @@ def test_bans_are_lifted_when_every_frontier_is_banned(
     ``lift_bans`` the agent has no fallback goal (it turns in place for the rest of the
     episode); with it those bans are cleared and the nearest frontier is the goal. A goal
     reached stays banned (choosing it again would reach it again at once), and a frontier
-    that is not banned is chosen without lifting anything."""
-    agent, _, _ = _setup({}, lift_bans=lift)
+    that is not banned is chosen without lifting anything. (The map's clusters only, as
+    above.)"""
+    agent, _, _ = _setup({}, lift_bans=lift, fallback_frontiers=False)
     monkeypatch.setattr(agent.map, "frontiers", lambda: [_Frontier(3.0, 0.0), _Frontier(0, 2.0)])
     agent._banned = [(3.1, 0.0), (0.0, 2.2)]
     agent._given_up = [(3.1, 0.0), (0.0, 2.2)]
@@ -166,3 +168,22 @@ def test_bans_are_lifted_when_every_frontier_is_banned(
     agent._banned = agent._given_up = [(3.1, 0.0)]
     assert agent._nearest_frontier(Pose(0.0, 0.0, 0.0)) == (0, 2.0)
     assert agent._banned == [(3.1, 0.0)]
+
+
+@pytest.mark.parametrize("on", [False, True])
+def test_an_agent_whose_map_keeps_no_frontier_walks_to_a_small_one(on: bool) -> None:
+    """A frontier size that no cluster reaches (``map.frontier_min_cells``): no landmark and
+    no kept frontier, so the decision has no goal. Without ``fallback_frontiers`` the agent
+    turns in place for the rest of the episode (as in a Gibson room whose only way out the
+    map showed as a frontier of a few cells); with it, it walks to the nearest cluster of any
+    size and explores."""
+    blind = {"p_max": 1e-9, "false_positive_rate": 0.0}  # nothing detected: it only searches
+    agent, sim, episode = _setup(
+        {}, map={"frontier_min_cells": 100_000}, fallback_frontiers=on, detector=blind
+    )
+    acts = _actions(agent, sim, episode, 40)
+    moved = sum(p.distance_to(q) for p, q in zip(sim.path, sim.path[1:], strict=False))
+    if on:
+        assert acts.count(Action.MOVE_FORWARD) >= 4 and moved >= 1.0
+    else:
+        assert set(acts) == {Action.TURN_LEFT} and moved == 0.0

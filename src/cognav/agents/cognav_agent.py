@@ -32,7 +32,7 @@ from cognav.core.types import (
     wrap_angle,
 )
 from cognav.mapping.cognitive_map import CognitiveMap, CognitiveMapConfig
-from cognav.mapping.frontiers import near_banned
+from cognav.mapping.frontiers import Frontier, find_frontiers, near_banned
 from cognav.perception.base import Detector
 from cognav.planning.fmm_planner import FMMPlanner, PlannerConfig, PlanResult, distance_to_cells
 from cognav.reasoning.policy import CognitivePolicy, Decision
@@ -93,6 +93,12 @@ class CogNavConfig(Config):
     known (a goal reached stays banned: choosing it again would reach it again at once).
     The failure analysis found CogNav turning in place for 400 steps beside reachable
     frontiers, all banned (Woodbine 0000, Benevolence 0001);
+    ``fallback_frontiers``: when no frontier cluster the map keeps (``map.frontier_min_cells``)
+    qualifies as the fallback goal, the nearest cluster of any size is taken, as ``fbe``'s
+    ``fallback_frontiers`` does, rather than turning in place with nowhere to go. The failure
+    analysis found CogNav turning in place for 463 steps in a room whose only way out the
+    map showed as a frontier of a few cells (Newfields 0002, sofa, both detectors), where
+    ``fbe`` walked out and found the sofa;
     ``map`` / ``planner``: the cognitive map's and the
     planner's configs (or mappings of their fields).
 
@@ -115,6 +121,7 @@ class CogNavConfig(Config):
     face_confirmed: bool = True
     frontier_goals: bool = True
     lift_bans: bool = True
+    fallback_frontiers: bool = True
 
 
 class CogNavAgent:
@@ -514,9 +521,21 @@ class CogNavAgent:
         ``min_frontier_distance`` away (the unseen ring around a level camera is skipped);
         with ``hold_fallback`` none near a banned goal, and the nearest one at any distance
         when none is that far; with ``lift_bans`` too, when every frontier is near a banned
-        goal, the bans of goals given up (not of goals reached) are cleared first."""
+        goal, the bans of goals given up (not of goals reached) are cleared first; with
+        ``fallback_frontiers``, when the map's clusters give no goal, the same choice among
+        the clusters of any size."""
+        best = self._nearest_of(self.map.frontiers(), pose)
+        if best is None and self.config.fallback_frontiers:
+            occ = self.map.occupancy
+            small = find_frontiers(
+                occ.explored, occ.obstacle, occ.frame, occ.crop_box(1), min_size_cells=1
+            )
+            best = self._nearest_of(small, pose)
+        return best
+
+    def _nearest_of(self, frontiers: Sequence[Frontier], pose: Pose) -> tuple[float, float] | None:
+        """:meth:`_nearest_frontier`'s choice among ``frontiers`` (bans lifted as it says)."""
         hold = self.config.hold_fallback
-        frontiers = self.map.frontiers()
         lift = hold and self.config.lift_bans and bool(self._given_up) and bool(frontiers)
         if lift and all(near_banned(fr.anchor, self._banned) for fr in frontiers):
             self._banned = [b for b in self._banned if b not in self._given_up]
