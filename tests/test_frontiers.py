@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis.extra.numpy import arrays
 
 from cognav.core.frames import GridFrame
-from cognav.mapping.frontiers import cluster_frontiers, frontier_cells
+from cognav.mapping.frontiers import (
+    cluster_frontiers,
+    find_frontiers,
+    frontier_cells,
+    unknown_beyond,
+)
 
 FRAME = GridFrame(x0=-5.0, y0=-5.0, resolution=0.05, shape=(100, 100))
 
@@ -153,3 +160,33 @@ def test_find_frontiers_orders_ties_as_the_labelled_mask() -> None:
             got = find_frontiers(explored, obstacle, frame, box, 1)
             assert [g.cells.tolist() for g in got] == [w.cells.tolist() for w in want]
             assert [(g.centroid, g.anchor) for g in got] == [(w.centroid, w.anchor) for w in want]
+
+
+def test_the_unknown_beyond_a_shadow_is_its_area_and_beyond_a_doorway_is_open() -> None:
+    """A walled room explored but for a 6 x 10-cell shadow behind a table, with a doorway
+    onto unknown space: the shadow's frontier borders 60 cells (0.15 m²), the doorway's an
+    unknown that reaches the edge of the window (the rest of the house), so inf."""
+    explored = np.zeros((100, 100), dtype=np.bool_)
+    obstacle = np.zeros_like(explored)
+    explored[20:60, 20:60] = True
+    obstacle[20:60, 20] = obstacle[20:60, 59] = obstacle[20, 20:60] = obstacle[59, 20:60] = True
+    obstacle[59, 35:45] = False  # the doorway, explored floor; beyond it nothing is known
+    obstacle[30:34, 30:40] = True  # the table
+    explored[34:40, 30:40] = False  # its shadow, enclosed by explored floor
+    box = (19, 61, 19, 61)  # every written cell and a ring of unknown around them
+    clusters = find_frontiers(explored, obstacle, FRAME, box, min_size_cells=1)
+    areas = dict(
+        zip(
+            (c.anchor_cell for c in clusters),
+            unknown_beyond(explored, obstacle, clusters, FRAME.resolution, box),
+            strict=True,
+        )
+    )
+    shadow = [a for cell, a in areas.items() if 33 <= cell[0] <= 40]
+    door = [a for cell, a in areas.items() if cell[0] >= 58]
+    assert shadow == [pytest.approx(60 * 0.05**2)]
+    assert door == [math.inf]
+    # without a window: the whole grid, whose unknown beyond the doorway reaches its edge
+    whole = unknown_beyond(explored, obstacle, clusters, FRAME.resolution)
+    assert sorted(whole) == sorted(areas.values())
+    assert unknown_beyond(explored, obstacle, [], FRAME.resolution) == []

@@ -26,6 +26,7 @@ from conftest import T_FRAME as FRAME
 from conftest import T_FRONTIER, T_TRAVERSABLE, box_points, rect_cells
 from conftest import T_NEAR as NEAR  # 1.3 m from the chair
 
+from cognav.agents.specs import spec_from_mapping
 from cognav.core.errors import CognavError
 from cognav.core.types import Pose
 from cognav.mapping.instances import InstanceConfig, InstanceStore
@@ -40,7 +41,7 @@ from cognav.reasoning.policy import (
     EvidenceEngine,
     PolicyConfig,
 )
-from cognav.reasoning.prompts import PromptOptions, describe_landmark
+from cognav.reasoning.prompts import PromptBuilder, PromptOptions, describe_landmark
 from cognav.reasoning.prompts import StaticMapView as View
 
 CHAIR_CENTRE = (5.8, 3.5)
@@ -598,9 +599,12 @@ def test_candidates_leave_out_landmarks_near_done_goals() -> None:
 
 
 def _two_frontier_graph(
-    agent: tuple[float, float] = (3.0, 3.5), visited: Sequence[tuple[float, float]] = ()
+    agent: tuple[float, float] = (3.0, 3.5),
+    visited: Sequence[tuple[float, float]] = (),
+    unknown: Sequence[float] | None = None,
 ) -> LandmarkGraph:
-    """The T map with a second frontier closing the stem's south end."""
+    """The T map with a second frontier closing the stem's south end (``unknown``: the
+    area beyond the west and the south frontier)."""
     south = np.nonzero(rect_cells(FRAME, 2.5, 3.5, 0.3, 0.45))
     return build_landmark_graph(
         T_TRAVERSABLE,
@@ -610,7 +614,34 @@ def _two_frontier_graph(
         frontiers=[(1, _FRONTIER_ROWS, _FRONTIER_COLS), (2, south[0], south[1])],
         visited=np.array([agent, *visited], dtype=np.float64),
         step=0,
+        frontier_unknown_m2=unknown,
     )
+
+
+@pytest.mark.parametrize("pocket_m2", [0.0, 3.0])
+def test_broad_search_leaves_a_pocket_for_last(pocket_m2: float) -> None:
+    """The west frontier is the nearer, but what lies beyond it is a 1.2 m² shadow enclosed
+    by mapped cells; the south one opens onto the rest of the house. With ``pocket_m2`` 3
+    Broad Search goes south first (the west landmark ranks with the explored ones), and
+    the landmark prompt shows the pocket's area; off, the nearer goes first."""
+    lg = _two_frontier_graph(unknown=[1.2, math.inf])
+    fronts = [lm for lm in lg.landmarks() if lm.is_frontier]
+    west = min(fronts, key=lambda lm: lm.xy[0])
+    south = min(fronts, key=lambda lm: lm.xy[1])
+    assert west.unknown_m2 == pytest.approx(1.2) and south.unknown_m2 == math.inf
+    assert lg.distance_from_agent(west.id) < lg.distance_from_agent(south.id)
+    cfg = PolicyConfig(search={"pocket_m2": pocket_m2})  # type: ignore[arg-type]
+    eng = EvidenceEngine(cfg, PriorScorer())
+    mem = EpisodeMemory()
+    pose = Pose(3.0, 3.5, 0.0)
+    view = View(lg, SceneGraph(World().store), pose, 0)
+    ranked = eng.rank("BS", Candidates(lg, "chair", [], mem, None), view, "chair", None, mem)
+    assert [lm.id for lm in ranked] == ([south.id, west.id] if pocket_m2 else [west.id, south.id])
+    spec = spec_from_mapping({"agent": "cognav", "policy": {"search": {"pocket_m2": pocket_m2}}})
+    opts = spec.prompt_options()  # type: ignore[attr-defined]
+    text = describe_landmark(view, west.id, opts)
+    assert ("(1.2 square metres unexplored beyond)" in text) == bool(pocket_m2)
+    assert "unexplored beyond" not in describe_landmark(view, south.id, opts)
 
 
 @pytest.mark.parametrize("nearest", [False, True])
@@ -816,6 +847,30 @@ def test_confirm_score_needs_one_detection_that_scored_high_enough() -> None:
     assert not strict.confirmed(w.store[chair], "chair")
     d = policy(confirm_score=0.95).decide(w.view(NEAR), "chair", 0)
     assert d.state != "TC", d.reason
+
+
+@pytest.mark.parametrize("depth", [0.0, 0.25])
+def test_a_chair_painted_on_a_wall_is_not_confirmed_when_a_depth_is_asked(depth: float) -> None:
+    """A "chair" seen as often and from as many views as the real one, but on a patch of
+    wall: its footprint maps about a voxel deep, the chair's 0.4 m. With ``min_depth_m``
+    0.25 for chairs the patch stays a candidate, not confirmed, and the prompt's evidence
+    gives each footprint's depth; the real chair is confirmed either way."""
+    ys, zs = np.meshgrid(np.arange(3.3, 3.7, 0.025), np.arange(0.3, 0.9, 0.025))
+    patch = np.stack([np.full(ys.size, 6.4), ys.ravel(), zs.ravel()], axis=1)
+    w = World()
+    painted = w.see(patch, "chair", FAR, n=2)
+    w.see(patch, "chair", NEAR, n=2)
+    real = w.see(CHAIR, "chair", FAR, n=2)
+    w.see(CHAIR, "chair", NEAR, n=2)
+    assert w.store[painted].depth_m() < 0.1 and w.store[real].depth_m() >= 0.35
+    engine = EvidenceEngine(PolicyConfig(min_depth_m={"chair": depth}), PriorScorer())
+    assert engine.confirmed(w.store[real], "chair")
+    assert engine.confirmed(w.store[painted], "chair") == (depth == 0.0)
+    spec = spec_from_mapping({"agent": "cognav", "policy": {"min_depth_m": {"chair": depth}}})
+    builder = PromptBuilder(spec.prompt_options())  # type: ignore[attr-defined]
+    msgs = builder.state_prompt(w.view(NEAR), "chair", "OT", [], {"BS": [], "OT": []})
+    text = "\n".join(m["content"] for m in msgs)
+    assert ("footprint 0.4m deep" in text and "footprint 0.0m deep" in text) == bool(depth)
 
 
 # --------------------------------------------------------------------------- giving up

@@ -187,3 +187,20 @@ def test_an_agent_whose_map_keeps_no_frontier_walks_to_a_small_one(on: bool) -> 
         assert acts.count(Action.MOVE_FORWARD) >= 4 and moved >= 1.0
     else:
         assert set(acts) == {Action.TURN_LEFT} and moved == 0.0
+
+
+@pytest.mark.parametrize("pocket_m2", [0.0, 3.0])
+def test_the_map_measures_pockets_only_when_broad_search_reads_them(pocket_m2: float) -> None:
+    """``policy.search.pocket_m2`` turns on the map's ``frontier_pockets``: the landmarks of
+    a build then carry the measured unknown beyond their frontiers (finite or ``inf``);
+    off, none is measured and every frontier landmark counts as open."""
+    agent, sim, episode = _setup({"pocket_m2": pocket_m2})
+    assert agent.map.config.frontier_pockets == bool(pocket_m2)
+    _actions(agent, sim, episode, SPIN + 2)
+    graph = agent.map.rebuild_landmarks()
+    fronts = [lm for lm in graph.landmarks() if lm.is_frontier]
+    assert fronts
+    if pocket_m2:
+        assert all(lm.unknown_m2 > 0.0 for lm in fronts)
+    else:
+        assert all(lm.unknown_m2 == float("inf") for lm in fronts)

@@ -453,8 +453,11 @@ class CogNavSpec(AgentSpec, CogNavConfig):
 
     def prompt_options(self) -> PromptOptions:
         """The prompt options with ``prompt_ablation`` applied, counting a candidate's
-        views as the policy does (``policy.view_separation_m``) and showing frontier
-        openings when Broad Search ranks by them (``policy.search.frontier_gain_m``)."""
+        views as the policy does (``policy.view_separation_m``), showing frontier
+        openings when Broad Search ranks by them (``policy.search.frontier_gain_m``), the
+        area of pockets when it leaves them for last (``policy.search.pocket_m2``) and the
+        depth of candidates' footprints when confirmation asks for one
+        (``policy.min_depth_m``)."""
         opts = self.prompts
         if self.prompt_ablation is not None:
             opts = PromptOptions.ablation(self.prompt_ablation, opts)
@@ -462,6 +465,9 @@ class CogNavSpec(AgentSpec, CogNavConfig):
             update={
                 "view_separation_m": self.policy.view_separation_m,
                 "frontier_opening": opts.frontier_opening or self.policy.search.frontier_gain_m > 0,
+                "frontier_unknown": opts.frontier_unknown or self.policy.search.pocket_m2 > 0,
+                "footprint_depth": opts.footprint_depth
+                or any(v > 0 for v in self.policy.min_depth_m.values()),
                 "blank_score": self.policy.search.glimpse_score,
             }
         )
@@ -486,9 +492,10 @@ class CogNavSpec(AgentSpec, CogNavConfig):
         from .cognav_agent import CogNavAgent
 
         refiner = _refiner(self.vlm) if self.vlm is not None else None
-        config = CogNavConfig.model_construct(
-            **{k: getattr(self, k) for k in CogNavConfig.model_fields}
-        )
+        fields = {k: getattr(self, k) for k in CogNavConfig.model_fields}
+        if self.policy.search.pocket_m2 > 0:  # Broad Search reads the unknown beyond frontiers
+            fields["map"] = self.map.model_copy(update={"frontier_pockets": True})
+        config = CogNavConfig.model_construct(**fields)
         return CogNavAgent(
             self.detector.build(ctx),
             self._policy_object(),

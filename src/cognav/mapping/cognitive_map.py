@@ -50,7 +50,7 @@ from scipy.spatial import cKDTree
 from cognav.core.config import Config
 from cognav.core.frames import GridFrame
 from cognav.core.types import Detection, Observation, Pose
-from cognav.mapping.frontiers import Frontier, find_frontiers
+from cognav.mapping.frontiers import Frontier, find_frontiers, unknown_beyond
 from cognav.mapping.instances import (
     InstanceConfig,
     InstanceStore,
@@ -130,6 +130,11 @@ class CognitiveMapConfig(Config):
     only for the labels :meth:`CognitiveMap.update` is asked to watch) when its voxels that
     the depth image does not hide (a reading at most ``look_tolerance_m`` nearer) cover at
     least ``look_min_px`` pixels (:mod:`cognav.mapping.visibility`).
+    ``frontier_pockets``: at each landmark build, measure the unknown space beyond each
+    frontier cluster (:func:`~cognav.mapping.frontiers.unknown_beyond`, about 1 ms) into
+    the landmarks' ``unknown_m2``; off, every frontier counts as open (``math.inf``). The
+    CogNav agent turns it on when Broad Search leaves pockets for last
+    (``policy.search.pocket_m2``).
 
     Raises:
         ConfigError: naming the field (``cognitive_map.<field>``, nested configs with their
@@ -151,6 +156,7 @@ class CognitiveMapConfig(Config):
     landmark_clearance_m: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = None
     look_min_px: float = Field(default=LOOK_MIN_PX, gt=0, allow_inf_nan=False)
     look_tolerance_m: float = Field(default=LOOK_TOLERANCE_M, ge=0, allow_inf_nan=False)
+    frontier_pockets: bool = False
 
     @property
     def landmark_period(self) -> int:
@@ -449,6 +455,17 @@ class CognitiveMap:
             config=self.config.landmarks,
             obstacles=occ.obstacle,
             step=step,
+            frontier_unknown_m2=(
+                unknown_beyond(
+                    occ.explored,
+                    occ.obstacle,
+                    self._frontiers,
+                    occ.frame.resolution,
+                    occ.crop_box(1),
+                )
+                if cfg.frontier_pockets
+                else None
+            ),
         )
         self._record("landmarks", t0)
         t0 = time.perf_counter()

@@ -2,7 +2,8 @@
 
 Plain functions over the occupancy layers (no state): :func:`frontier_cells` gives the
 frontier mask, :func:`cluster_frontiers` groups it into 8-connected clusters, drops the
-small ones and optionally splits long ones into pieces of bounded size.
+small ones and optionally splits long ones into pieces of bounded size;
+:func:`unknown_beyond` measures the unknown space each cluster borders.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ __all__ = [
     "find_frontiers",
     "frontier_cells",
     "near_banned",
+    "unknown_beyond",
 ]
 
 Bounds = tuple[int, int, int, int]
@@ -335,3 +337,53 @@ def _split(cells: npt.NDArray[np.int64], k: int) -> list[npt.NDArray[np.int64]]:
     km = KMeans(n_clusters=k, n_init=1, random_state=0).fit(cells.astype(np.float64))
     labels = np.asarray(km.labels_)
     return [cells[labels == j] for j in range(k) if np.any(labels == j)]
+
+
+def unknown_beyond(
+    explored: BoolArray,
+    obstacle: BoolArray,
+    clusters: Sequence[Frontier],
+    resolution: float,
+    bounds: Bounds | None = None,
+) -> list[float]:
+    """Per cluster, the area (m²) of the unknown space it borders: the largest 4-connected
+    component of unknown cells (neither explored nor obstacle) 4-adjacent to one of its
+    cells; ``math.inf`` when that component reaches the edge of ``bounds`` (the unknown
+    round the mapped part of the house, or a room not yet seen, whose walls are never mapped
+    whole) or the grid's; 0.0 for a cluster without an unknown neighbour. A small finite
+    area is a pocket: a shadow behind furniture, enclosed by mapped cells.
+
+    ``bounds`` ``(row_start, row_stop, col_start, col_stop)``: the window to label, which
+    must hold every explored cell with a ring of unknown around it (e.g.
+    ``OccupancyMap.crop_box(1)``); the whole grid when None.
+
+    Raises:
+        ValueError: if the two layers differ in shape.
+    """
+    if explored.shape != obstacle.shape or explored.ndim != 2:
+        raise ValueError(
+            f"explored {explored.shape} and obstacle {obstacle.shape} must be the same (H, W)"
+        )
+    if not clusters:
+        return []
+    h, w = explored.shape
+    r0, r1, c0, c1 = bounds if bounds is not None else (0, h, 0, w)
+    r0, r1, c0, c1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
+    unknown = ~(explored[r0:r1, c0:c1] | obstacle[r0:r1, c0:c1])
+    labels, n = ndimage.label(unknown)
+    area = np.bincount(labels.ravel(), minlength=n + 1).astype(np.float64) * resolution**2
+    edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+    area[edge] = math.inf
+    area[0] = 0.0
+    out = []
+    for f in clusters:
+        rr = f.cells[:, 0] - r0
+        cc = f.cells[:, 1] - c0
+        best = 0.0
+        for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+            nr, nc = rr + dr, cc + dc
+            ok = (nr >= 0) & (nr < r1 - r0) & (nc >= 0) & (nc < c1 - c0)
+            if ok.any():
+                best = max(best, float(area[labels[nr[ok], nc[ok]]].max()))
+        out.append(best)
+    return out

@@ -567,6 +567,7 @@ class MapInstance:
     _lo: Int64Array = field(init=False, repr=False)
     _hi: Int64Array = field(init=False, repr=False)
     _cols: Int64Array | None = field(init=False, repr=False, default=None)
+    _depth: float | None = field(init=False, repr=False, default=None)
     _bounds: tuple[int, int, int, int, int, int] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -581,6 +582,7 @@ class MapInstance:
         self._lo = self._ijk.min(axis=0)
         self._hi = self._ijk.max(axis=0)
         self._cols = None
+        self._depth = None
         lo, hi = self._lo.tolist(), self._hi.tolist()
         self._bounds = (lo[0], lo[1], lo[2], hi[0], hi[1], hi[2])
 
@@ -640,6 +642,23 @@ class MapInstance:
             first[1:] = col_keys[1:] != col_keys[:-1]
             self._cols = self._ijk[first, :2]
         return self._cols
+
+    def depth_m(self) -> float:
+        """Metres: how deep the footprint is, the span of its voxel columns' centres along
+        their thinnest horizontal axis (the minor principal axis of their x/y; cached). A
+        patch of wall maps about a voxel deep; a chair, a bed or a toilet seen from eye
+        height shows its seat, mattress or bowl from above and maps a good part of its
+        depth. 0.0 for fewer than three columns."""
+        if self._depth is None:
+            xy = self.footprint_xy()
+            if len(xy) < 3:
+                self._depth = 0.0
+            else:
+                c = xy - xy.mean(axis=0)
+                _, vec = np.linalg.eigh(c.T @ c)
+                minor = c @ vec[:, 0]  # eigh: ascending eigenvalues
+                self._depth = float(minor.max() - minor.min())
+        return self._depth
 
     def footprint_cells(self, frame: GridFrame) -> tuple[Int64Array, Int64Array]:
         """Rows and cols of the ``frame`` cells under the instance's voxel columns, clipped to

@@ -33,7 +33,7 @@ import logging
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Literal, Protocol
+from typing import Annotated, Any, ClassVar, Literal, Protocol
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -196,12 +196,21 @@ class SearchConfig(Config):
       (:attr:`~cognav.mapping.landmarks.Landmark.frontier_m`; with ``beyond``, that many
       metres' worth of ``distance_weight`` more). A classic information-gain term of
       frontier exploration: a long frontier usually opens onto a room, a short one onto a
-      corner behind furniture. 0 turns it off.
+      corner behind furniture. 0 turns it off;
+    * ``pocket_m2`` — Broad Search leaves pockets for last: a frontier landmark whose
+      unknown space beyond is smaller than ``pocket_m2`` square metres
+      (:attr:`~cognav.mapping.landmarks.Landmark.unknown_m2`: a component of unknown cells
+      enclosed by mapped ones, the shadow behind a table or a bed) ranks with the explored
+      ones, after every landmark that opens onto more (the ranking without ``beyond`` and
+      ``nearest_frontier``). The failure analysis found an agent
+      with perfect labels walking 8 m back to the shadow beside a dining table while the
+      bathroom it had passed stayed unseen (Pomaria 0000, toilet). 0 turns it off.
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
-    landmark prompt (``Target score``), and with ``frontier_gain_m`` each frontier
-    landmark's opening (``Near unexplored area: yes (opening 2.4m)``), so that an LLM sees
-    the same evidence.
+    landmark prompt (``Target score``), with ``frontier_gain_m`` each frontier landmark's
+    opening (``Near unexplored area: yes (opening 2.4m)``) and with ``pocket_m2`` the area
+    beyond a pocket (``Near unexplored area: yes (1.2 square metres unexplored beyond)``),
+    so that an LLM sees the same evidence.
 
     Raises:
         ConfigError: a value out of range, naming ``policy.search.<field>``.
@@ -243,6 +252,7 @@ class SearchConfig(Config):
     min_view_sep_deg: float = Field(default=45.0, ge=0.0, le=180.0)
     tilt_targets: dict[str, int] = Field(default_factory=lambda: {"plant": -1, "tv_monitor": 1})
     frontier_gain_m: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
+    pocket_m2: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
 
     @property
     def any_scores(self) -> bool:
@@ -254,6 +264,11 @@ class SearchConfig(Config):
         if self.frontier_gain_m <= 0.0 or not lm.is_frontier:
             return 0.0
         return self.frontier_gain_m * math.log1p(max(lm.frontier_m, 0.0))
+
+    def pocket(self, lm: Landmark) -> bool:
+        """Whether a frontier landmark looks only into a pocket (``pocket_m2``; an area of
+        0.0, no cluster measured near it, is none)."""
+        return lm.is_frontier and 0.0 < lm.unknown_m2 < self.pocket_m2
 
 
 #: The highest top of the low furniture that can stand between a camera at eye height and a
@@ -397,6 +412,14 @@ class PolicyConfig(Config):
     of a plausible instance of it (:data:`DEFAULT_HEIGHT_LIMITS`); a target-labelled
     instance whose mapped points start or end higher is no candidate (a hallucination on an
     upper wall); categories not listed are not checked, ``{}`` turns the check off.
+    ``min_depth_m``: category -> the least depth (m) of a confirmed instance's mapped
+    footprint along its thinnest axis (:meth:`~cognav.mapping.instances.MapInstance.depth_m`);
+    a thinner one stays a candidate, to be verified from more views, and is refuted when
+    they run out. A chair, a sofa, a bed or a toilet seen from eye height shows its seat,
+    mattress or bowl from above and maps deep; a patch of wall maps about a voxel deep.
+    The failure analysis found 8 of the 16 wrong-object stops of the 200 training episodes
+    at hallucinations on walls that the hanging judgement had not caught, their footprints
+    0.00-0.20 m deep, against 0.32-2.89 m for 30 true targets stopped at. ``{}``: off.
     ``hanging_share``: (0: off; 0.5 since configs/sweep_hanging21.yaml) a target of
     :data:`RESTING_CATEGORIES` (things that rest on
     the floor or on furniture, never hung on a wall) is no candidate when at least this
@@ -453,6 +476,9 @@ class PolicyConfig(Config):
     search: SearchConfig = Field(default_factory=SearchConfig)
     height_limits: Mapping[str, tuple[float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HEIGHT_LIMITS)
+    )
+    min_depth_m: Mapping[str, Annotated[float, Field(ge=0.0, allow_inf_nan=False)]] = Field(
+        default_factory=dict
     )
 
     @field_validator("enabled_states", mode="before")
@@ -895,7 +921,7 @@ class EvidenceEngine:
             ok = ok and _views(inst, cfg.view_separation_m) >= cfg.confirm_views
         if cfg.confirm_score > 0.0:
             ok = ok and inst.best_score(target) >= cfg.confirm_score
-        return ok
+        return ok and inst.depth_m() >= cfg.min_depth_m.get(target, 0.0)
 
     # ----------------------------------------------------------- transition
     def next_state(
@@ -1134,7 +1160,7 @@ class EvidenceEngine:
 
             if search.nearest_frontier:
                 return sorted(pool, key=lambda lm: (path(lm), lm.id))
-            return sorted(pool, key=lambda lm: (lm.explored, path(lm), lm.id))
+            return sorted(pool, key=lambda lm: (lm.explored or search.pocket(lm), path(lm), lm.id))
         if state == "CS":
             by_id = {i.id: i for i in view.instances()}
 

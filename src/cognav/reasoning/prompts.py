@@ -228,7 +228,14 @@ class PromptOptions(Config):
     agent sets from ``policy.view_separation_m``). ``frontier_opening``: a frontier
     landmark's line gives the length of the unexplored opening it looks into
     (``"Near unexplored area: yes (opening 2.4m)"``); the agent turns it on when Broad Search
-    ranks by it (``policy.search.frontier_gain_m``). ``blank_score``: a candidate's looks
+    ranks by it (``policy.search.frontier_gain_m``). ``frontier_unknown``: a frontier
+    landmark that looks into a pocket of unknown space enclosed by mapped cells gives its
+    area (``"Near unexplored area: yes (1.2 square metres unexplored beyond)"``; nothing is
+    added where the unknown beyond is open); the agent turns it on when Broad Search leaves
+    pockets for last (``policy.search.pocket_m2``). ``footprint_depth``: each target
+    candidate's line gives how deep its mapped footprint is (``"footprint 0.4m deep"``); the
+    agent turns it on when confirmation asks for a depth (``policy.min_depth_m``).
+    ``blank_score``: a candidate's looks
     recorded by the map (``policy.refute_looks``) count as without a detection when no
     detection of the target on it scored this or more (the agent sets it from
     ``policy.search.glimpse_score``).
@@ -253,6 +260,8 @@ class PromptOptions(Config):
     max_evidence: int = Field(default=3, ge=0)
     view_separation_m: float = Field(default=VIEW_SEPARATION_M, gt=0.0, allow_inf_nan=False)
     frontier_opening: bool = False
+    frontier_unknown: bool = False
+    footprint_depth: bool = False
     blank_score: float = Field(default=0.5, ge=0.0, le=1.0)
 
     @classmethod
@@ -461,6 +470,8 @@ class _Renderer:
         near_text = _yes_no(lm.is_frontier)
         if opt.frontier_opening and lm.is_frontier and lm.frontier_m > 0.0:
             near_text += f" (opening {_num(lm.frontier_m)}m)"
+        if opt.frontier_unknown and lm.is_frontier and 0.0 < lm.unknown_m2 < math.inf:
+            near_text += f" ({_num(lm.unknown_m2)} square metres unexplored beyond)"
         parts.append(f"Near unexplored area: {near_text}")
         if opt.spatial:
             parts.append(f"Location: {{{self.location(lm)}}}")
@@ -517,6 +528,8 @@ class _Renderer:
                 f"{_count(views, 'distinct viewpoint')}",
                 f"height {_num(float(inst.bbox_min[2]))}-{_num(float(inst.bbox_max[2]))}m",
             ]
+            if self.opt.footprint_depth:
+                bits.append(f"footprint {_num(inst.depth_m())}m deep")
             if inst.label_counts.get(t, 0):
                 bits.append(f"best score {inst.best_score(t):.2f}")
             if inst.looks:  # recorded only when the policy weighs them (refute_looks)

@@ -69,6 +69,7 @@ def _agent_attrs(xy: tuple[float, float], cell: tuple[int, int]) -> dict[str, An
         "explored": True,
         "room_type": None,
         "frontier_m": 0.0,
+        "unknown_m2": 0.0,
     }
 
 
@@ -123,24 +124,38 @@ def _within(
     return np.asarray(np.isfinite(d), dtype=np.bool_)
 
 
+def _near_max(
+    points: npt.NDArray[np.float64],
+    targets: TargetLabels,
+    values: Sequence[float],
+    radius: float,
+) -> npt.NDArray[np.float64]:
+    """(N,): for each of the (N, 2) map-cell ``points``, the largest of ``values`` (one per
+    frontier cluster, in input order) over the clusters with a cell within ``radius``
+    cells; 0.0 where none is."""
+    out = np.zeros(len(points), np.float64)
+    keep = [k for k, c in enumerate(targets.frontier_clusters) if len(c)]
+    if len(points) == 0 or not keep:
+        return out
+    clusters = [targets.frontier_clusters[k] for k in keep]
+    # One tree over every frontier cell, each cell carrying its cluster's value.
+    cells = np.concatenate(clusters).astype(np.float64)
+    value = np.repeat([float(values[k]) for k in keep], [len(c) for c in clusters])
+    tree = cKDTree(cells)
+    for i, near in enumerate(tree.query_ball_point(points, radius + 1e-9)):
+        if near:
+            out[i] = float(value[near].max())
+    return out
+
+
 def _openings(
     points: npt.NDArray[np.float64], targets: TargetLabels, radius: float, res: float
 ) -> npt.NDArray[np.float64]:
     """(N,) metres: for each of the (N, 2) map-cell ``points``, the length (cells times
     ``res``) of the largest frontier cluster with a cell within ``radius`` cells; 0.0 where
     none is."""
-    out = np.zeros(len(points), np.float64)
-    clusters = [c for c in targets.frontier_clusters if len(c)]
-    if len(points) == 0 or not clusters:
-        return out
-    # One tree over every frontier cell, each cell carrying its cluster's length.
-    cells = np.concatenate(clusters).astype(np.float64)
-    length = np.repeat([len(c) * res for c in clusters], [len(c) for c in clusters])
-    tree = cKDTree(cells)
-    for i, near in enumerate(tree.query_ball_point(points, radius + 1e-9)):
-        if near:
-            out[i] = float(length[near].max())
-    return out
+    lengths = [len(c) * res for c in targets.frontier_clusters]
+    return _near_max(points, targets, lengths, radius)
 
 
 def _export(
@@ -148,17 +163,19 @@ def _export(
     others: list[int],
     node_cells: npt.NDArray[np.float64],
     flags: tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]],
-    opening: npt.NDArray[np.float64],
+    opening: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
     agent_node: int | None,
     agent_attrs: dict[str, Any],
     box: Box,
 ) -> Any:
     """The exported networkx graph: the agent as :data:`AGENT_ID`, the ``others`` builder
     nodes as ``1..N`` in order, at their (N, 2) map ``node_cells``, with the per-node
-    ``(near a frontier, explored)`` flags and ``opening`` (N,) frontier lengths (m); edge
-    ``cells`` in map cells, ordered from the smaller exported id."""
+    ``(near a frontier, explored)`` flags and ``opening``: (N,) frontier lengths (m) and
+    (N,) areas of the unknown beyond (m²); edge ``cells`` in map cells, ordered from the
+    smaller exported id."""
     frame = wg.frame
     near_front, explored = flags
+    lengths, unknown = opening
     mapping = {n: i + 1 for i, n in enumerate(others)}
     if agent_node is not None:
         mapping[agent_node] = AGENT_ID
@@ -178,7 +195,8 @@ def _export(
             is_frontier=bool(near_front[k]) or a["frontier_id"] is not None,
             explored=bool(explored[k]),
             room_type=None,
-            frontier_m=float(opening[k]),
+            frontier_m=float(lengths[k]),
+            unknown_m2=float(unknown[k]),
         )
     g.add_node(AGENT_ID, **agent_attrs)
     offset = np.array([box[0], box[2]], np.int64)
@@ -201,6 +219,7 @@ def build_landmark_graph(
     *,
     obstacles: npt.ArrayLike | None = None,
     step: int | None = None,
+    frontier_unknown_m2: Sequence[float] | None = None,
 ) -> LandmarkGraph:
     """Build the landmark graph (see :mod:`cognav.mapping.landmarks` for the algorithm).
 
@@ -217,12 +236,28 @@ def build_landmark_graph(
         obstacles: optional (M, M) bool obstacle cells (e.g. the occupancy map's obstacle
             layer); they block target rays, so walls stop them whatever their thickness.
         step: the step number stored as ``built_step``.
+        frontier_unknown_m2: per frontier cluster (in ``frontiers``' order), the area (m²)
+            of the unknown space beyond it (:func:`cognav.mapping.frontiers.unknown_beyond`);
+            a landmark's ``unknown_m2`` is the largest among the clusters near it. None:
+            ``math.inf`` for every cluster (no pockets known).
 
     Returns:
         The :class:`LandmarkGraph`; the agent is node 0, landmarks are ``1..N``.
+
+    Raises:
+        ValueError: a raster that does not have the frame's shape, or
+            ``frontier_unknown_m2`` without one value per frontier cluster.
     """
     cfg = config if config is not None else LandmarkConfig()
     trav_full, obst_full = _check_rasters(traversable, obstacles, frame)
+    areas = (
+        [math.inf] * len(frontiers) if frontier_unknown_m2 is None else list(frontier_unknown_m2)
+    )
+    if len(areas) != len(frontiers):
+        raise ValueError(
+            f"frontier_unknown_m2 has {len(areas)} values for {len(frontiers)} frontier clusters"
+        )
+
     res = frame.resolution
     ax, ay = float(agent_xy[0]), float(agent_xy[1])
     agent_cell = frame.to_cell(ax, ay)
@@ -243,11 +278,20 @@ def build_landmark_graph(
     others = sorted((n for n in wg.g.nodes if n != agent_node), key=lambda n: (wg.cell(n), n))
     node_cells = np.array([wg.cell(n) for n in others], np.float64).reshape(-1, 2) + (r0, c0)
     # Near a frontier: within frontier_near_m of one of its cells, i.e. a nonzero opening.
-    opening = _openings(node_cells, targets, cfg.frontier_near_m / res, res)
+    near = cfg.frontier_near_m / res
+    opening = _openings(node_cells, targets, near, res)
     near_front = opening > 0.0
+    unknown = _near_max(node_cells, targets, areas, near)
     explored = _within(node_cells, visited_cells(visited, frame), cfg.explored_m / res)
     g = _export(
-        wg, others, node_cells, (near_front, explored), opening, agent_node, agent_attrs, box
+        wg,
+        others,
+        node_cells,
+        (near_front, explored),
+        (opening, unknown),
+        agent_node,
+        agent_attrs,
+        box,
     )
     sr, sc = np.nonzero(skel)
     skel_cells = np.stack([sr + r0, sc + c0], axis=1).astype(np.int64)

@@ -77,7 +77,11 @@ class Landmark:
     ``room_type`` (γ, filled by the scene graph's room typing, else ``None``);
     ``frontier_m``: the length (m) of the largest frontier cluster with a cell within
     ``frontier_near_m`` of the landmark (the width of the unexplored opening it looks
-    into; 0.0 when none is).
+    into; 0.0 when none is); ``unknown_m2``: the area (m²) of the unknown space beyond the
+    frontier clusters within ``frontier_near_m`` of it, the largest among them
+    (:func:`cognav.mapping.frontiers.unknown_beyond`: ``math.inf`` where one opens onto
+    the unknown round the mapped part of the house; a small area is a shadow behind
+    furniture; 0.0 when no cluster is near).
     """
 
     id: int
@@ -91,6 +95,7 @@ class Landmark:
     explored: bool
     room_type: str | None
     frontier_m: float = 0.0
+    unknown_m2: float = 0.0
 
 
 class LandmarkGraph:
@@ -98,7 +103,7 @@ class LandmarkGraph:
 
     Node attributes: ``id``, ``kind``, ``xy`` (world m), ``cell`` (row, col), ``target``,
     ``frontier_id``, ``target_dist``, ``is_frontier``, ``explored``, ``room_type``,
-    ``frontier_m``; edge
+    ``frontier_m``, ``unknown_m2``; edge
     attributes: ``length`` (m) and ``cells`` ((K, 2) int64 map cells of the skeleton path
     strictly between the two ends, ordered from the smaller id). The agent is node
     :data:`AGENT_ID`.
@@ -144,6 +149,7 @@ class LandmarkGraph:
             explored=a["explored"],
             room_type=a["room_type"],
             frontier_m=float(a.get("frontier_m", 0.0)),
+            unknown_m2=float(a.get("unknown_m2", 0.0)),
         )
 
     @property
