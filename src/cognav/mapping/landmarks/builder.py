@@ -250,10 +250,8 @@ def build_landmark_graph(
     """
     cfg = config if config is not None else LandmarkConfig()
     trav_full, obst_full = _check_rasters(traversable, obstacles, frame)
-    areas = (
-        [math.inf] * len(frontiers) if frontier_unknown_m2 is None else list(frontier_unknown_m2)
-    )
-    if len(areas) != len(frontiers):
+    areas = None if frontier_unknown_m2 is None else list(frontier_unknown_m2)
+    if areas is not None and len(areas) != len(frontiers):
         raise ValueError(
             f"frontier_unknown_m2 has {len(areas)} values for {len(frontiers)} frontier clusters"
         )
@@ -281,7 +279,10 @@ def build_landmark_graph(
     near = cfg.frontier_near_m / res
     opening = _openings(node_cells, targets, near, res)
     near_front = opening > 0.0
-    unknown = _near_max(node_cells, targets, areas, near)
+    if areas is None:  # nothing measured: every frontier open
+        unknown = np.where(near_front, math.inf, 0.0)
+    else:
+        unknown = _near_max(node_cells, targets, areas, near)
     explored = _within(node_cells, visited_cells(visited, frame), cfg.explored_m / res)
     g = _export(
         wg,
