@@ -139,9 +139,13 @@ def check_cognav(agent: Any, spec: CogNavSpec, built: CogNavSpec, raw: Mapping[s
     assert agent.seed == SEED
     check_detector(agent, spec)
     # config fields, and the components built from them
+    # the map measures pockets when Broad Search reads them (policy.search.pocket_m2)
+    pockets = spec.map.frontier_pockets or spec.policy.search.pocket_m2 > 0
+    expected_map = spec.map.model_copy(update={"frontier_pockets": pockets})
     for field in CogNavConfig.model_fields:
-        assert getattr(agent.config, field) == getattr(spec, field), field
-    assert agent.map.config == spec.map
+        want = expected_map if field == "map" else getattr(spec, field)
+        assert getattr(agent.config, field) == want, field
+    assert agent.map.config == expected_map
     assert agent.map.occupancy.config == spec.map.occupancy
     assert agent.map.scene_graph.config == spec.map.relations
     assert agent.map.scene_graph.store.config == spec.map.instances
@@ -161,13 +165,18 @@ def check_cognav(agent: Any, spec: CogNavSpec, built: CogNavSpec, raw: Mapping[s
     if spec.prompt_ablation is not None:
         expected = PromptOptions.ablation(spec.prompt_ablation, spec.prompts)
     # and a candidate's views counted as the policy counts them
-    # ... and frontier openings shown when Broad Search ranks by them, and looks counted
-    # without a detection as the policy's glimpse score counts them
+    # ... and frontier openings shown when Broad Search ranks by them, pockets when it
+    # leaves them for last, footprint depths when confirmation asks for one, and looks
+    # counted without a detection as the policy's glimpse score counts them
+    search = spec.policy.search
     expected = expected.model_copy(
         update={
             "view_separation_m": spec.policy.view_separation_m,
-            "frontier_opening": expected.frontier_opening or spec.policy.search.frontier_gain_m > 0,
-            "blank_score": spec.policy.search.glimpse_score,
+            "frontier_opening": expected.frontier_opening or search.frontier_gain_m > 0,
+            "frontier_unknown": expected.frontier_unknown or search.pocket_m2 > 0,
+            "footprint_depth": expected.footprint_depth
+            or any(v > 0 for v in spec.policy.min_depth_m.values()),
+            "blank_score": search.glimpse_score,
         }
     )
     assert spec.prompt_options() == expected
