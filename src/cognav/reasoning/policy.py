@@ -204,7 +204,8 @@ class SearchConfig(Config):
       ones, after every landmark that opens onto more (the ranking without ``beyond`` and
       ``nearest_frontier``). The failure analysis found an agent
       with perfect labels walking 8 m back to the shadow beside a dining table while the
-      bathroom it had passed stayed unseen (Pomaria 0000, toilet). 0 turns it off.
+      bathroom it had passed stayed unseen (Pomaria 0000, toilet). 0 turns it off; off
+      since configs/sweep_pocket23.yaml, where 3 and 8 m² lost in every row.
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
     landmark prompt (``Target score``), with ``frontier_gain_m`` each frontier landmark's
@@ -419,7 +420,9 @@ class PolicyConfig(Config):
     mattress or bowl from above and maps deep; a patch of wall maps about a voxel deep.
     The failure analysis found 8 of the 16 wrong-object stops of the 200 training episodes
     at hallucinations on walls that the hanging judgement had not caught, their footprints
-    0.00-0.20 m deep, against 0.32-2.89 m for 30 true targets stopped at. ``{}``: off.
+    0.00-0.20 m deep, against 0.32-2.89 m for 30 true targets stopped at. ``{}``: off;
+    off since configs/sweep_depth23.yaml, where 0.15 and 0.25 m halved the wrong stops and
+    doubled the timeouts (true targets are often thin when first confirmable).
     ``hanging_share``: (0: off; 0.5 since configs/sweep_hanging21.yaml) a target of
     :data:`RESTING_CATEGORIES` (things that rest on
     the floor or on furniture, never hung on a wall) is no candidate when at least this
@@ -921,7 +924,8 @@ class EvidenceEngine:
             ok = ok and _views(inst, cfg.view_separation_m) >= cfg.confirm_views
         if cfg.confirm_score > 0.0:
             ok = ok and inst.best_score(target) >= cfg.confirm_score
-        return ok and inst.depth_m() >= cfg.min_depth_m.get(target, 0.0)
+        least = cfg.min_depth_m.get(target, 0.0)
+        return ok and (least <= 0.0 or inst.depth_m() >= least)
 
     # ----------------------------------------------------------- transition
     def next_state(
