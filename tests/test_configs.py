@@ -166,8 +166,9 @@ def check_cognav(agent: Any, spec: CogNavSpec, built: CogNavSpec, raw: Mapping[s
         expected = PromptOptions.ablation(spec.prompt_ablation, spec.prompts)
     # and a candidate's views counted as the policy counts them
     # ... and frontier openings shown when Broad Search ranks by them, pockets when it
-    # leaves them for last, footprint depths when confirmation asks for one, and looks
-    # counted without a detection as the policy's glimpse score counts them
+    # leaves them for last, footprint depths when confirmation asks for one, turns when the
+    # searches count them, and looks counted without a detection as the policy's glimpse
+    # score counts them
     search = spec.policy.search
     expected = expected.model_copy(
         update={
@@ -176,6 +177,7 @@ def check_cognav(agent: Any, spec: CogNavSpec, built: CogNavSpec, raw: Mapping[s
             "frontier_unknown": expected.frontier_unknown or search.pocket_m2 > 0,
             "footprint_depth": expected.footprint_depth
             or any(v > 0 for v in spec.policy.min_depth_m.values()),
+            "turn": expected.turn or search.turn_m_per_rad > 0,
             "blank_score": search.glimpse_score,
         }
     )

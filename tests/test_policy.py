@@ -944,3 +944,51 @@ def test_a_confirmed_instance_given_up_is_retried_once_when_the_agent_is_near_it
     refuted = policy(retry_given_up_m=2.0, reconsider_refuted=False)
     refuted.memory.refuted.add(chair)  # refuted for its evidence, not given up
     assert refuted.decide(w.view(NEAR), "chair", 0).state in ("BS", "CS")
+
+
+@pytest.mark.parametrize("m_per_rad", [0.0, 0.48])
+def test_broad_search_counts_the_turn_to_a_frontier(m_per_rad: float) -> None:
+    """At the junction of the T, facing south: the west frontier is the nearer by path but
+    asks for a quarter turn, the south one lies straight ahead. By path alone Broad Search
+    goes west; with ``turn_m_per_rad`` 0.48 (a 30° turn on the spot costs what a 0.25 m step
+    does) the quarter turn's 0.75 m tips it south. The landmark prompt gives the turns."""
+    pose = Pose(3.0, 3.5, -math.pi / 2)
+    lg = _two_frontier_graph((pose.x, pose.y))
+    fronts = [lm for lm in lg.landmarks() if lm.is_frontier]
+    west = min(fronts, key=lambda lm: lm.xy[0])
+    south = min(fronts, key=lambda lm: lm.xy[1])
+    d_west, d_south = lg.distance_from_agent(west.id), lg.distance_from_agent(south.id)
+    t_west, t_south = lg.turn_from_agent(west.id, pose.yaw), lg.turn_from_agent(south.id, pose.yaw)
+    assert t_west == pytest.approx(math.pi / 2, abs=0.2)
+    assert t_south == pytest.approx(0.0, abs=0.2)
+    assert d_west < d_south < d_west + 0.48 * (t_west - t_south)
+    cfg = PolicyConfig(search={"turn_m_per_rad": m_per_rad})  # type: ignore[arg-type]
+    eng = EvidenceEngine(cfg, PriorScorer())
+    mem = EpisodeMemory()
+    view = View(lg, SceneGraph(World().store), pose, 0)
+    ranked = eng.rank("BS", Candidates(lg, "chair", [], mem, None), view, "chair", None, mem)
+    assert ranked[0].id == (south.id if m_per_rad else west.id)
+    spec = spec_from_mapping(
+        {"agent": "cognav", "policy": {"search": {"turn_m_per_rad": m_per_rad}}}
+    )
+    opts = spec.prompt_options()  # type: ignore[attr-defined]
+    text = describe_landmark(view, west.id, opts)
+    assert (f"Turn: {round(math.degrees(t_west))}°" in text) == bool(m_per_rad)
+
+
+def test_the_turn_to_a_landmark_follows_its_path_not_the_straight_line() -> None:
+    """From the stem of the T, facing north: the chair's east leaf lies ahead-right as the
+    crow flies, but its path goes up the stem first (straight ahead), so the turn to set off
+    is small; facing south it is a half turn. The agent's own node needs no turn."""
+    pose = Pose(3.0, 1.5, math.pi / 2)
+    lg = _two_frontier_graph((pose.x, pose.y))
+    east = max(lg.landmarks(), key=lambda lm: lm.xy[0])
+    assert east.xy[0] > 4.5
+    straight = abs(math.atan2(east.xy[1] - pose.y, east.xy[0] - pose.x) - pose.yaw)
+    assert straight > 0.5
+    assert lg.turn_from_agent(east.id, pose.yaw) < 0.3
+    assert lg.turn_from_agent(east.id, -math.pi / 2) > math.pi - 0.3
+    assert lg.turn_from_agent(0, pose.yaw) == 0.0
+    start = lg.departure_xy(east.id)
+    assert start is not None and math.hypot(start[0] - pose.x, start[1] - pose.y) >= 1.0
+    assert lg.departure_xy(0) is None

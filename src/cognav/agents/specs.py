@@ -455,9 +455,10 @@ class CogNavSpec(AgentSpec, CogNavConfig):
         """The prompt options with ``prompt_ablation`` applied, counting a candidate's
         views as the policy does (``policy.view_separation_m``), showing frontier
         openings when Broad Search ranks by them (``policy.search.frontier_gain_m``), the
-        area of pockets when it leaves them for last (``policy.search.pocket_m2``) and the
+        area of pockets when it leaves them for last (``policy.search.pocket_m2``), the
         depth of candidates' footprints when confirmation asks for one
-        (``policy.min_depth_m``)."""
+        (``policy.min_depth_m``) and each landmark's turn when the searches count turns
+        (``policy.search.turn_m_per_rad``)."""
         opts = self.prompts
         if self.prompt_ablation is not None:
             opts = PromptOptions.ablation(self.prompt_ablation, opts)
@@ -468,6 +469,7 @@ class CogNavSpec(AgentSpec, CogNavConfig):
                 "frontier_unknown": opts.frontier_unknown or self.policy.search.pocket_m2 > 0,
                 "footprint_depth": opts.footprint_depth
                 or any(v > 0 for v in self.policy.min_depth_m.values()),
+                "turn": opts.turn or self.policy.search.turn_m_per_rad > 0,
                 "blank_score": self.policy.search.glimpse_score,
             }
         )

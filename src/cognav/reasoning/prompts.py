@@ -235,6 +235,9 @@ class PromptOptions(Config):
     pockets for last (``policy.search.pocket_m2``). ``footprint_depth``: each target
     candidate's line gives how deep its mapped footprint is (``"footprint 0.4m deep"``); the
     agent turns it on when confirmation asks for a depth (``policy.min_depth_m``).
+    ``turn``: a landmark's location gives the turn (degrees) from the agent's heading to set
+    off along its path (``"Turn: 90°"``); the agent turns it on when Broad and Contextual
+    Search count turns (``policy.search.turn_m_per_rad``).
     ``blank_score``: a candidate's looks
     recorded by the map (``policy.refute_looks``) count as without a detection when no
     detection of the target on it scored this or more (the agent sets it from
@@ -262,6 +265,7 @@ class PromptOptions(Config):
     frontier_opening: bool = False
     frontier_unknown: bool = False
     footprint_depth: bool = False
+    turn: bool = False
     blank_score: float = Field(default=0.5, ge=0.0, le=1.0)
 
     @classmethod
@@ -496,6 +500,9 @@ class _Renderer:
         m = self.opt.max_path_nodes
         if len(nodes) > m:
             nodes = [nodes[0], "…", *nodes[-(m - 2) :]]
+        if self.opt.turn:
+            turn = math.degrees(graph.turn_from_agent(lm.id, self.view.agent_pose.yaw))
+            direction += f", Turn: {round(turn)}°"
         return f"Direction: {direction}, Path: {'→'.join(nodes)}, Distance: {_num(dist)}m"
 
     def landmark_block(self, ids: Sequence[int]) -> str:

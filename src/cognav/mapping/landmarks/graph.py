@@ -246,6 +246,46 @@ class LandmarkGraph:
         self._check(node)
         return self._agent_sssp()[0].get(node, math.inf)
 
+    def departure_xy(self, node: int, reach_m: float = 1.0) -> tuple[float, float] | None:
+        """Where the shortest path from the agent to ``node`` first lies ``reach_m`` or more
+        (straight line) from the agent: world ``(x, y)`` m on the edges' skeleton cells or
+        at a node, the node itself when the whole path stays nearer; the direction the
+        agent sets off in. None for the agent's own node or a node it cannot reach."""
+        self._check(node)
+        path = self.path_from_agent(node)
+        if len(path) < 2:
+            return None
+        ax, ay = self.graph.nodes[AGENT_ID]["xy"]
+        r2 = reach_m * reach_m
+        for a, b in zip(path[:-1], path[1:], strict=True):
+            cells = self.graph.edges[a, b]["cells"]
+            if len(cells):
+                xs, ys = self.frame.cells_to_world(cells[:, 0], cells[:, 1])
+                if a > b:  # the cells run from the smaller id
+                    xs, ys = xs[::-1], ys[::-1]
+                far = np.flatnonzero((xs - ax) ** 2 + (ys - ay) ** 2 >= r2)
+                if far.size:
+                    return float(xs[far[0]]), float(ys[far[0]])
+            bx, by = self.graph.nodes[b]["xy"]
+            if (bx - ax) ** 2 + (by - ay) ** 2 >= r2:
+                return float(bx), float(by)
+        bx, by = self.graph.nodes[path[-1]]["xy"]
+        return float(bx), float(by)
+
+    def turn_from_agent(self, node: int, agent_yaw: float, reach_m: float = 1.0) -> float:
+        """Radians (0..pi) the agent turns from its heading ``agent_yaw`` to set off
+        towards ``node`` (:meth:`departure_xy`; the straight line to the node when the
+        graph does not reach it); 0 within ``HERE_M`` of the agent."""
+        self._check(node)
+        ax, ay = self.graph.nodes[AGENT_ID]["xy"]
+        to = self.departure_xy(node, reach_m) if node != AGENT_ID else None
+        if to is None:
+            to = self.graph.nodes[node]["xy"]
+        dx, dy = float(to[0]) - ax, float(to[1]) - ay
+        if math.hypot(dx, dy) < HERE_M:
+            return 0.0
+        return abs(math.remainder(math.atan2(dy, dx) - agent_yaw, 2.0 * math.pi))
+
     def direction_from_agent(self, node: int, agent_yaw: float) -> str:
         """Bearing of a landmark relative to the agent's heading, one of :data:`DIRECTIONS`
         (45° sectors centred on ahead, ahead-left, left, ...; world yaw counter-clockwise), or
