@@ -15,5 +15,5 @@ seed: 1
 workers: 2
 save_traces: false
 variants:
-  - {name: cognav-tn48, agent: cognav, engine: evidence, policy: {search: {turn_m_per_rad: 0.48}}}
-  - {name: cognav-gt-tn48, agent: cognav, engine: evidence, detector: {kind: gt}, policy: {search: {turn_m_per_rad: 0.48}}}
+  - {name: cognav-tn48, agent: cognav, engine: evidence, policy: {search: {turn_m_per_rad: 0.48, turn_in_context: true}}}
+  - {name: cognav-gt-tn48, agent: cognav, engine: evidence, detector: {kind: gt}, policy: {search: {turn_m_per_rad: 0.48, turn_in_context: true}}}

@@ -160,3 +160,31 @@ def test_fbe_lifts_its_bans_when_every_frontier_is_banned() -> None:
     rows = [reached.map.frame.to_world(r, c) for r, c in np.argwhere(reached.map.explored)]
     reached._banned = [(float(x), float(y)) for x, y in rows[::7]]  # all reached, none given up
     assert {reached.act(obs) for _ in range(5)} == {Action.TURN_LEFT}
+
+
+def test_fbe_counts_the_turn_to_a_frontier_when_told() -> None:
+    """A walled corridor along x, open at both ends: the west end 2 m behind the agent, the
+    east end 2.5 m ahead. By distance alone fbe goes west; with ``turn_m_per_rad`` 0.48 the
+    half turn (1.5 m's worth) sends it east."""
+    from types import SimpleNamespace
+
+    from cognav.core.types import Pose
+
+    pose = Pose(0.0, 0.0, 0.0)
+    goals = {}
+    for m_per_rad in (0.0, 0.48):
+        agent = FBEAgent(None, FBEConfig(turn_m_per_rad=m_per_rad), seed=0)  # type: ignore[arg-type]
+        m = agent.map
+        m.reset(pose)
+        fr = m.frame
+        for x in np.arange(-2.0, 2.5, fr.resolution / 2):
+            for y in np.arange(-0.3, 0.3 + 1e-9, fr.resolution / 2):
+                m.explored[fr.to_cell(float(x), float(y))] = True
+            for y in (-0.4, 0.4):
+                m.obstacle[fr.to_cell(float(x), y)] = True
+                m.explored[fr.to_cell(float(x), y)] = True
+        m._touch(*m.crop_box())  # the layers were written directly
+        goals[m_per_rad] = agent._nearest_frontier(SimpleNamespace(pose=pose))  # type: ignore[arg-type]
+    west, east = goals[0.0], goals[0.48]
+    assert west is not None and west[0] < -1.5
+    assert east is not None and east[0] > 2.0

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -992,3 +993,34 @@ def test_the_turn_to_a_landmark_follows_its_path_not_the_straight_line() -> None
     start = lg.departure_xy(east.id)
     assert start is not None and math.hypot(start[0] - pose.x, start[1] - pose.y) >= 1.0
     assert lg.departure_xy(0) is None
+
+
+@pytest.mark.parametrize("in_context", [False, True])
+def test_contextual_search_counts_the_turn_only_with_turn_in_context(in_context: bool) -> None:
+    """At the junction of the T facing north, with a desk (related to chairs) beyond the
+    stem's south end: Contextual Search's best landmark is a half turn away. With
+    ``turn_m_per_rad`` alone only Broad Search's ranking counts turns, and Contextual against
+    Broad Search weighs what it weighs without them; with ``turn_in_context`` the
+    Contextual value falls by ``distance_weight`` times the turn's metres."""
+    w = World()
+    w.see(DESK, "desk", FAR, n=2)
+    pose = Pose(3.0, 3.5, math.pi / 2)
+    v = w.view(pose)
+
+    def values(search: dict[str, object]) -> tuple[float, float]:
+        p = policy(search=search)
+        p.decide(v, "chair", 0)  # sets the related categories
+        cands = Candidates(graph(v), "chair", v.instances(), p.memory, None)
+        _, why = p.evidence.context_beats_frontier(cands, v, "chair", p.memory)
+        nums = [float(x) for x in re.findall(r"-?\d+\.\d+", why)]
+        assert len(nums) == 2, why
+        # "(value CS > BS)" when Contextual Search wins, else "(BS >= CS)"
+        cs, bs = (nums[1], nums[0]) if ">=" in why else (nums[0], nums[1])
+        return cs, bs
+
+    cs0, bs0 = values({})
+    cs1, bs1 = values({"turn_m_per_rad": 0.48, "turn_in_context": in_context})
+    if in_context:
+        assert cs1 < cs0 - 0.3 and bs1 < bs0
+    else:
+        assert (cs1, bs1) == (cs0, bs0)

@@ -72,6 +72,10 @@ class FBEConfig(Config):
     object; the same judgement CogNav's ``policy.hanging_share`` weighs, here per frame
     (fbe keeps no instances); on since configs/sweep_fbe_hanging21.yaml (at 0.8: +10 −0 on
     the 200 training episodes, at 0.9: +11 −1);
+    ``turn_m_per_rad``: a frontier's distance counts that many metres more per radian the
+    agent turns from its heading to face its anchor (0: off), as CogNav's Broad Search may
+    count the turn to a landmark (``policy.search.turn_m_per_rad``); fbe measures its
+    distances in a straight line, so the turn is the straight line's too;
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields). fbe's planner has its own defaults for ``safety_margin`` and
     ``margin_detour_m`` (:data:`FBE_SAFETY_MARGIN`, :data:`FBE_MARGIN_DETOUR_M`, also when a
@@ -98,6 +102,7 @@ class FBEConfig(Config):
     fallback_frontiers: bool = True
     lift_bans: bool = True
     reject_hanging: bool = True
+    turn_m_per_rad: float = Field(default=0.0, ge=0, allow_inf_nan=False)
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(
         default_factory=lambda: PlannerConfig(
@@ -301,8 +306,16 @@ class FBEAgent:
         if lift and all(near_banned(fr.anchor, self._banned) for fr in clusters):
             self._banned = [b for b in self._banned if b not in self._given_up]
             self._given_up = []
+        pose = obs.pose
+
+        def turn(xy: tuple[float, float]) -> float:  # radians to face it
+            if cfg.turn_m_per_rad <= 0.0:
+                return 0.0
+            bearing = math.atan2(xy[1] - pose.y, xy[0] - pose.x)
+            return abs(math.remainder(bearing - pose.yaw, 2.0 * math.pi))
+
         open_ = [
-            (math.hypot(fr.anchor[0] - obs.pose.x, fr.anchor[1] - obs.pose.y), fr.size, fr.anchor)
+            (math.hypot(fr.anchor[0] - pose.x, fr.anchor[1] - pose.y), fr.size, fr.anchor)
             for fr in clusters
             if not near_banned(fr.anchor, self._banned)
         ]
@@ -310,7 +323,11 @@ class FBEAgent:
         if cfg.fallback_frontiers:
             tiers += [(1, cfg.min_frontier_distance), (1, 0.0)]
         for min_cells, min_dist in tiers:
-            ok = [(d, xy) for d, size, xy in open_ if size >= min_cells and d >= min_dist]
+            ok = [
+                (d + cfg.turn_m_per_rad * turn(xy), xy)
+                for d, size, xy in open_
+                if size >= min_cells and d >= min_dist
+            ]
             if ok:
                 return min(ok, key=lambda t: t[0])[1]
         return None

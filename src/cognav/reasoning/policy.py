@@ -206,14 +206,15 @@ class SearchConfig(Config):
       with perfect labels walking 8 m back to the shadow beside a dining table while the
       bathroom it had passed stayed unseen (Pomaria 0000, toilet). 0 turns it off; off
       since configs/sweep_pocket23.yaml, where 3 and 8 m² lost in every row.
-    * ``turn_m_per_rad`` — Broad and Contextual Search count the turn a landmark asks for:
-      its path costs ``turn_m_per_rad`` metres more per radian the agent turns from its
-      heading to set off along it
-      (:meth:`~cognav.mapping.landmarks.LandmarkGraph.turn_from_agent`), in the rankings and
-      in Contextual against Broad Search. A turn on the spot takes a step, as a step forward
-      does: with the task's 30° turns and 0.25 m steps one step's worth is 0.48 m per
-      radian. The failure analysis found 47 % of CogNav's steps turns on the spot, 21 %
-      within six steps of a new goal. 0 turns it off.
+    * ``turn_m_per_rad`` — Broad Search counts the turn a landmark asks for: its path
+      costs ``turn_m_per_rad`` metres more per radian the agent turns from its heading to
+      set off along it (:meth:`~cognav.mapping.landmarks.LandmarkGraph.turn_from_agent`).
+      A turn on the spot takes a step, as a step forward does: with the task's 30° turns
+      and 0.25 m steps one step's worth is 0.48 m per radian. The failure analysis found
+      47 % of CogNav's steps turns on the spot, 21 % within six steps of a new goal. 0
+      turns it off. With ``turn_in_context`` Contextual Search's ranking and Contextual
+      against Broad Search count it too (configs/sweep_turn24.yaml: 0.48 with it lost
+      with both detectors);
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
     landmark prompt (``Target score``), with ``frontier_gain_m`` each frontier landmark's
@@ -263,6 +264,7 @@ class SearchConfig(Config):
     frontier_gain_m: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
     pocket_m2: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
     turn_m_per_rad: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
+    turn_in_context: bool = False
 
     @property
     def any_scores(self) -> bool:
@@ -781,8 +783,8 @@ def _distances(graph: LandmarkGraph, pose: Pose) -> dict[int, float]:
 
 
 def _search_costs(graph: LandmarkGraph, pose: Pose, m_per_rad: float) -> dict[int, float]:
-    """Landmark id -> the path cost (m) of Broad and Contextual Search: :func:`_distances`
-    plus ``m_per_rad`` metres per radian of the turn to set off towards the landmark
+    """Landmark id -> the path cost (m) of the searches' rankings: :func:`_distances` plus
+    ``m_per_rad`` metres per radian of the turn to set off towards the landmark
     (``search.turn_m_per_rad``; 0: the distances alone)."""
     dist = _distances(graph, pose)
     if m_per_rad <= 0.0:
@@ -1128,7 +1130,10 @@ class EvidenceEngine:
         cs, bs = cands.by_state["CS"], cands.by_state["BS"]
         if graph is None or not cs or not bs:
             return bool(cs), "related objects or rooms in view"
-        dist = _search_costs(graph, view.agent_pose, self.config.search.turn_m_per_rad)
+        search = self.config.search
+        dist = _search_costs(
+            graph, view.agent_pose, search.turn_m_per_rad if search.turn_in_context else 0.0
+        )
         w = self.config.distance_weight
         by_id = {i.id: i for i in view.instances()}
         cs_best = max(self.context_score(lm, by_id, target, memory) - w * dist[lm.id] for lm in cs)
@@ -1165,7 +1170,9 @@ class EvidenceEngine:
         w = self.config.distance_weight
         search = self.config.search
         memory.scores = {}
-        if state in ("BS", "CS") and search.turn_m_per_rad > 0.0:
+        if search.turn_m_per_rad > 0.0 and (
+            state == "BS" or (state == "CS" and search.turn_in_context)
+        ):
             dist = _search_costs(graph, view.agent_pose, search.turn_m_per_rad)
         if state == "BS":
             if search.beyond:
