@@ -15,6 +15,10 @@
 # Since session 22 fbe-0.95 as well: after the planner's fix of that session it was one
 # training episode ahead of 0.9 (67.0 % against 66.5 % SR, at 22.8 % against 26.6 % SPL;
 # configs/sweep_body22.yaml), so the best of the four is the baseline.
+# Since session 24 every fbe row counts the turn to a frontier (fbe.turn_m_per_rad 0.48,
+# the default: configs/sweep_fbe_turn24.yaml and configs/sweep_fbe_turn24b.yaml, where it
+# took fbe at 0.9 from 66.5 % to 71.5 % SR on the training houses); fbe-0.9-noturn is fbe
+# at 0.9 without it, the tuned baseline of sessions 21-23.
 #
 #   cognav data fetch semexp-gibson --only train        # once (add --from DIR for a copy)
 #   cognav eval --config configs/gibson_main.yaml --workers 2 --out runs/gibson_main
@@ -32,6 +36,7 @@ variants:
   - {name: fbe-0.9, agent: fbe, score_threshold: 0.9}
   - {name: fbe-0.95, agent: fbe, score_threshold: 0.95}
   - {name: fbe-0.9-norh, agent: fbe, score_threshold: 0.9, reject_hanging: false}
+  - {name: fbe-0.9-noturn, agent: fbe, score_threshold: 0.9, turn_m_per_rad: 0.0}
   - {name: fbe-gt, agent: fbe, detector: {kind: gt}}
   - {name: cognav, agent: cognav, engine: evidence}
   - {name: cognav-gt, agent: cognav, engine: evidence, detector: {kind: gt}, max_episodes: 50}

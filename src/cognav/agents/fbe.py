@@ -75,7 +75,11 @@ class FBEConfig(Config):
     ``turn_m_per_rad``: a frontier's distance counts that many metres more per radian the
     agent turns from its heading to face its anchor (0: off), as CogNav's Broad Search may
     count the turn to a landmark (``policy.search.turn_m_per_rad``); fbe measures its
-    distances in a straight line, so the turn is the straight line's too;
+    distances in a straight line, so the turn is the straight line's too. A turn on the
+    spot takes a step, as a step forward does: 0.48 is one 30° turn's worth of 0.25 m
+    steps. On since configs/sweep_fbe_turn24.yaml and configs/sweep_fbe_turn24b.yaml (200
+    training episodes at 0.9: 66.5 % SR without it, 69.5 % at 0.24, 71.5 % at 0.48,
+    67.0 % at 0.96; at 0.48, 65.0 % at 0.8 and 70.0 % at 0.95);
     ``occupancy`` / ``planner``: the map's and the planner's configs (or mappings of their
     fields). fbe's planner has its own defaults for ``safety_margin`` and
     ``margin_detour_m`` (:data:`FBE_SAFETY_MARGIN`, :data:`FBE_MARGIN_DETOUR_M`, also when a
@@ -102,7 +106,7 @@ class FBEConfig(Config):
     fallback_frontiers: bool = True
     lift_bans: bool = True
     reject_hanging: bool = True
-    turn_m_per_rad: float = Field(default=0.0, ge=0, allow_inf_nan=False)
+    turn_m_per_rad: float = Field(default=0.48, ge=0, allow_inf_nan=False)
     occupancy: OccupancyConfig = Field(default_factory=OccupancyConfig)
     planner: PlannerConfig = Field(
         default_factory=lambda: PlannerConfig(
