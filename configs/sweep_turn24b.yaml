@@ -3,6 +3,8 @@
 # (Broad and Contextual Search both counting it) lost with both detectors and the same
 # rule won for fbe (configs/sweep_fbe_turn24.yaml). The rows without it are cognav-fb and
 # cognav-gt-fb of configs/sweep_fallback23.yaml.
+# Result: 76.0 / 34.1 against 76.5 / 34.1 (+8 -9, noisy), 88.5 / 41.9 against 88.5 / 43.2
+# (+7 -7, perfect labels): a tie, so it stays off.
 #
 #   cognav eval --config configs/sweep_turn24b.yaml --workers 2 --out runs/sweep_turn24b
 name: sweep_turn24b
