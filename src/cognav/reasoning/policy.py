@@ -213,8 +213,10 @@ class SearchConfig(Config):
       and 0.25 m steps one step's worth is 0.48 m per radian. The failure analysis found
       47 % of CogNav's steps turns on the spot, 21 % within six steps of a new goal. 0
       turns it off. With ``turn_in_context`` Contextual Search's ranking and Contextual
-      against Broad Search count it too (configs/sweep_turn24.yaml: 0.48 with it lost
-      with both detectors);
+      against Broad Search count it too. Off since configs/sweep_turn24b.yaml (0.48: a tie,
+      +8 −9 with the noisy detector, +7 −7 with perfect labels) and
+      configs/sweep_turn24.yaml (with ``turn_in_context``: lost with both detectors);
+      fbe counts the turn by default (``fbe.turn_m_per_rad``, where it won).
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
     landmark prompt (``Target score``), with ``frontier_gain_m`` each frontier landmark's

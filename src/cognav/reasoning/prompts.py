@@ -236,8 +236,8 @@ class PromptOptions(Config):
     candidate's line gives how deep its mapped footprint is (``"footprint 0.4m deep"``); the
     agent turns it on when confirmation asks for a depth (``policy.min_depth_m``).
     ``turn``: a landmark's location gives the turn (degrees) from the agent's heading to set
-    off along its path (``"Turn: 90°"``); the agent turns it on when Broad and Contextual
-    Search count turns (``policy.search.turn_m_per_rad``).
+    off along its path (``"Turn: 90°"``); the agent turns it on when Broad Search counts
+    turns (``policy.search.turn_m_per_rad``).
     ``blank_score``: a candidate's looks
     recorded by the map (``policy.refute_looks``) count as without a detection when no
     detection of the target on it scored this or more (the agent sets it from
