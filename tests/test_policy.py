@@ -236,6 +236,26 @@ def test_a_related_object_seen_from_one_view_does_not_lead_with_relevant_min_vie
     assert d.state == "CS" and set(d.candidates["CS"]) == facing(v, desk), d.reason
 
 
+def test_a_desk_leads_contextual_search_only_where_desks_may_count() -> None:
+    """``context_categories`` without desks (a dataset that annotates none): the mapped
+    desk is no related object and Broad Search goes on; with desks listed it leads."""
+    w = World()
+    desk = w.see(DESK, "desk", FAR, n=3)
+    v = w.view(FAR)
+    p = policy(context_categories=["sofa", "table", "tv"])
+    d = p.decide(v, "chair", 0)
+    assert p.memory.relevant is not None and "desk" not in p.memory.relevant
+    assert set(p.memory.relevant) <= {"sofa", "table", "tv_monitor"}
+    assert d.state == "BS" and not d.candidates["CS"], d.reason
+    d = policy(context_categories=["desk", "sofa"]).decide(v, "chair", 0)
+    assert d.state == "CS" and set(d.candidates["CS"]) == facing(v, desk), d.reason
+
+
+def test_context_categories_must_be_known() -> None:
+    with pytest.raises(CognavError, match=r"policy\.context_categories.*zebra"):
+        PolicyConfig(context_categories=["sofa", "zebra"])
+
+
 def test_without_a_scorer_a_related_object_means_nothing() -> None:
     w = World()
     w.see(DESK, "desk", FAR, n=2)

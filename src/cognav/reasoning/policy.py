@@ -39,14 +39,20 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from cognav.core.config import Config
-from cognav.core.errors import CognavError
+from cognav.core.errors import CognavError, UnknownCategoryError
 from cognav.core.types import Pose
 from cognav.mapping.instances import VIEW_SEPARATION_M, MapInstance
 from cognav.mapping.landmarks import Landmark, LandmarkGraph
 from cognav.mapping.occupancy import OccupancyMap
 from cognav.reasoning.prompts import STATES, MapView, StateName, as_state
 from cognav.reasoning.side_view import side_view_point
-from cognav.scenes.categories import ALL_CATEGORIES, RESTING_ANY, RESTING_CATEGORIES, ROOM_TYPES
+from cognav.scenes.categories import (
+    ALL_CATEGORIES,
+    RESTING_ANY,
+    RESTING_CATEGORIES,
+    ROOM_TYPES,
+    canonical_category,
+)
 
 log = logging.getLogger(__name__)
 
@@ -359,6 +365,12 @@ class PolicyConfig(Config):
     multi-view check that confirms a target, applied to the objects that lead the search.
     The failure analysis found Contextual Search in failed toilet episodes led mostly by
     false objects (a "bathtub" on a sofa, a "shower" on a chair);
+    ``context_categories``: the categories that may count as related (None: every
+    detector category), e.g. the categories a dataset annotates: in a world that holds
+    objects of those alone, every detection of another category is the detector's
+    invention, however related it would be in a real house (the SemExp Gibson maps
+    annotate 15; a "bathtub" there is never a bathtub). The ``llm`` engine sees the same
+    candidates.
     ``room_min_probability``: a room type counts as likely for the target at or above it.
     ``distance_weight``: the cost per metre of path against a landmark's search score
     (Contextual Search's ranking, and Contextual against Broad Search); 0.3 won the sweep
@@ -479,6 +491,7 @@ class PolicyConfig(Config):
     relevant_top_k: int = Field(default=6, ge=0)
     relevant_min_detections: int = Field(default=1, ge=1)
     relevant_min_views: int = Field(default=1, ge=1)
+    context_categories: tuple[str, ...] | None = None
     room_min_probability: float = Field(default=0.25, ge=0.0, le=1.0)
     distance_weight: float = Field(default=0.3, ge=0.0, allow_inf_nan=False)
     done_radius: float = Field(default=0.75, ge=0.0, allow_inf_nan=False)
@@ -496,6 +509,21 @@ class PolicyConfig(Config):
     min_depth_m: Mapping[str, Annotated[float, Field(ge=0.0, allow_inf_nan=False)]] = Field(
         default_factory=dict
     )
+
+    @field_validator("context_categories", mode="before")
+    @classmethod
+    def _categories(cls, v: Any) -> Any:
+        if isinstance(v, str):
+            v = [x for x in v.split(",") if x.strip()]
+        if isinstance(v, list | tuple):
+            out = []
+            for x in v:
+                try:
+                    out.append(canonical_category(str(x).strip()))
+                except UnknownCategoryError as e:
+                    raise ValueError(str(e)) from None
+            return tuple(dict.fromkeys(out))
+        return v
 
     @field_validator("enabled_states", mode="before")
     @classmethod
@@ -878,7 +906,8 @@ class EvidenceEngine:
         if self.scorer is None:
             memory.relevant, memory.likely_rooms = (), ()
             return
-        others = [c for c in ALL_CATEGORIES if c != target]
+        pool = self.config.context_categories or ALL_CATEGORIES
+        others = [c for c in pool if c != target]
         scored = sorted(others, key=lambda c: (-self.scorer.relatedness(c, target), c))  # type: ignore[union-attr]
         memory.relevant = tuple(scored[: self.config.relevant_top_k])
         probs = self.scorer.room_likelihoods(target, ROOM_TYPES)
