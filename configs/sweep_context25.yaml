@@ -9,6 +9,11 @@
 # share, score: no threshold separates them). Two variants against the defaults (the row
 # cognav-fb of configs/sweep_fallback23.yaml, the same code): related objects only of the
 # categories the dataset annotates (policy.context_categories), and no Contextual Search.
+# Result (SR / SPL %, against the defaults' 76.5 / 34.1): the dataset's categories 72.0 /
+# 33.3 (+3 -12, toilets 26 -> 20 of 47, timeouts 7 -> 16: the top six related categories
+# then include barely related ones, e.g. a bed or a vase for a toilet); no Contextual
+# Search 76.0 / 33.7 (+13 -14: never detected 22 -> 14, timeouts 7 -> 13). Neither is
+# taken (README, *Which objects lead Contextual Search*).
 #
 #   cognav eval --config configs/sweep_context25.yaml --workers 2 --out runs/sweep_context25
 name: sweep_context25
