@@ -19,6 +19,9 @@
 # the default: configs/sweep_fbe_turn24.yaml and configs/sweep_fbe_turn24b.yaml, where it
 # took fbe at 0.9 from 66.5 % to 71.5 % SR on the training houses); fbe-0.9-noturn is fbe
 # at 0.9 without it, the tuned baseline of sessions 21-23.
+# Since session 25 CogNav's map reads every second pixel of the depth image (its cognitive
+# map's occupancy.stride 2: configs/sweep_stride25.yaml, a tie on the training houses and
+# the occupancy update at 0.43 x); fbe, which lost with it there, reads every pixel.
 #
 #   cognav data fetch semexp-gibson --only train        # once (add --from DIR for a copy)
 #   cognav eval --config configs/gibson_main.yaml --workers 2 --out runs/gibson_main

@@ -469,7 +469,7 @@ def test_config_validation_names_the_field(kwargs: dict[str, object], name: str)
 
 def test_config_builds_nested_configs_from_mappings() -> None:
     cfg = CognitiveMapConfig(occupancy={"size": 480}, landmarks={"rebuild_every": 7})  # type: ignore[arg-type]
-    assert cfg.occupancy == OccupancyConfig(size=480)
+    assert cfg.occupancy.model_dump() == OccupancyConfig(size=480, stride=2).model_dump()
     assert cfg.landmarks == LandmarkConfig(rebuild_every=7)
     assert cfg.landmark_period == 7
 

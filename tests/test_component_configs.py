@@ -217,7 +217,7 @@ def test_a_wrong_type_is_refused_not_coerced(
 def test_nested_mappings_build_nested_configs() -> None:
     cfg = CognitiveMapConfig.from_mapping({"occupancy": {"size": 480}})
     assert isinstance(cfg.occupancy, OccupancyConfig)
-    assert cfg.occupancy == OccupancyConfig(size=480)
+    assert cfg.occupancy.model_dump() == OccupancyConfig(size=480, stride=2).model_dump()
     assert cfg.instances == InstanceConfig()
     agent = CogNavConfig.from_mapping(
         {
@@ -317,7 +317,9 @@ def test_defaults_are_the_old_defaults() -> None:
         0.2,
     )
     assert cmap.landmarks == LandmarkConfig() and cmap.landmark_period == 10
-    assert cmap.occupancy == occ and cmap.relations == rel
+    # the cognitive map reads every second pixel (configs/sweep_stride25.yaml, session 25)
+    assert cmap.occupancy.model_dump() == {**occ.model_dump(), "stride": 2}
+    assert cmap.relations == rel
     fbe = FBEConfig()
     # score_threshold and reject_hanging: the winner of configs/sweep_fbe_hanging21.yaml
     # (session 21; configs/sweep_noisy2.yaml had chosen 0.8 without the judgement);

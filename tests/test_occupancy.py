@@ -317,3 +317,48 @@ def test_pixel_table_matches_the_per_pixel_formulas() -> None:
                     elif t_floor > cam.max_depth and rho_a < cam.max_depth * hl:
                         code = 2
                 assert t.miss[k] == code
+
+
+def test_every_second_pixel_maps_what_every_pixel_maps() -> None:
+    """At the Habitat camera's 640 x 480 the cognitive map's stride 2 (rays at most 2.6 cm
+    apart at 5 m) maps the same room as stride 1: a wall 4 m ahead, a box and a low table in
+    between. It invents no obstacle cell; it misses a few on the table's top, seen at a
+    grazing angle (rows of cells between sampled image rows), but none that the agent's
+    radius does not cover: the traversable cells agree to 0.5 %."""
+    cam = Camera(width=640, height=480)
+    scene = scene_of(
+        [((4.05, 0.0), (0.1, 9.0), 0.0, CEIL), ((2.0, 1.2), (0.6, 0.6), 0.0, 0.9),
+         ((2.5, -1.5), (1.0, 0.6), 0.0, 0.75)]
+    )  # fmt: skip
+    fr = render(prepare_scene(scene), ORIGIN, 0.0, cam)
+    obs = Observation(
+        rgb=fr.rgb, depth=fr.depth, pose=ORIGIN, tilt=0.0, collided=False, step=0, camera=cam
+    )
+    full, half = fresh_map(stride=1), fresh_map(stride=2)
+    full.update(obs)
+    half.update(obs)
+    assert full.explored.sum() > 1000 and full.obstacle.sum() > 100
+    assert not (half.obstacle & ~full.obstacle).any()
+    assert (half.explored & full.explored).sum() >= 0.97 * full.explored.sum()
+    assert (half.explored & ~full.explored).sum() <= 0.01 * full.explored.sum()
+    # the faces towards the camera are whole: the wall and the box's and the table's fronts
+    for x, ys in ((4.02, np.arange(-2.0, 2.0, 0.05)), (1.72, np.arange(0.95, 1.45, 0.05)),
+                  (2.02, np.arange(-1.75, -1.25, 0.05))):  # fmt: skip
+        face = [cell(full, x, float(y)) for y in ys]
+        assert sum(bool(full.obstacle[rc]) for rc in face) >= 0.7 * len(face), x
+        assert all(full.obstacle[rc] == half.obstacle[rc] for rc in face), x
+    a, b = full.traversable(), half.traversable()
+    assert (a ^ b).sum() <= 0.005 * a.sum()
+
+
+def test_the_cognitive_map_reads_every_second_pixel_and_fbe_every_pixel() -> None:
+    from cognav.agents.specs import spec_from_mapping
+    from cognav.mapping.cognitive_map import CognitiveMapConfig
+
+    assert CognitiveMapConfig().occupancy.stride == 2
+    assert CognitiveMapConfig(occupancy={"size": 480}).occupancy.stride == 2  # type: ignore[arg-type]
+    assert CognitiveMapConfig(occupancy=OccupancyConfig(size=480)).occupancy.stride == 1  # type: ignore[arg-type]
+    assert OccupancyConfig().stride == 1
+    kept = spec_from_mapping({"agent": "cognav", "map": {"occupancy": {"obstacle_dilation": 0.2}}})
+    assert kept.map.occupancy.stride == 2  # type: ignore[attr-defined]
+    assert spec_from_mapping({"agent": "fbe"}).occupancy.stride == 1  # type: ignore[attr-defined]
