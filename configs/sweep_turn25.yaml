@@ -2,6 +2,8 @@
 # (policy.search.turn_m_per_rad 0.24; 0.48 tied in configs/sweep_turn24b.yaml, +8 -9 and
 # with perfect labels +7 -7), with the map from every second pixel (the default since
 # configs/sweep_stride25.yaml, whose cognav-s2 and cognav-gt-s2 rows are the baseline).
+# Result (SR / SPL %): 78.0 / 34.5 against 77.0 / 34.5 (+5 -3); perfect labels 86.0 / 43.4
+# against 88.5 / 44.0 (+3 -8, toilets 35 -> 31 of 47, never detected 14 -> 20). Off.
 #
 #   cognav eval --config configs/sweep_turn25.yaml --workers 2 --out runs/sweep_turn25
 name: sweep_turn25

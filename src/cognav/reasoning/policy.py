@@ -222,6 +222,7 @@ class SearchConfig(Config):
       against Broad Search count it too. Off since configs/sweep_turn24b.yaml (0.48: a tie,
       +8 −9 with the noisy detector, +7 −7 with perfect labels) and
       configs/sweep_turn24.yaml (with ``turn_in_context``: lost with both detectors);
+      0.24 lost with perfect labels in configs/sweep_turn25.yaml (+3 -8; noisy +5 -3);
       fbe counts the turn by default (``fbe.turn_m_per_rad``, where it won).
 
     The scores of ``beyond`` and ``room_order`` are written into the ``llm`` engine's
