@@ -331,6 +331,16 @@ def _hangs(inst: MapInstance, label: str, share: float, labels: frozenset[str]) 
     return judged >= MIN_HANGING_JUDGED and hanging >= share * judged
 
 
+def _listed(v: Any) -> list[Any] | None:
+    """A config value given as a list, a tuple or a comma-separated string, as a list (empty
+    items of the string dropped); None for anything else."""
+    if isinstance(v, str):
+        return [x for x in v.split(",") if x.strip()]
+    if isinstance(v, list | tuple):
+        return list(v)
+    return None
+
+
 class PolicyConfig(Config):
     """Policy settings.
 
@@ -514,26 +524,24 @@ class PolicyConfig(Config):
     @field_validator("context_categories", mode="before")
     @classmethod
     def _categories(cls, v: Any) -> Any:
-        if isinstance(v, str):
-            v = [x for x in v.split(",") if x.strip()]
-        if isinstance(v, list | tuple):
-            out = []
-            for x in v:
-                try:
-                    out.append(canonical_category(str(x).strip()))
-                except UnknownCategoryError as e:
-                    raise ValueError(str(e)) from None
-            return tuple(dict.fromkeys(out))
-        return v
+        items = _listed(v)
+        if items is None:
+            return v
+        out = []
+        for x in items:
+            try:
+                out.append(canonical_category(str(x).strip()))
+            except UnknownCategoryError as e:
+                raise ValueError(str(e)) from None
+        return tuple(dict.fromkeys(out))
 
     @field_validator("enabled_states", mode="before")
     @classmethod
     def _upper(cls, v: Any) -> Any:
-        if isinstance(v, str):
-            v = [x for x in v.split(",") if x.strip()]
-        if isinstance(v, list | tuple):
-            return tuple(str(x).strip().upper() if isinstance(x, str) else x for x in v)
-        return v
+        items = _listed(v)
+        if items is None:
+            return v
+        return tuple(str(x).strip().upper() if isinstance(x, str) else x for x in items)
 
     @field_validator("enabled_states")
     @classmethod
