@@ -13,13 +13,15 @@ import pytest
 
 from cognav.core.errors import CognavError, InputFileError
 from cognav.core.frames import habitat_to_world, world_to_habitat
-from cognav.scenes.scene import STRUCTURE_ID
+from cognav.scenes.scene import STRUCTURE_ID, Scene
 from cognav.scenes.semexp import (
     SMALL_SUPPORT_HEIGHT,
     STRUCTURE_HEIGHT,
     load_semexp,
     load_semexp_scene,
     semexp_cell_of_habitat,
+    semexp_scene_from_map,
+    trim_faces,
 )
 
 H, W = 40, 50
@@ -142,7 +144,7 @@ def test_structure_beyond_gap(pbz2: Path) -> None:
     # the cell just outside the floor edge is in the gap band: empty
     assert not struct[H - 1 - 4, W - 1 - 25] and not scene.navigable[H - 1 - 4, W - 1 - 25]
     # without a gap, every non-floor non-object cell is structure
-    tight = load_semexp_scene(pbz2, "Tiny", wall_gap=0.0)
+    tight = load_semexp_scene(pbz2, "Tiny", wall_gap=0.0, face_gap=0.0)
     tstruct = (tight.col_id == STRUCTURE_ID).any(axis=2)
     assert tstruct[H - 1 - 4, W - 1 - 25]
     assert not (tstruct & tight.navigable).any()
@@ -432,3 +434,59 @@ def test_counter_in_a_recess_along_a_wall() -> None:
     r, c = h - 1 - 4, w - 1 - 60  # behind it: the wall
     sel = scene.col_id[r, c] == STRUCTURE_ID
     assert scene.col_hi[r, c][sel].max() == pytest.approx(STRUCTURE_HEIGHT)
+
+
+def _two_rooms(wall_cells: int, door_cells: int) -> np.ndarray:
+    """A SemExp map of two rooms side by side (navigable floor, already shrunk by the agent
+    radius), ``wall_cells`` of non-floor between them and a way through ``door_cells`` wide."""
+    sem = np.zeros((16, 40, 60), dtype=np.float64)
+    sem[0, 5:35, 5:25] = 1.0
+    sem[0, 5:35, 25 + wall_cells : 55] = 1.0
+    sem[0, 18 : 18 + door_cells, 25 : 25 + wall_cells] = 1.0
+    return sem
+
+
+def _band(scene: Scene) -> np.ndarray:
+    """(H, W) bool: structure or objects in the agent map's obstacle band (0.10-1.0 m)."""
+    return ((scene.col_lo < 1.0) & (scene.col_hi > 0.10) & (scene.col_id >= 0)).any(axis=2)
+
+
+def test_faces_lie_an_agent_radius_beyond_the_floor() -> None:
+    """The navmesh stops the agent's centre 0.18 m short of a wall: across a doorway whose
+    floor is 4 cells (0.20 m) wide, structure starts at the 4th cell (0.20 m) on either
+    side, so 10 cells (0.50 m) are free; with the 0.10 m band alone, 8 cells (0.40 m)."""
+    sem = _two_rooms(wall_cells=12, door_cells=4)
+    new = semexp_scene_from_map("Door", sem, ORIGIN)
+    old = semexp_scene_from_map("Door", sem, ORIGIN, face_gap=0.0)
+    h, w = new.frame.shape
+    col = w - 1 - 31  # the wall's middle, across the doorway (SemExp rows 18-21 are floor)
+    rows = slice(h - 1 - 35, h - 1 - 4)
+    assert int((~_band(old)[rows, col]).sum()) == 4 + 2 * 2
+    assert int((~_band(new)[rows, col]).sum()) == 4 + 2 * 3
+    # the navigable floor does not change, nor do walls far from it
+    assert np.array_equal(new.navigable, old.navigable)
+    assert _band(new)[0, 0] and _band(old)[0, 0]
+
+
+def test_a_thin_band_between_two_floors_keeps_its_middle() -> None:
+    """A wall band too thin for two trimmed faces (6 cells: the old band leaves 2 cells of
+    wall, the 0.18 m faces would leave none) keeps its ridge, so it never opens, and a
+    wider band is trimmed to its 0.18 m faces."""
+    closed = np.zeros((30, 40), dtype=bool)
+    closed[:, :10] = True
+    closed[:, 16:] = True  # a 6-cell band, columns 10-15
+    layer = np.zeros_like(closed)
+    layer[:, 12:14] = True  # what the 0.10 m band leaves
+    (trimmed,) = trim_faces((layer,), closed, 0.18, 0.05)
+    assert trimmed[:, 12:14].all()  # the two middle cells stay: the band stays shut
+    closed2 = np.zeros((30, 40), dtype=bool)
+    closed2[:, :10] = True
+    closed2[:, 22:] = True  # a 12-cell band, columns 10-21
+    layer2 = np.zeros_like(closed2)
+    layer2[:, 12:20] = True
+    (trimmed2,) = trim_faces((layer2,), closed2, 0.18, 0.05)
+    # cells within 0.18 m of a floor (columns 10-12 and 19-21) are trimmed
+    assert not trimmed2[:, 12].any() and not trimmed2[:, 19].any()
+    assert trimmed2[:, 13:19].all()
+    (same,) = trim_faces((layer2,), closed2, 0.0, 0.05)
+    assert np.array_equal(same, layer2)

@@ -67,6 +67,7 @@ from cognav.core.frames import (
 )
 from cognav.scenes.categories import canonical_category
 from cognav.scenes.scene import (
+    AGENT_RADIUS,
     STRUCTURE_ID,
     ObjectInstance,
     Scene,
@@ -167,8 +168,13 @@ STACKABLE_CATEGORIES: frozenset[str] = frozenset({"plant", "tv_monitor"})
 MIN_STACK_SUPPORT = 0.5
 #: Components with fewer cells are dropped as noise.
 MIN_COMPONENT_CELLS = 2
-#: Default width (m) of the empty band between the closed floor and the structure.
+#: Default width (m) of the empty band between the closed floor and the structure while
+#: walls and furniture are told apart (the rule's band widths assume it).
 DEFAULT_WALL_GAP = 0.10
+#: Default distance (m) from the closed floor within which structure faces are then trimmed
+#: (:func:`trim_faces`): the navmesh stops the agent's centre an agent radius (0.18 m) short
+#: of every wall and piece of furniture, so their faces lie that far beyond the floor's edge.
+DEFAULT_FACE_GAP = AGENT_RADIUS
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -601,12 +607,50 @@ def structure_layers(
     )
 
 
+def trim_faces(
+    layers: tuple[npt.NDArray[np.bool_], ...],
+    closed: npt.NDArray[np.bool_],
+    face_gap: float = DEFAULT_FACE_GAP,
+    resolution: float = SEMEXP_RESOLUTION,
+) -> tuple[npt.NDArray[np.bool_], ...]:
+    """Move structure faces back to ``face_gap`` metres from the closed floor.
+
+    Habitat's navmesh keeps the agent's centre an agent radius from every wall and piece of
+    furniture, so a wall's face lies that far beyond the floor's edge; the classification in
+    :func:`structure_layers` leaves a narrower band (``wall_gap``) for its band widths. Each
+    layer's cells within ``face_gap`` of the closed floor (cell centres) are emptied, except
+    the ridge of the structure (cells at least as far from the floor as each of their 8
+    neighbours that is structure), so a band between two floors that is too thin for the
+    trimmed face keeps its middle and never opens.
+
+    Args:
+        layers: disjoint (H, W) bool structure masks (walls, furniture, ...).
+        closed: (H, W) bool, the closed navigable floor.
+        face_gap: distance (m) from the floor within which faces are trimmed (0: none).
+        resolution: cell size (m).
+
+    Returns:
+        The layers, trimmed, in the same order (new arrays).
+    """
+    if face_gap <= 0 or not closed.any():
+        return tuple(np.asarray(m, dtype=np.bool_).copy() for m in layers)
+    structure = np.zeros(closed.shape, dtype=np.bool_)
+    for m in layers:
+        structure |= m
+    d_floor = ndimage.distance_transform_edt(~closed) * resolution
+    around = ndimage.maximum_filter(np.where(structure, d_floor, -1.0), footprint=_EIGHT)
+    ridge = structure & (d_floor >= around - 1e-9)
+    keep = (d_floor > face_gap + 1e-9) | ridge
+    return tuple(np.asarray(m & keep, dtype=np.bool_) for m in layers)
+
+
 def semexp_scene_from_map(
     name: str,
     sem_map: npt.ArrayLike,
     origin_cm: npt.ArrayLike,
     floor_height: float = 0.0,
     wall_gap: float = DEFAULT_WALL_GAP,
+    face_gap: float = DEFAULT_FACE_GAP,
 ) -> Scene:
     """Build a :class:`Scene` from one SemExp map.
 
@@ -615,7 +659,10 @@ def semexp_scene_from_map(
         sem_map: (16, H, W) SemExp map (any numeric dtype; > 0 is set), SemExp orientation.
         origin_cm: the file's ``origin`` (cm).
         floor_height: Habitat y of the floor (m), kept in ``Scene.floor_height``.
-        wall_gap: width (m) of the empty band left between the closed floor and structure.
+        wall_gap: width (m) of the empty band left between the closed floor and structure
+            while walls and furniture are told apart.
+        face_gap: structure faces then lie this far (m) from the closed floor
+            (:func:`trim_faces`; the navmesh's agent radius by default).
 
     Raises:
         ValueError: ``sem_map`` is not (16, H, W).
@@ -653,8 +700,11 @@ def semexp_scene_from_map(
     navigable = np.asarray(closed & ~objects, dtype=np.bool_)
 
     col_lo, col_hi, col_id = empty_columns((h, w))
+    layers = trim_faces(
+        structure_layers(closed, objects, wall_gap, res, object_ids), closed, face_gap, res
+    )
     for mask, height in zip(
-        structure_layers(closed, objects, wall_gap, res, object_ids),
+        layers,
         (STRUCTURE_HEIGHT, WALL_FURNITURE_HEIGHT, FREE_FURNITURE_HEIGHT),
         strict=True,
     ):
@@ -791,7 +841,9 @@ def _scene_name(scene: str, floor: int) -> str:
     return scene if floor == 0 else f"{scene}_{floor}"
 
 
-def load_semexp(path: str | Path, wall_gap: float = DEFAULT_WALL_GAP) -> list[Scene]:
+def load_semexp(
+    path: str | Path, wall_gap: float = DEFAULT_WALL_GAP, face_gap: float = DEFAULT_FACE_GAP
+) -> list[Scene]:
     """Every scene and floor of a SemExp ``*.pbz2``, sorted by scene name then floor.
 
     Scene names are the file's scene names, with ``f"_{floor}"`` appended for floors > 0.
@@ -811,13 +863,18 @@ def load_semexp(path: str | Path, wall_gap: float = DEFAULT_WALL_GAP) -> list[Sc
                     e["origin"],
                     e["floor_height"],
                     wall_gap=wall_gap,
+                    face_gap=face_gap,
                 )
             )
     return scenes
 
 
 def load_semexp_scene(
-    path: str | Path, name: str, floor: int = 0, wall_gap: float = DEFAULT_WALL_GAP
+    path: str | Path,
+    name: str,
+    floor: int = 0,
+    wall_gap: float = DEFAULT_WALL_GAP,
+    face_gap: float = DEFAULT_FACE_GAP,
 ) -> Scene:
     """One scene (and floor) of a SemExp ``*.pbz2``.
 
@@ -842,7 +899,12 @@ def load_semexp_scene(
         raise CognavError(f"{path}: scene {name!r} has no floor {floor}; floors: {floors}")
     e = data[name][floor]
     return semexp_scene_from_map(
-        _scene_name(name, floor), e["sem_map"], e["origin"], e["floor_height"], wall_gap=wall_gap
+        _scene_name(name, floor),
+        e["sem_map"],
+        e["origin"],
+        e["floor_height"],
+        wall_gap=wall_gap,
+        face_gap=face_gap,
     )
 
 
