@@ -321,13 +321,14 @@ def test_defaults_are_the_old_defaults() -> None:
     assert cmap.occupancy.model_dump() == {**occ.model_dump(), "stride": 2}
     assert cmap.relations == rel
     fbe = FBEConfig()
-    # score_threshold and reject_hanging: the winner of configs/sweep_fbe_hanging21.yaml
-    # (session 21; configs/sweep_noisy2.yaml had chosen 0.8 without the judgement);
+    # score_threshold: the winner of configs/sweep_faces26.yaml (session 26's world; 0.9 had
+    # won configs/sweep_fbe_hanging21.yaml in session 21, 0.8 configs/sweep_noisy2.yaml);
+    # reject_hanging: of configs/sweep_fbe_hanging21.yaml;
     # min_frontier_cells and fallback_frontiers: of configs/sweep_fbe_fallback.yaml (session
     # 11); stop_in_view_m: fbe kept 0.75 in configs/sweep_stop.yaml, CogNav took 1.0
     assert fbe.reject_hanging
     assert (fbe.score_threshold, fbe.min_frontier_distance, fbe.min_frontier_cells) == (
-        0.9,
+        0.95,
         1.0,
         10,
     )

@@ -36,10 +36,12 @@ FBE_MARGIN_DETOUR_M: float | None = None
 
 class FBEConfig(Config):
     """``score_threshold``: detections of the target below it are ignored (in [0, 1]; the
-    default 0.9, SemExp's own, won configs/sweep_fbe_hanging21.yaml on the 200 training
-    episodes with ``reject_hanging``: SR 66.5 % against 64.5 % at 0.8, 62.0 % at 0.85 and
-    66.0 % at 0.95 (without it 0.9 gave 61.5 % and 0.8 59.5 %); 0.8 had won the sweep after
-    the detector's calibration step E, configs/sweep_noisy2.yaml, on 50 episodes);
+    default 0.95 won configs/sweep_faces26.yaml on the 200 training episodes, in the world
+    whose walls stand an agent radius beyond the floor (session 26): SR 70.5 % against
+    66.0 % at 0.8, 68.5 % at 0.85 and 66.5 % at 0.9, SemExp's own, which had won
+    configs/sweep_fbe_hanging21.yaml before (66.5 % against 64.5 % at 0.8, 62.0 % at 0.85
+    and 66.0 % at 0.95); 0.8 had won the sweep after the detector's calibration step E,
+    configs/sweep_noisy2.yaml, on 50 episodes);
     ``min_frontier_distance``: frontiers nearer than this (m, >= 0) are skipped (the unseen
     ring around a level camera); ``min_frontier_cells``: smaller frontier clusters are
     dropped (>= 1; 20 won the sweep of configs/sweep_fbe_search.yaml: SR 60 % against 58 %
@@ -88,7 +90,10 @@ class FBEConfig(Config):
     SR against 55.5 % with no margin, 58.5 % and 56.0 % with the rule at 1 m and 2 m),
     where CogNav's planner won with the rule at 2 m (the planner's default). Session 13's
     configs/sweep_margin.yaml had chosen no margin for fbe on 50 episodes (62.0 % against
-    60.0 % at 0.05).
+    60.0 % at 0.05). Measured again in session 26's world (configs/sweep_faces26.yaml and
+    configs/sweep_faces26b.yaml): at 0.9 no margin 66.5 %, the margin 66.5 %, the margin
+    with the 2 m rule 69.5 %; at 0.95 the margin 70.5 %, with the rule 69.5 %; at 0.85
+    68.5 % and 68.0 %: the margin without the rule stays.
 
     Raises:
         ConfigError: naming the field (``fbe.<field>``, nested ones with their dotted path).
@@ -96,7 +101,7 @@ class FBEConfig(Config):
 
     _section: ClassVar[str] = "fbe"
 
-    score_threshold: float = Field(default=0.9, ge=0, le=1)
+    score_threshold: float = Field(default=0.95, ge=0, le=1)
     min_frontier_distance: float = Field(default=1.0, ge=0)
     min_frontier_cells: int = Field(default=10, ge=1)
     initial_spin: bool = True
