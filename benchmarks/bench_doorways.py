@@ -12,6 +12,12 @@ map could reach. Radii: 0.10 m (half the agent radius, the planner's squeeze), 0
 agent radius) and 0.23 m (radius and the planner's 0.05 m safety margin). Prints one row
 per world and category, and the time.
 
+``--bands`` instead prints what the maps say about the navmesh's margin: a histogram of the
+widths of non-floor runs between two floor cells along every row and column (no object cell
+in the run, at most 1 m), with the wall thickness each width implies if the navmesh stopped
+0.10 m or 0.18 m short of the wall on either side. Interior walls are 0.10-0.15 m thick
+(drywall; brick 0.23-0.30 m), so the histogram's peak says which margin the floor has.
+
 ``--plot HOUSE X Y --out PNG`` instead draws a 4 m square of HOUSE around world ``(X, Y)``
 in both worlds side by side (navigable floor light blue, structure and objects in the
 obstacle band dark, other free space white), for the docs' pictures.
@@ -94,6 +100,28 @@ def plot(file: str, house: str, x: float, y: float, out: str) -> None:
     print(f"wrote {out}")
 
 
+def bands(file: str) -> None:
+    """Print the histogram of non-floor run widths between floor cells (see the docstring)."""
+    hist = np.zeros(21, dtype=np.int64)
+    for scene in load_semexp(file):
+        res = scene.frame.resolution
+        nav = scene.navigable
+        obj = (scene.col_id > 0).any(axis=2)
+        for grid, objects in ((nav, obj), (nav.T, obj.T)):
+            for r in range(grid.shape[0]):
+                idx = np.flatnonzero(grid[r])
+                for k, gap in zip(idx[:-1], np.diff(idx) - 1, strict=True):
+                    if 1 <= gap <= 20 and not objects[r, k + 1 : k + 1 + gap].any():
+                        hist[gap] += 1
+    print(f"{'run (m)':>8} {'count':>7} {'wall if 0.10 m':>15} {'wall if 0.18 m':>15}")
+    for g in range(1, 21):
+        if hist[g]:
+            w = g * res
+            print(f"{w:>8.2f} {hist[g]:>7} {w - 0.20:>15.2f} {w - 0.36:>15.2f}")
+    peak = int(np.argmax(hist))
+    print(f"peak: {peak * res:.2f} m")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("file", nargs="?", default=str(DEFAULT))
@@ -101,7 +129,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--plot", nargs=3, metavar=("HOUSE", "X", "Y"), default=None)
     ap.add_argument("--out", default="doorways.png")
+    ap.add_argument("--bands", action="store_true")
     args = ap.parse_args()
+    if args.bands:
+        bands(args.file)
+        return
     if args.plot is not None:
         plot(args.file, args.plot[0], float(args.plot[1]), float(args.plot[2]), args.out)
         return
