@@ -28,11 +28,13 @@ Layers built from the map:
   :data:`STACKABLE_CATEGORIES`, stand on a larger floor-standing instance that holds at
   least :data:`MIN_STACK_SUPPORT` of their footprint).
 * structure (id 0): every cell that is neither (closed) floor nor an object and lies more
-  than ``wall_gap`` metres from the closed floor (the agent-radius margin the navmesh was
-  shrunk by, so walls render where the real walls are), split by :func:`structure_layers`
-  into walls (``[0, STRUCTURE_HEIGHT)``), furniture along walls and free-standing furniture
+  than ``wall_gap`` metres from the closed floor, split by :func:`structure_layers` into
+  walls (``[0, STRUCTURE_HEIGHT)``), furniture along walls and free-standing furniture
   (lower columns); the clearance ring around objects and the margin between an object and
-  the floor edge it stops (:data:`MAX_MARGIN_GAP`) are left empty.
+  the floor edge it stops (:data:`MAX_MARGIN_GAP`) are left empty. Then
+  :func:`trim_faces` moves every face back to ``face_gap`` (the agent radius, 0.18 m) from
+  the closed floor, the margin the navmesh was shrunk by, so walls render where the real
+  walls are; a band too thin for two trimmed faces keeps its ridge.
 * ``Scene.semexp``: the raw channel 0 and object channels, flipped like the rest
   (:class:`~cognav.scenes.scene.SemexpLayers`), for SemExp's own measurement protocol
   (:mod:`cognav.sim.protocols`).
