@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
+from bench_view_points import DEFAULT  # the default file, shared with that benchmark
 from scipy import ndimage
 
 from cognav.eval.pairs import load_episodes
@@ -38,13 +38,6 @@ from cognav.scenes.semexp import load_semexp
 from cognav.sim.episodes import Episode, scene_name_from_id
 from cognav.sim.geodesic import goal_view_points
 
-DEFAULT = (
-    Path(__file__).resolve().parents[1].parent
-    / "shared"
-    / "data"
-    / "gibson_semexp"
-    / "train_info.pbz2"
-)
 RADII = (0.10, 0.18, 0.23)
 BAND = (0.10, 1.00)
 
@@ -55,12 +48,18 @@ def _disk(radius_cells: float) -> np.ndarray:
     return np.asarray((x * x + y * y) <= radius_cells * radius_cells + 1e-9)
 
 
+def _band(scene: Scene) -> np.ndarray:
+    """(H, W) bool: structure or objects in the agent map's obstacle band (:data:`BAND`)."""
+    return np.asarray(
+        ((scene.col_lo < BAND[1]) & (scene.col_hi > BAND[0]) & (scene.col_id >= 0)).any(axis=2)
+    )
+
+
 def reachable(scene: Scene, ep: Episode, radius: float) -> bool:
     """Whether the start connects to the goal's view points (grown by 2 cells, the success
     distance) through cells clear of the true obstacles grown by ``radius`` metres."""
     res = scene.frame.resolution
-    band = ((scene.col_lo < BAND[1]) & (scene.col_hi > BAND[0]) & (scene.col_id >= 0)).any(axis=2)
-    free = ~ndimage.binary_dilation(band, structure=_disk(radius / res))
+    free = ~ndimage.binary_dilation(_band(scene), structure=_disk(radius / res))
     r, c = scene.frame.to_cell(ep.start.x, ep.start.y)
     free[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2] = True
     labels, _ = ndimage.label(free)
@@ -82,9 +81,7 @@ def plot(file: str, house: str, x: float, y: float, out: str) -> None:
         axes, (("faces at 0.10 m (before)", 0.0), ("faces at 0.18 m (now)", 0.18)), strict=True
     ):
         scene = next(s for s in load_semexp(file, face_gap=face_gap) if s.name == house)
-        band = ((scene.col_lo < BAND[1]) & (scene.col_hi > BAND[0]) & (scene.col_id >= 0)).any(
-            axis=2
-        )
+        band = _band(scene)
         img = np.full((*band.shape, 3), 255, dtype=np.uint8)
         img[scene.navigable] = (205, 225, 245)
         img[band] = (70, 70, 70)

@@ -843,6 +843,20 @@ def _scene_name(scene: str, floor: int) -> str:
     return scene if floor == 0 else f"{scene}_{floor}"
 
 
+def _entry_scene(
+    entry: Mapping[str, Any], scene: str, floor: int, wall_gap: float, face_gap: float
+) -> Scene:
+    """The :class:`Scene` of one checked file entry (``data[scene][floor]``)."""
+    return semexp_scene_from_map(
+        _scene_name(scene, floor),
+        entry["sem_map"],
+        entry["origin"],
+        entry["floor_height"],
+        wall_gap=wall_gap,
+        face_gap=face_gap,
+    )
+
+
 def load_semexp(
     path: str | Path, wall_gap: float = DEFAULT_WALL_GAP, face_gap: float = DEFAULT_FACE_GAP
 ) -> list[Scene]:
@@ -857,17 +871,7 @@ def load_semexp(
     scenes: list[Scene] = []
     for scene in sorted(data):
         for floor in sorted(data[scene]):
-            e = data[scene][floor]
-            scenes.append(
-                semexp_scene_from_map(
-                    _scene_name(scene, floor),
-                    e["sem_map"],
-                    e["origin"],
-                    e["floor_height"],
-                    wall_gap=wall_gap,
-                    face_gap=face_gap,
-                )
-            )
+            scenes.append(_entry_scene(data[scene][floor], scene, floor, wall_gap, face_gap))
     return scenes
 
 
@@ -899,15 +903,7 @@ def load_semexp_scene(
     if floor not in data[name]:
         floors = ", ".join(str(f) for f in sorted(data[name]))
         raise CognavError(f"{path}: scene {name!r} has no floor {floor}; floors: {floors}")
-    e = data[name][floor]
-    return semexp_scene_from_map(
-        _scene_name(name, floor),
-        e["sem_map"],
-        e["origin"],
-        e["floor_height"],
-        wall_gap=wall_gap,
-        face_gap=face_gap,
-    )
+    return _entry_scene(data[name][floor], name, floor, wall_gap, face_gap)
 
 
 def semexp_cell_of_habitat(position: npt.ArrayLike, origin_cm: npt.ArrayLike) -> tuple[int, int]:
